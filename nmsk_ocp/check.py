@@ -1,0 +1,97 @@
+"""Parameter checks: fibre-length operating ranges and inconsistent parameters (``nmsk check``).
+
+Also derives the shipped ``consistent`` parameter set (model.md section 9), so
+that its numbers are reproducible: Table 2.1 with every tendon slack length
+re-set so that the fibre sits at its optimal length (``lM = 1``) in the middle
+of the muscle's musculotendon-length range over the joint ranges,
+``Ls = LMT_mid - L0 cos(alpha0)``; ``L0``, ``Fiso``, ``alpha0`` and ``fFT`` are
+Table 2.1's. (The spec's other example, scaling ``L0`` and ``Ls`` together,
+gives wider operating ranges for every muscle and changes ``Vmax`` and the
+muscle masses; see README.)
+
+Example
+-------
+>>> from nmsk_ocp.check import operating_ranges
+>>> rows = operating_ranges("consistent")
+>>> 0.7 < rows["VAS"]["lM_min"] < 1.0 < rows["VAS"]["lM_max"] < 1.3
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import Geometry
+from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from .parameters import load_parameters
+
+
+def _grid(n):
+    grids = [np.linspace(*JOINT_RANGES_DEG[j], n) for j in JOINTS]
+    return np.array(np.meshgrid(*grids, indexing="ij")).reshape(3, -1)
+
+
+def operating_ranges(parameters="consistent", n: int = 21, posture_deg=None) -> dict:
+    """Normalized fibre-length range of each muscle over a grid of the joint ranges (rigid tendon).
+
+    Returns ``{muscle: {"LMT_min", "LMT_max" [m], "lM_min", "lM_max", "lM_ref",
+    "slack_fraction", "flags": [...]}}``; ``lM_ref`` at the reference posture
+    (default the semi-squat 20/-40/30 deg); ``slack_fraction`` is the share of
+    the grid where the tendon slack length exceeds the musculotendon length.
+    """
+    P = load_parameters(parameters)
+    geo = Geometry(P.options.get("moment_arms", "polynomial"))
+    Q = _grid(n)
+    L = np.array(geo.functions["LMT"].map(Q.shape[1])(Q))
+    ref = np.array([(posture_deg or REFERENCE_POSTURE_DEG)[j] for j in JOINTS], float).reshape(3, 1)
+    Lref = np.array(geo.functions["LMT"](ref)).ravel()
+    out = {}
+    for i, m in enumerate(MUSCLES):
+        L0, Ls, a0 = P[f"{m}.L0"], P[f"{m}.Ls"], P[f"{m}.alpha0"]
+        h = L0 * np.sin(a0)
+
+        def lm(x):
+            return np.sqrt(np.maximum(x - Ls, 0) ** 2 + h**2) / L0
+        lms = lm(L[i])
+        slack = float(np.mean(L[i] <= Ls))
+        flags = []
+        if slack == 1.0:
+            flags.append(f"tendon slack length Ls = {Ls:.4f} m exceeds the musculotendon length "
+                         f"({L[i].min():.3f}-{L[i].max():.3f} m) everywhere: the fibre sits at LM = h, "
+                         f"its force does not depend on the posture")
+        elif slack > 0:
+            flags.append(f"Ls exceeds LMT in {100 * slack:.0f}% of the joint-range grid (fibre at its shortest there)")
+        if lms.max() < 0.5 or lms.min() > 1.5:
+            flags.append(f"fibre far from optimal length everywhere (lM {lms.min():.2f}-{lms.max():.2f})")
+        elif lms.min() < 0.5 and slack < 1.0:
+            flags.append(f"lM falls to {lms.min():.2f} in parts of the range (active force below "
+                         f"{np.exp(-(lms.min() - 1) ** 2 / P['curves.gammaL']):.2f} of Fiso)")
+        if lms.max() > 1.6:
+            flags.append(f"lM reaches {lms.max():.2f}: large passive force in parts of the range")
+        out[m] = {"LMT_min": float(L[i].min()), "LMT_max": float(L[i].max()), "lM_min": float(lms.min()),
+                  "lM_max": float(lms.max()), "lM_ref": float(lm(Lref[i])), "slack_fraction": slack,
+                  "flags": flags}
+    return out
+
+
+def format_ranges(rows: dict, title: str = "") -> str:
+    """The table ``nmsk check`` prints."""
+    lines = [title] if title else []
+    lines.append(f"{'muscle':6s} {'LMT range [m]':>15s} {'lM range':>13s} {'lM at ref':>9s}  flags")
+    for m, r in rows.items():
+        lines.append(f"{m:6s} {r['LMT_min']:7.3f}-{r['LMT_max']:.3f} {r['lM_min']:6.2f}-{r['lM_max']:5.2f} "
+                     f"{r['lM_ref']:9.2f}  {'; '.join(r['flags']) or 'ok'}")
+    return "\n".join(lines)
+
+
+def derive_consistent_set(n: int = 41) -> dict:
+    """The ``consistent`` set's tendon slack lengths [m], recomputed from Table 2.1 and 2.2.
+
+    ``Ls = LMT_mid - L0 cos(alpha0)`` with ``LMT_mid`` the middle of the muscle's
+    LMT range over an ``n``-point-per-joint grid of the joint ranges.
+    """
+    P = load_parameters("thesis")
+    geo = Geometry()
+    L = np.array(geo.functions["LMT"].map(n**3)(_grid(n)))
+    mid = (L.min(axis=1) + L.max(axis=1)) / 2
+    return {m: float(mid[i] - P[f"{m}.L0"] * np.cos(P[f"{m}.alpha0"])) for i, m in enumerate(MUSCLES)}
