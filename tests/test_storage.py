@@ -1,0 +1,113 @@
+"""OpenSim Storage (.sto/.mot): round trip, header variants, kinematics conversion."""
+
+import numpy as np
+import pytest
+
+from nmsk_ocp.errors import DataError
+from nmsk_ocp.storage import kinematics_from_storage, read_storage, write_storage
+
+
+def test_round_trip_exact(tmp_path):
+    rng = np.random.default_rng(3)
+    t = np.arange(101) / 100.0
+    cols = {"knee_angle_r": rng.normal(size=101), "force": 1e-7 * rng.normal(size=101)}
+    path = tmp_path / "ik.mot"
+    write_storage(path, t, cols, in_degrees=True, name="Coordinates")
+    text = path.read_text().splitlines()
+    # The header OpenSim 4's Storage reader expects.
+    assert text[:7] == ["Coordinates", "version=1", "nRows=101", "nColumns=3", "inDegrees=yes",
+                        "endheader", "time\tknee_angle_r\tforce"]
+    header, labels, data = read_storage(path)
+    assert header["name"] == "Coordinates" and header["inDegrees"] is True
+    assert header["nRows"] == 101 and header["nColumns"] == 3 and header["version"] == 1
+    assert labels == ["time", "knee_angle_r", "force"]
+    assert np.array_equal(data[:, 0], t)
+    assert np.array_equal(data[:, 1], cols["knee_angle_r"])
+    assert np.array_equal(data[:, 2], cols["force"])
+
+
+def test_reads_simm_era_header_with_free_text(tmp_path):
+    path = tmp_path / "old.mot"
+    path.write_text("walk.mot\ndatacolumns 3\ndatarows 2\nrange 0 0.01\n"
+                    "Units are S.I. units (second, meters, Newtons, ...)\n"
+                    "endheader\ntime   ankle   knee\n0.0   10.0  -40.0\n0.01  11.0  -41.0\n")
+    header, labels, data = read_storage(path)
+    assert header["name"] == "walk.mot" and header["nColumns"] == 3 and header["nRows"] == 2
+    assert header["range"] == (0.0, 0.01) and header["inDegrees"] is None
+    assert header["comments"] == ["Units are S.I. units (second, meters, Newtons, ...)"]
+    assert labels == ["time", "ankle", "knee"] and data[1].tolist() == [0.01, 11.0, -41.0]
+
+
+def test_reads_opensim4_table_header_and_path_labels(tmp_path):
+    path = tmp_path / "states.sto"
+    path.write_text(
+        "inDegrees=no\nDataType=double\nversion=3\nOpenSimVersion=4.4\nendheader\n"
+        "time\t/jointset/ankle_r/ankle_angle_r/value\t/jointset/knee_r/knee_angle_r/value\t"
+        "/jointset/hip_r/hip_flexion_r/value\n"
+        "0\t0.1\t0.7\t0.5\n0.01\t0.2\t0.8\t0.6\n")
+    header, labels, _ = read_storage(path)
+    assert header["name"] is None and header["version"] == 3 and header["DataType"] == "double"
+    t, q = kinematics_from_storage(path)
+    assert t.tolist() == [0.0, 0.01]
+    # radians -> degrees; OpenSim knee flexion-positive -> ours negative in flexion.
+    np.testing.assert_allclose(q[:, 0], np.degrees([0.1, -0.7, 0.5]), rtol=1e-15)
+    np.testing.assert_allclose(q[:, 1], np.degrees([0.2, -0.8, 0.6]), rtol=1e-15)
+
+
+def test_kinematics_opensim_names_in_degrees(tmp_path):
+    t = np.linspace(0, 1, 11)
+    path = tmp_path / "ik.mot"
+    write_storage(path, t, {"pelvis_tilt": 0 * t, "hip_flexion_r": 30 + t, "knee_angle_r": 40 + t,
+                            "ankle_angle_r": 20 - t, "knee_angle_l": 0 * t}, in_degrees=True)
+    tt, q = kinematics_from_storage(path)
+    np.testing.assert_array_equal(tt, t)
+    np.testing.assert_array_equal(q[0], 20 - t)          # ankle
+    np.testing.assert_array_equal(q[1], -(40 + t))       # knee negated
+    np.testing.assert_array_equal(q[2], 30 + t)          # hip
+
+
+def test_kinematics_own_names_are_not_negated(tmp_path):
+    t = np.linspace(0, 1, 5)
+    path = tmp_path / "k.sto"
+    write_storage(path, t, {"ankle": 0.1 + 0 * t, "knee": -0.7 + 0 * t, "hip": 0.5 + 0 * t},
+                  in_degrees=False)
+    _, q = kinematics_from_storage(path)
+    np.testing.assert_allclose(q[:, 0], np.degrees([0.1, -0.7, 0.5]))
+
+
+def test_missing_in_degrees_needs_override(tmp_path):
+    path = tmp_path / "no_flag.mot"
+    path.write_text("x\nendheader\ntime\tankle\tknee\thip\n0\t10\t-40\t30\n")
+    with pytest.raises(DataError, match="no inDegrees line") as e:
+        kinematics_from_storage(path)
+    assert str(path) in str(e.value)
+    _, q = kinematics_from_storage(path, in_degrees=True)
+    assert q[:, 0].tolist() == [10.0, -40.0, 30.0]
+
+
+def test_missing_joint_column_lists_labels(tmp_path):
+    path = tmp_path / "partial.mot"
+    write_storage(path, [0.0, 0.01], {"knee_angle_r": [1.0, 2.0]}, in_degrees=True)
+    with pytest.raises(DataError, match="no column for the ankle angle") as e:
+        kinematics_from_storage(path)
+    assert "ankle_angle_r" in str(e.value) and "knee_angle_r" in str(e.value)
+
+
+def test_bad_cell_names_line_and_column(tmp_path):
+    path = tmp_path / "bad.sto"
+    path.write_text("bad\nversion=1\nnRows=2\nnColumns=2\ninDegrees=yes\nendheader\n"
+                    "time\tknee\n0\t-40\n0.01\tabc\n")
+    with pytest.raises(DataError) as e:
+        read_storage(path)
+    msg = str(e.value)
+    assert str(path) in msg and "line 9 (data row 2)" in msg and "column 'knee'" in msg
+
+
+def test_row_count_mismatch_and_no_endheader(tmp_path):
+    path = tmp_path / "short.sto"
+    path.write_text("s\nversion=1\nnRows=3\nnColumns=2\ninDegrees=no\nendheader\ntime\tx\n0\t1\n")
+    with pytest.raises(DataError, match="nRows=3 but the file has 1 data rows"):
+        read_storage(path)
+    path.write_text("s\nversion=1\ntime\tx\n0\t1\n")
+    with pytest.raises(DataError, match="no 'endheader'"):
+        read_storage(path)
