@@ -2,12 +2,14 @@
 
 Also derives the shipped ``consistent`` parameter set (model.md section 9), so
 that its numbers are reproducible: Table 2.1 with every tendon slack length
-re-set so that the fibre sits at its optimal length (``lM = 1``) in the middle
-of the muscle's musculotendon-length range over the joint ranges,
-``Ls = LMT_mid - L0 cos(alpha0)``; ``L0``, ``Fiso``, ``alpha0`` and ``fFT`` are
-Table 2.1's. (The spec's other example, scaling ``L0`` and ``Ls`` together,
-gives wider operating ranges for every muscle and changes ``Vmax`` and the
-muscle masses; see README.)
+re-set so that the fibre sits at its optimal length (``lM = 1``) in the
+thesis's semi-squat ``q* = (20, -40, 30) deg``, ``Ls = LMT(q*) - L0 cos(alpha0)``
+(the construction of spec/benchmarks.md, whose numbers it reproduces);
+``L0``, ``Fiso``, ``alpha0`` and ``fFT`` are Table 2.1's. Alternatives that
+were measured (README, "Parameter sets"): optimal at the middle of each LMT
+range leaves SOL at lM = 1.48 in the semi-squat (2.3 kN of passive force per
+leg); scaling ``L0`` and ``Ls`` together changes ``Vmax`` and the muscle
+masses and gives wider ranges for every muscle.
 
 Example
 -------
@@ -84,14 +86,14 @@ def format_ranges(rows: dict, title: str = "") -> str:
     return "\n".join(lines)
 
 
-def derive_consistent_set(n: int = 41) -> dict:
-    """The ``consistent`` set's tendon slack lengths [m], recomputed from Table 2.1 and 2.2.
+def derive_consistent_set(posture_deg=None) -> dict:
+    """The ``consistent`` set's tendon slack lengths [m], recomputed from Tables 2.1 and 2.2.
 
-    ``Ls = LMT_mid - L0 cos(alpha0)`` with ``LMT_mid`` the middle of the muscle's
-    LMT range over an ``n``-point-per-joint grid of the joint ranges.
+    ``Ls = LMT(q*) - L0 cos(alpha0)``: the fibre at its optimal length in the
+    posture ``q*`` (default the semi-squat 20, -40, 30 deg).
     """
     P = load_parameters("thesis")
     geo = Geometry()
-    L = np.array(geo.functions["LMT"].map(n**3)(_grid(n)))
-    mid = (L.min(axis=1) + L.max(axis=1)) / 2
-    return {m: float(mid[i] - P[f"{m}.L0"] * np.cos(P[f"{m}.alpha0"])) for i, m in enumerate(MUSCLES)}
+    ref = [(posture_deg or REFERENCE_POSTURE_DEG)[j] for j in JOINTS]
+    L = np.array(geo.functions["LMT"](ref)).ravel()
+    return {m: float(L[i] - P[f"{m}.L0"] * np.cos(P[f"{m}.alpha0"])) for i, m in enumerate(MUSCLES)}

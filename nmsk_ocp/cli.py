@@ -89,7 +89,15 @@ def _read_yaml(path):
         return yaml.safe_load(f)
 
 
+#: Modules that add a subcommand: each defines ``add_cli(subparsers)``, which
+#: registers its parser and sets ``func`` (a function of the parsed args
+#: returning an exit code). Kept here so the order of ``nmsk --help`` is fixed.
+COMMAND_MODULES = ("nmsk_ocp.synth", "nmsk_ocp.calibration", "nmsk_ocp.diagnosis", "nmsk_ocp.ocp",
+                   "nmsk_ocp.codegen", "nmsk_ocp.study")
+
+
 def build_parser():
+    import importlib
     ap = argparse.ArgumentParser(prog="nmsk", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="fibre-length operating ranges and parameter consistency")
@@ -108,6 +116,14 @@ def build_parser():
     s.add_argument("--rate", type=float, default=100.0, help="output rate [Hz]")
     s.add_argument("--out", default="results/simulate", help="output folder")
     s.set_defaults(func=cmd_simulate)
+    for name in COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as e:
+            if e.name != name:      # a real missing dependency inside the module: say so
+                raise
+            continue
+        mod.add_cli(sub)
     return ap
 
 

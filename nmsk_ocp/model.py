@@ -61,6 +61,10 @@ from .skeleton import (Skeleton, generalized_forces, joint_to_segment, joint_tor
                        segment_properties, segment_to_joint_acc)
 
 DEG = 180.0 / np.pi
+#: Shortest tendon slack length [m] that ``tendon_compliance`` makes compliant.
+MIN_COMPLIANT_LS = 0.01
+#: Selectable muscle-curve families (see ``Model.muscle_model``).
+MUSCLE_MODELS = ("thesis", "degroote2016")
 #: Largest electromechanical delay the sampled chain represents, s.
 MAX_DELAY = 0.2
 
@@ -75,13 +79,17 @@ class Model:
     """
 
     def __init__(self, parameters: ModelParameters, effects=(), fibre_velocity="inverse",
-                 activation_smoothing=None):
+                 activation_smoothing=None, muscle_model="thesis"):
         from .effects import resolve_effects
         self.parameters = parameters
         self.effects = resolve_effects(effects, parameters.effects)
         self.compliant = any(getattr(e, "tendon", None) == "compliant" for e in self.effects)
         self.activation_dynamics = any(getattr(e, "activation_dynamics", False) for e in self.effects)
         self.fibre_velocity_form = fibre_velocity
+        if muscle_model not in MUSCLE_MODELS:
+            raise DataError(f"muscle_model must be one of {', '.join(MUSCLE_MODELS)}, got {muscle_model!r}")
+        #: "thesis" (model.md curves) or "degroote2016" (De Groote et al. 2016, Moco's muscle)
+        self.muscle_model = muscle_model
         self.activation_smoothing = activation_smoothing
         specs = dict(base_specs())
         values = dict(parameters.values)
@@ -100,11 +108,13 @@ class Model:
         self.names: list[str] = list(specs)
         self.index = {n: i for i, n in enumerate(self.names)}
         self.p0 = np.array([values[n] for n in self.names], dtype=float)
-        if self.compliant:
-            for m in MUSCLES:
-                if values[f"{m}.Ls"] <= 0:
-                    raise DataError(f"tendon_compliance needs a positive tendon slack length; "
-                                    f"{m}.Ls = {values[f'{m}.Ls']:g} m (set muscles.{m}.Ls in the model file)")
+        #: Muscles whose tendon is compliant under ``tendon_compliance``: those with a
+        #: slack length of at least MIN_COMPLIANT_LS (decided from the model's values when
+        #: it is built). Shorter or negative slack lengths (VAS in the default set: a shift
+        #: of Menegaldo's short VAS path) have no tendon to stretch and stay rigid; their
+        #: LM state then follows the rigid-tendon fibre length.
+        self.compliant_muscles = tuple(m for m in MUSCLES if values[f"{m}.Ls"] >= MIN_COMPLIANT_LS) \
+            if self.compliant else ()
         self.geometry = Geometry(parameters.options.get("moment_arms", "polynomial"))
         self.p = ca.SX.sym("p", len(self.names))
         self._fcache = {}
@@ -153,6 +163,7 @@ class Model:
     # ------------------------------------------------------------------ muscles
     def _muscles(self, q, qdot, a, LM=None):
         """Symbolic musculotendon quantities (dict of 7x1 SX) at one sample."""
+        from . import degroote as dg     # the muscle_model 'degroote2016' curves
         q_deg = q * DEG
         LMT = self.geometry.length(q_deg)
         dLMT = self.geometry.length_gradient(q_deg)           # m/rad
@@ -172,22 +183,35 @@ class Model:
                 LMv.append(lm), alpha.append(al), VM.append(vm)
             LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
         else:
-            LM_ = ca.fmax(LM, L0 * ca.sin(alpha0))
-            alpha, VM, FTc = [], [], []
-            for i in range(N_MUSCLES):
-                _, _, al, ft = con.compliant_tendon_state(LM_[i], LMT[i], L0[i], Ls[i], alpha0[i], Fiso[i], c["e0T"])
-                vm = con.compliant_fibre_velocity(LM_[i], LMT[i], a[i], L0[i], Ls[i], alpha0[i], Fiso[i], c,
+            if self.muscle_model == "degroote2016":
+                # the compliant fibre velocity and equilibrium are written with model.md's curves
+                raise DataError("muscle_model 'degroote2016' is available with the rigid tendon only; "
+                                "remove the tendon_compliance effect or use muscle_model 'thesis'")
+            LMv, alpha, VM, FTc = [], [], [], []
+            for i, m in enumerate(MUSCLES):
+                if m not in self.compliant_muscles:
+                    lm, al, vm = con.rigid_tendon_kinematics(LMT[i], VMT[i], L0[i], Ls[i], alpha0[i])
+                    LMv.append(lm), alpha.append(al), VM.append(vm), FTc.append(None)
+                    continue
+                lm = ca.fmax(LM[i], L0[i] * ca.sin(alpha0[i]))
+                _, _, al, ft = con.compliant_tendon_state(lm, LMT[i], L0[i], Ls[i], alpha0[i], Fiso[i], c["e0T"])
+                vm = con.compliant_fibre_velocity(lm, LMT[i], a[i], L0[i], Ls[i], alpha0[i], Fiso[i], c,
                                                   self.fibre_velocity_form)
-                alpha.append(al), VM.append(vm), FTc.append(ft)
-            alpha, VM = ca.vertcat(*alpha), ca.vertcat(*VM)
+                LMv.append(lm), alpha.append(al), VM.append(vm), FTc.append(ft)
+            LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
         lM = LM_ / L0
         vM = VM / (c["vmax"] * L0)
         FM, fL, fV, fPE = [], [], [], []
         for i in range(N_MUSCLES):
-            fm, fl, fv, fpe = con.muscle_force(a[i], lM[i], vM[i], Fiso[i], c)
+            if self.muscle_model == "degroote2016":
+                fm, fl, fv, fpe = dg.muscle_force(a[i], lM[i], vM[i], Fiso[i], c["kPE"], c["e0"])
+            else:
+                fm, fl, fv, fpe = con.muscle_force(a[i], lM[i], vM[i], Fiso[i], c)
             FM.append(fm), fL.append(fl), fV.append(fv), fPE.append(fpe)
         FM = ca.vertcat(*FM)
-        FT = FM * ca.cos(alpha) if LM is None else ca.vertcat(*FTc)
+        FT = FM * ca.cos(alpha)
+        if LM is not None:
+            FT = ca.vertcat(*[FT[i] if FTc[i] is None else FTc[i] for i in range(N_MUSCLES)])
         out.update(LM=LM_, VM=VM, alpha=alpha, lM=lM, vM=vM, fL=ca.vertcat(*fL), fV=ca.vertcat(*fV),
                    fPE=ca.vertcat(*fPE), FM=FM, FT=FT, R=R, Fiso=Fiso)
         return out
@@ -355,9 +379,16 @@ class Model:
 
     def _build_ode_excitation(self):
         s = self._sym()
+        from . import degroote as dg
         qdd, LMdot = self._muscle_ode_parts(s, s["a"])
-        adot = act.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
-                                         self.P("activation.tau_deact"), self.activation_smoothing)
+        if self.muscle_model == "degroote2016":
+            # De Groote 2016 blends the rates with tanh(b (u - a)); a given smoothing width w is b = 1/w
+            b = dg.SMOOTHING if self.activation_smoothing is None else 1.0 / self.activation_smoothing
+            adot = dg.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
+                                            self.P("activation.tau_deact"), b)
+        else:
+            adot = act.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
+                                             self.P("activation.tau_deact"), self.activation_smoothing)
         x = [s["q"], s["qdot"], s["a"]] + ([s["LM"]] if self.compliant else [])
         xdot = [s["qdot"], qdd, adot] + ([LMdot] if self.compliant else [])
         return ca.Function("ode_excitation", [ca.vertcat(*x), s["u"], s["deck"], self.p], [ca.vertcat(*xdot)],
@@ -404,9 +435,15 @@ class Model:
         s = self._sym()
         LMT = self.geometry.length(s["q"] * DEG)
         L0, Ls, alpha0, Fiso = (self.muscle_vector(k) for k in ("L0", "Ls", "alpha0", "Fiso"))
-        res = ca.vertcat(*[con.compliant_equilibrium_residual(s["LM"][i], LMT[i], s["a"][i], L0[i], Ls[i],
-                                                              alpha0[i], Fiso[i], self.curves) / Fiso[i]
-                           for i in range(N_MUSCLES)])
+        res = []
+        for i, m in enumerate(MUSCLES):
+            if m in self.compliant_muscles:
+                res.append(con.compliant_equilibrium_residual(s["LM"][i], LMT[i], s["a"][i], L0[i], Ls[i],
+                                                              alpha0[i], Fiso[i], self.curves) / Fiso[i])
+            else:   # a rigid tendon: the fibre length follows the path
+                lm, _, _ = con.rigid_tendon_kinematics(LMT[i], 0, L0[i], Ls[i], alpha0[i])
+                res.append((s["LM"][i] - lm) / L0[i])
+        res = ca.vertcat(*res)
         g = ca.Function("g", [s["LM"], s["q"], s["a"], self.p], [res])
         rf = ca.rootfinder("rf", "newton", g, {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})
         LM0 = ca.MX.sym("LM0", N_MUSCLES)
@@ -497,7 +534,8 @@ class Model:
 
 
 def build_model(parameters="consistent", subject=None, effects=(), *, height=None, mass=None,
-                moment_arms=None, fibre_velocity="inverse", activation_smoothing=None) -> Model:
+                moment_arms=None, fibre_velocity="inverse", activation_smoothing=None,
+                muscle_model="thesis") -> Model:
     """Assemble a :class:`Model` from a parameter set or model YAML and a subject.
 
     Parameters
@@ -516,6 +554,9 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
         Compliant-tendon fibre velocity (model.md section 3).
     activation_smoothing : float, optional
         tanh width of the activation-dynamics switch (None: unsmoothed).
+    muscle_model : {"thesis", "degroote2016"}
+        The muscle curves and activation dynamics: model.md's (default) or De
+        Groote et al. 2016's (OpenSim Moco's DeGrooteFregly2016Muscle).
 
     Example
     -------
@@ -533,4 +574,4 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
     if moment_arms is not None:
         P = P.copy()
         P.options["moment_arms"] = moment_arms
-    return Model(P, effects, fibre_velocity, activation_smoothing)
+    return Model(P, effects, fibre_velocity, activation_smoothing, muscle_model)

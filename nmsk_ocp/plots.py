@@ -23,9 +23,12 @@ def simulation(result, path, title="forward simulation"):
     Writes a PNG to ``path`` and returns it.
     """
     plt = _plt()
-    rows = 4 if result.a is not None else 3
-    fig, ax = plt.subplots(rows, 1, figsize=(8, 2.3 * rows), sharex=True)
+    rows = 5 if result.a is not None else 4
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.1 * rows), sharex=True)
     t = result.time
+    deck_axes(axes[0], t, result.deck)
+    axes[0].set_ylabel("deck")
+    ax = axes[1:]
     for i, j in enumerate(JOINTS):
         ax[0].plot(t, result.q_deg[i], label=j)
         ax[1].plot(t, result.tau[i], label=j)
