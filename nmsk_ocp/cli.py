@@ -123,7 +123,8 @@ def build_parser():
             if e.name != name:      # a real missing dependency inside the module: say so
                 raise
             continue
-        mod.add_cli(sub)
+        if hasattr(mod, "add_cli"):     # a module without a command of its own adds none
+            mod.add_cli(sub)
     return ap
 
 

@@ -32,13 +32,13 @@ Example
 
 from __future__ import annotations
 
-import difflib
 import os
 from dataclasses import dataclass, field
 from importlib import resources
 
 import yaml
 
+from ._keys import check_keys, nearest_hint as _nearest
 from .errors import DataError
 from .names import MUSCLES, SEGMENTS
 
@@ -110,19 +110,6 @@ ANTHROPOMETRY_KEYS = {
 TOP_KEYS = ("name", "base", "legs", "gravity", "muscles", "curves", "activation",
             "energetics", "anthropometry", "geometry", "effects", "subject")
 GEOMETRY_OPTIONS = {"moment_arms": ("polynomial", "length_gradient")}
-
-
-def _nearest(key, known):
-    m = difflib.get_close_matches(str(key), list(known), n=1, cutoff=0.4)
-    return f"; did you mean '{m[0]}'?" if m else f"; known keys: {', '.join(known)}"
-
-
-def _check_keys(d, known, where):
-    if not isinstance(d, dict):
-        raise DataError(f"{where} must be a mapping, got {type(d).__name__}")
-    for k in d:
-        if k not in known:
-            raise DataError(f"unknown key '{k}' in {where}{_nearest(k, known)}")
 
 
 def base_specs() -> dict[str, ParameterSpec]:
@@ -262,7 +249,7 @@ def load_parameters(spec="consistent", _seen=()) -> ModelParameters:
 
 def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -> ModelParameters:
     """Build :class:`ModelParameters` from the nested YAML form, validating every key."""
-    _check_keys(d, TOP_KEYS, where)
+    check_keys(d, TOP_KEYS, where)
     base = d.get("base")
     if base is not None:
         if base in _seen:
@@ -278,7 +265,7 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
         if key in d:
             values[key] = specs[key].check(d[key], f"{where}: {key}")
     act = d.get("activation", {}) or {}
-    _check_keys(act, list(GLOBAL_SECTIONS["activation"]) + list(ACTIVATION_MUSCLE_KEYS), f"{where}: activation")
+    check_keys(act, list(GLOBAL_SECTIONS["activation"]) + list(ACTIVATION_MUSCLE_KEYS), f"{where}: activation")
     for k, val in act.items():
         if k in ACTIVATION_MUSCLE_KEYS:
             for m in MUSCLES:
@@ -286,31 +273,31 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
     for sec in GLOBAL_SECTIONS:
         sd = d.get(sec, {}) or {}
         if sec != "activation":
-            _check_keys(sd, GLOBAL_SECTIONS[sec], f"{where}: {sec}")
+            check_keys(sd, GLOBAL_SECTIONS[sec], f"{where}: {sec}")
         for k, val in sd.items():
             if k in GLOBAL_SECTIONS[sec]:
                 values[f"{sec}.{k}"] = specs[f"{sec}.{k}"].check(val, f"{where}: {sec}.{k}")
     mus = d.get("muscles", {}) or {}
-    _check_keys(mus, MUSCLES, f"{where}: muscles")
+    check_keys(mus, MUSCLES, f"{where}: muscles")
     for m, md in mus.items():
-        _check_keys(md, MUSCLE_KEYS, f"{where}: muscles.{m}")
+        check_keys(md, MUSCLE_KEYS, f"{where}: muscles.{m}")
         for k, val in md.items():
             values[f"{m}.{k}"] = specs[f"{m}.{k}"].check(val, f"{where}: muscles.{m}.{k}")
     an = d.get("anthropometry", {}) or {}
-    _check_keys(an, SEGMENTS, f"{where}: anthropometry")
+    check_keys(an, SEGMENTS, f"{where}: anthropometry")
     for s, sd in an.items():
-        _check_keys(sd, ANTHROPOMETRY_KEYS, f"{where}: anthropometry.{s}")
+        check_keys(sd, ANTHROPOMETRY_KEYS, f"{where}: anthropometry.{s}")
         for k, val in sd.items():
             name = f"anthropometry.{s}.{k}"
             values[name] = specs[name].check(val, f"{where}: anthropometry.{s}.{k}")
     geo = d.get("geometry", {}) or {}
-    _check_keys(geo, GEOMETRY_OPTIONS, f"{where}: geometry")
+    check_keys(geo, GEOMETRY_OPTIONS, f"{where}: geometry")
     for k, val in geo.items():
         if val not in GEOMETRY_OPTIONS[k]:
             raise DataError(f"{where}: geometry.{k} = {val!r}; allowed: {', '.join(GEOMETRY_OPTIONS[k])}")
         options[k] = val
     sub = d.get("subject", {}) or {}
-    _check_keys(sub, ("height", "mass"), f"{where}: subject")
+    check_keys(sub, ("height", "mass"), f"{where}: subject")
     for k, val in sub.items():
         values[f"subject.{k}"] = specs[f"subject.{k}"].check(val, f"{where}: subject.{k}")
     eff = d.get("effects")

@@ -146,7 +146,7 @@ def test_thesis_set_is_table_2_1():
 def test_unknown_key_names_nearest(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("base: thesis\nmuscles:\n  VAS: {Fsio: 4000}\n")
-    with pytest.raises(DataError, match=r"unknown key 'Fsio' in .*muscles.VAS; did you mean 'Fiso'"):
+    with pytest.raises(DataError, match=r"muscles.VAS: unknown key 'Fsio'; did you mean 'Fiso'"):
         nm.load_parameters(str(path))
 
 

@@ -1,0 +1,301 @@
+"""Calibration runs from YAML or flags, and everything they write (``nmsk calibrate``).
+
+A calibration config (paths relative to the config file's folder)::
+
+    subject: ../nmsk_ocp/data/demo/S1/S1.yaml   # subject YAML (height, mass, optional model)
+    model: consistent                    # parameter set or model YAML (default: subject's, else consistent)
+    effects: []                          # effects to add (names, or a mapping name -> initial values)
+    trials: [S1_squat.csv.gz]            # training trials, fitted jointly
+    validation: [S1_surge_chirp.csv.gz]  # trials the fit never sees (reported)
+    calibrate:                           # free parameters (default: 7 Fiso scales in [0.5, 1.5])
+      - {parameter: Fiso, bounds: [0.5, 1.5]}
+    kinematics: {cutoff_hz: 6.0}         # zero-lag low-pass before the spline derivatives
+    target: auto                         # auto | inverse_dynamics | measured
+    solver: {hessian: gauss-newton, max_iter: 100, tol: 1.0e-8}
+    out: results/calibrate_S1
+
+Outputs in ``out``: ``model_calibrated.yaml``; ``table_4_1_fiso.csv``;
+``table_4_2_rmse.csv``; ``torques_<trial>.png``; ``muscles_<trial>.png``;
+``energetics_<trial>.png``; ``<trial>_{activations,muscle_forces,torques,energetics}.sto``;
+``report.md``; ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import yaml
+
+from ._keys import check_keys
+from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
+from .errors import DataError
+from .names import JOINTS, MUSCLES
+
+CONFIG_KEYS = ("subject", "model", "effects", "trials", "validation", "calibrate", "kinematics", "target",
+               "solver", "out")
+SOLVER_KEYS = ("hessian", "max_iter", "tol")
+
+
+def _resolve(path, folder):
+    path = str(path)
+    return path if os.path.isabs(path) else os.path.normpath(os.path.join(folder, path))
+
+
+def load_config(path) -> dict:
+    """Read and validate a calibration config; paths are resolved against its folder."""
+    if not os.path.exists(path):
+        raise DataError(f"calibration config {path} does not exist")
+    with open(path) as f:
+        try:
+            cfg = yaml.safe_load(f) or {}
+        except yaml.YAMLError as e:
+            raise DataError(f"{path}: not valid YAML: {e}") from None
+    return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
+
+
+def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration config") -> dict:
+    """Validate keys, resolve paths, fill defaults; returns a new dict."""
+    check_keys(cfg, CONFIG_KEYS, where)
+    out = dict(cfg)
+    if not out.get("trials"):
+        raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
+    for key in ("trials", "validation"):
+        v = out.get(key) or []
+        out[key] = [_resolve(t, folder) for t in ([v] if isinstance(v, str) else v)]
+        for t in out[key]:
+            if not os.path.exists(t):
+                raise DataError(f"{where}: {key}: file {t} does not exist")
+    if out.get("subject"):
+        out["subject"] = _resolve(out["subject"], folder)
+        if not os.path.exists(out["subject"]):
+            raise DataError(f"{where}: subject file {out['subject']} does not exist")
+    m = out.get("model")
+    if m and (str(m).endswith((".yaml", ".yml")) or "/" in str(m)):
+        out["model"] = _resolve(m, folder)
+    kin = out.get("kinematics") or {}
+    check_keys(kin, ("cutoff_hz",), f"{where}: kinematics")
+    out["kinematics"] = {"cutoff_hz": float(kin.get("cutoff_hz", 6.0))}
+    sol = out.get("solver") or {}
+    check_keys(sol, SOLVER_KEYS, f"{where}: solver")
+    out["solver"] = sol
+    if out.get("target", "auto") not in ("auto", "inverse_dynamics", "measured"):
+        raise DataError(f"{where}: target must be auto, inverse_dynamics or measured, got {out['target']!r}")
+    out["out"] = _resolve(out.get("out", "results/calibrate"), folder)
+    return out
+
+
+def build_from_config(cfg):
+    """The model and the prepared trials of a normalized config."""
+    from .model import build_model
+    from .subject import load_subject
+    subject = load_subject(cfg["subject"]) if cfg.get("subject") else None
+    model_spec = cfg.get("model") or (subject.model if subject and subject.model else "consistent")
+    effects = cfg.get("effects") or []
+    initial = {}
+    if isinstance(effects, dict):
+        initial = {k: dict(v or {}) for k, v in effects.items()}
+        effects = list(effects)
+    from .parameters import load_parameters
+    P = load_parameters(model_spec)
+    if initial:
+        P = P.copy()
+        for k, v in initial.items():
+            P.effects[k] = {**P.effects.get(k, {}), **v}
+    model = build_model(P, subject, effects)
+    target = None if cfg.get("target", "auto") == "auto" else cfg["target"]
+    cut = cfg["kinematics"]["cutoff_hz"]
+    train = [load_calibration_trial(t, model, cut, target) for t in cfg["trials"]]
+    val = [load_calibration_trial(t, model, cut, target) for t in cfg.get("validation", [])]
+    names = [t.name for t in train + val]
+    if len(set(names)) != len(names):
+        raise DataError("two trials share a file stem; rename one (results are keyed by stem)")
+    return model, subject, train, val
+
+
+def run_calibration(cfg: dict, progress: bool = True, stream=None):
+    """Calibrate as a normalized config says and write every output; returns ``(result, summary)``."""
+    stream = stream or sys.stdout
+    t0 = time.perf_counter()
+    model, subject, train, val = build_from_config(cfg)
+    free = free_parameters(model, cfg.get("calibrate"))
+    sol = cfg.get("solver", {})
+    cal = Calibration(model, train, free, hessian=sol.get("hessian", "gauss-newton"),
+                      max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream)
+    result = cal.solve(check=False)
+    summary = write_outputs(result, train, val, cfg, subject)
+    summary["total_time_s"] = time.perf_counter() - t0
+    with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    if progress:
+        print(format_summary(summary), file=stream)
+    if not result.success:
+        from .errors import SolverError
+        raise SolverError(f"calibration did not converge: Ipopt status '{result.status}' after "
+                          f"{result.iterations} iterations; the partial results are in {cfg['out']} "
+                          f"(summary.json status). Raise solver.max_iter or check the bounds")
+    return result, summary
+
+
+def write_outputs(result, train, val, cfg, subject=None) -> dict:
+    """Tables, figures, .sto files, the calibrated model and the summary dict."""
+    from . import plots
+    from .storage import write_storage
+    out = cfg["out"]
+    os.makedirs(out, exist_ok=True)
+    model = result.model
+    mass = model.values()["subject.mass"]
+    model_path = os.path.join(out, "model_calibrated.yaml")
+    result.calibrated_parameters().save(model_path)
+    nominal = {m: float(model.p0[model.index[f"{m}.Fiso"]]) for m in MUSCLES}
+    # Table 4.1
+    with open(os.path.join(out, "table_4_1_fiso.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["muscle", "Fiso_nominal_N", "scale", "Fiso_calibrated_N", "standard_error_scale", "note"])
+        for m in MUSCLES:
+            name = f"{m}.Fiso"
+            note = "; ".join(x for x in (result.at_bounds.get(name), result.not_identifiable.get(name)) if x)
+            w.writerow([m, f"{nominal[m]:.1f}", f"{result.scale[m]:.4f}", f"{result.fiso[m]:.1f}",
+                        f"{result.standard_error.get(name, float('nan')):.4f}", note])
+    # Table 4.2
+    before_val = rmse_table(model, val) if val else {}
+    after_val = rmse_table(model, val, result.p) if val else {}
+    rows = []
+    for role, trials, b, a in (("training", train, result.rmse_before, result.rmse_after),
+                               ("validation", val, before_val, after_val)):
+        for tr in trials:
+            for j in JOINTS:
+                rows.append([tr.name, role, j, b[tr.name][j], a[tr.name][j], b[tr.name][j] / mass,
+                             a[tr.name][j] / mass])
+    with open(os.path.join(out, "table_4_2_rmse.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["trial", "role", "joint", "rmse_nominal_Nm", "rmse_calibrated_Nm", "rmse_nominal_Nm_per_kg",
+                    "rmse_calibrated_Nm_per_kg"])
+        for r in rows:
+            w.writerow(r[:3] + [f"{v:.4f}" for v in r[3:]])
+    # figures and .sto per trial
+    figures = {}
+    for tr in train + val:
+        s0 = trial_series(model, tr)
+        s1 = trial_series(model, tr, result.p)
+        role = "training" if tr in train else "validation"
+        figures[tr.name] = [
+            plots.torque_comparison(tr.time, s1["tau_target"], s0["tau_model"], s1["tau_model"],
+                                    os.path.join(out, f"torques_{tr.name}.png"), f"{tr.name} ({role})"),
+            plots.muscle_states(tr.time, s1["activation"], s1["FT"], os.path.join(out, f"muscles_{tr.name}.png"),
+                                f"{tr.name}: activations and musculotendon forces (calibrated)"),
+            plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"], os.path.join(out, f"energetics_{tr.name}.png"),
+                             tr.metabolic_power, f"{tr.name}: energy rates (calibrated model)")]
+        write_storage(os.path.join(out, f"{tr.name}_activations.sto"), tr.time,
+                      {m: s1["activation"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
+                      name=f"{tr.name} activations")
+        write_storage(os.path.join(out, f"{tr.name}_muscle_forces.sto"), tr.time,
+                      {m: s1["FT"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
+                      name=f"{tr.name} musculotendon forces (N, one leg)")
+        write_storage(os.path.join(out, f"{tr.name}_torques.sto"), tr.time,
+                      {**{f"{j}_inverse_dynamics": s1["tau_target"][i] for i, j in enumerate(JOINTS)},
+                       **{f"{j}_muscles": s1["tau_model"][i] for i, j in enumerate(JOINTS)}}, in_degrees=False,
+                      name=f"{tr.name} joint torques (N m)")
+        write_storage(os.path.join(out, f"{tr.name}_energetics.sto"), tr.time,
+                      {"muscle_energy_rate": s1["energy_rate"], "joint_power": s1["joint_power"],
+                       **{f"Edot_{m}": s1["Edot"][i] for i, m in enumerate(MUSCLES)}}, in_degrees=False,
+                      name=f"{tr.name} energy rates (W)")
+    rmse = {**result.rmse_after, **after_val}
+    summary = {
+        "status": result.status, "success": result.success, "iterations": result.iterations,
+        "solve_time_s": result.wall_time, "cost": result.cost,
+        "scale": {m: float(v) for m, v in result.scale.items()},
+        "fiso": {m: float(v) for m, v in result.fiso.items()}, "fiso_nominal": nominal,
+        "parameters": result.x,
+        "rmse": rmse, "rmse_nominal": {**result.rmse_before, **before_val},
+        "rmse_per_kg": {k: {j: v / mass for j, v in r.items()} for k, r in rmse.items()},
+        "training": [t.name for t in train], "validation": [t.name for t in val],
+        "at_bounds": result.at_bounds, "not_identifiable": result.not_identifiable,
+        "standard_error": result.standard_error, "subject": getattr(subject, "name", None),
+        "body_mass_kg": mass, "model": model_path, "effects": [e.name for e in model.effects],
+        "history": result.history,
+    }
+    _write_report(out, summary, figures)
+    return summary
+
+
+def format_summary(s) -> str:
+    """The terminal summary: Table 4.1 and 4.2 in brief, and what the data cannot determine."""
+    lines = [f"status: {s['status']} ({s['iterations']} iterations, {s['solve_time_s']:.2f} s)",
+             "Table 4.1  muscle   Fiso nominal [N]   scale   Fiso calibrated [N]"]
+    for m in MUSCLES:
+        lines.append(f"           {m:6s} {s['fiso_nominal'][m]:12.0f} {s['scale'][m]:11.3f} {s['fiso'][m]:14.0f}")
+    lines.append("Table 4.2  trial                  role        RMSE ankle/knee/hip [N m]  nominal -> calibrated")
+    for t in s["training"] + s["validation"]:
+        role = "training" if t in s["training"] else "validation"
+        a, b = s["rmse_nominal"][t], s["rmse"][t]
+        lines.append(f"           {t:22s} {role:10s}  " + "  ".join(f"{a[j]:6.1f}->{b[j]:6.1f}" for j in JOINTS))
+    for k, v in s["at_bounds"].items():
+        lines.append(f"note: {k} is {v}")
+    for k, v in s["not_identifiable"].items():
+        lines.append(f"note: the data do not determine {k}: {v}")
+    return "\n".join(lines)
+
+
+def _write_report(out, s, figures):
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write(f"# Calibration report\n\nstatus **{s['status']}**, {s['iterations']} iterations, "
+                f"{s['solve_time_s']:.2f} s; effects: {', '.join(s['effects']) or 'none'}\n\n")
+        f.write("## Table 4.1: maximum isometric forces\n\n| muscle | nominal [N] | scale | calibrated [N] |\n"
+                "|---|---|---|---|\n")
+        for m in MUSCLES:
+            f.write(f"| {m} | {s['fiso_nominal'][m]:.0f} | {s['scale'][m]:.3f} | {s['fiso'][m]:.0f} |\n")
+        f.write("\n## Table 4.2: torque RMSE [N m] (per kg in summary.json)\n\n| trial | role | ankle | knee | hip |\n"
+                "|---|---|---|---|---|\n")
+        for t in s["training"] + s["validation"]:
+            role = "training" if t in s["training"] else "validation"
+            a, b = s["rmse_nominal"][t], s["rmse"][t]
+            f.write(f"| {t} | {role} | " + " | ".join(f"{a[j]:.1f} -> {b[j]:.1f}" for j in JOINTS) + " |\n")
+        if s["at_bounds"] or s["not_identifiable"]:
+            f.write("\n## What the data cannot determine\n\n")
+            for k, v in {**s["at_bounds"], **s["not_identifiable"]}.items():
+                f.write(f"- **{k}**: {v}\n")
+        f.write("\n## Figures\n\n")
+        for t, figs in figures.items():
+            for p in figs:
+                f.write(f"![{os.path.basename(p)}]({os.path.basename(p)})\n\n")
+
+
+def cmd_calibrate(args):
+    if args.config:
+        if args.trial or args.subject:
+            raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
+        cfg = load_config(args.config)
+        if args.out:
+            cfg["out"] = os.path.abspath(args.out)
+    else:
+        if not args.trial:
+            raise DataError("nmsk calibrate needs CONFIG.yaml, or --trial C.csv (with --subject S.yaml) and --out DIR")
+        cfg = {"trials": args.trial, "validation": args.validation or [], "out": args.out or "results/calibrate"}
+        if args.subject:
+            cfg["subject"] = args.subject
+        if args.model:
+            cfg["model"] = args.model
+        if args.effects:
+            cfg["effects"] = [e.strip() for e in args.effects.split(",") if e.strip()]
+        cfg = normalize_config(cfg, os.getcwd(), "command line")
+    run_calibration(cfg, progress=not args.quiet)
+    print(f"wrote {cfg['out']}/summary.json, report.md, tables, figures and .sto files")
+    return 0
+
+
+def add_cli(sub):
+    s = sub.add_parser("calibrate", help="calibrate a model to a subject's trials (Ipopt least squares)")
+    s.add_argument("config", nargs="?", default=None, help="calibration YAML (or use the flags below)")
+    s.add_argument("--subject", help="subject YAML")
+    s.add_argument("--trial", action="append", help="training trial CSV (repeat for a joint fit)")
+    s.add_argument("--validation", action="append", help="validation trial CSV (repeatable)")
+    s.add_argument("--model", help="parameter set or model YAML")
+    s.add_argument("--effects", default="", help="comma-separated effects to add and calibrate")
+    s.add_argument("--out", help="output folder")
+    s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    s.set_defaults(func=cmd_calibrate)

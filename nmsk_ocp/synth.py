@@ -1,0 +1,489 @@
+"""Synthetic trials that are physically consistent with a (truth) model: ``nmsk synth``.
+
+For each trial: joint-angle trajectories (body-weight squats, or a semi-squat
+swaying under the deck's motion) -> inverse-dynamics torques of the truth
+model -> muscle redundancy solved by static optimization (minimum sum of
+squared activations with a co-contraction floor; exact because the rigid-
+tendon joint torque is affine in the activations) -> the EMG-to-activation
+chain inverted (Lloyd's nonlinearity, activation dynamics if present, twitch
+filter, delay) -> envelopes -> noise. With a compliant tendon the generator
+stays kinematics-consistent by inverse muscle dynamics: the redundancy
+solution's tendon forces give the tendon strain, the fibre length follows
+from the pennation geometry, its velocity by differentiation, and the
+activation from the force equation.
+
+The truth model may carry **truth-side effects** (model extensions present in
+the data, maybe not in the model that will be fitted). Everything put in is
+recorded in ``<trial>.truth.json`` beside the CSV (and the truth model as
+YAML), so tests can hide an effect in data and check what a fit finds.
+
+Example
+-------
+>>> from nmsk_ocp.synth import TrialSpec, generate_trial
+>>> import nmsk_ocp as nm
+>>> truth = nm.build_model("consistent", height=1.75, mass=75.0)
+>>> trial, record = generate_trial(truth, TrialSpec("squat", "squat", duration=4.0), seed=1)
+>>> trial.emg.shape
+(7, 401)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import make_interp_spline
+
+from . import activation as act
+from .contraction import force_velocity
+from .errors import DataError
+from .names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from .processing import butter_lowpass, spline_derivatives
+
+#: Seconds generated before and after each trial and cropped, so the filters'
+#: start-up and the delay's look-ahead leave no trace in the data.
+PAD = 1.0
+
+
+@dataclass
+class TrialSpec:
+    """One synthetic trial.
+
+    ``kind`` is ``squat`` (body-weight squats: knee from -5 deg to
+    ``depth_deg`` and back every ``period`` s, the ankle following and the hip
+    keeping the centre of mass over the mid-foot) or
+    ``sway`` (holding ``posture_deg`` while swaying with the deck: the
+    angles respond to the deck's accelerations with ``sway_gain`` deg per
+    m/s^2 and follow its pitch, plus slow postural wander). ``deck`` is a
+    :meth:`DeckMotion.from_config` mapping (None: still), ``deck_start`` the
+    time [s] within the deck profile where the trial starts.
+    """
+
+    name: str
+    kind: str = "squat"
+    duration: float = 10.0
+    period: float = 2.5
+    depth_deg: float = -65.0
+    posture_deg: tuple = tuple(REFERENCE_POSTURE_DEG[j] for j in JOINTS)
+    sway_gain: float = 1.5
+    deck: dict | None = None
+    deck_start: float = 0.0
+    kinematics_cutoff_hz: float = 6.0
+
+
+@dataclass
+class NoiseSpec:
+    """Measurement noise: ``emg`` relative (low-passed at 6 Hz, std as a fraction
+    of the envelope), ``angle_deg`` white angle noise [deg], ``torque`` white
+    torque noise [N m] (only if torques are written), ``metabolic`` relative."""
+
+    emg: float = 0.05
+    angle_deg: float = 0.02
+    torque: float = 0.0
+    metabolic: float = 0.05
+
+
+def _squat(t, spec, rng, seg):
+    """Body-weight squats: knee from -5 deg to the depth and back every period (smooth, zero
+    velocity at the top), the ankle following (0.4 deg per deg of knee flexion), and the hip
+    angle solved so that the centre of mass stays 6 cm in front of the ankle (over the mid-foot)."""
+    T = spec.period * rng.uniform(0.92, 1.08)
+    depth = spec.depth_deg * rng.uniform(0.92, 1.0)
+    s = 0.5 * (1 - np.cos(2 * np.pi * t / T))
+    knee = -5.0 + (depth + 5.0) * s
+    ankle = 2.0 + 0.4 * (-knee - 5.0)
+    th1 = np.radians(ankle)
+    th2 = th1 + np.radians(knee)
+    m, l, k = (np.asarray(seg[key], float) for key in ("mass", "length", "com"))
+    x_target = 0.06 * m.sum()
+    s3 = (x_target - m[0] * k[0] * np.sin(th1) - m[1] * (l[0] * np.sin(th1) + k[1] * np.sin(th2))
+          - m[2] * (l[0] * np.sin(th1) + l[1] * np.sin(th2))) / (m[2] * k[2])
+    if np.abs(s3).max() >= 1:
+        raise DataError(f"trial '{spec.name}': no trunk angle keeps the centre of mass over the feet "
+                        f"at knee {depth:.0f} deg; use a shallower depth_deg")
+    hip = np.degrees(np.arcsin(s3) - th2)
+    return np.vstack([ankle, knee, hip])
+
+
+def _sway(t, spec, deck, rng, rate):
+    base = np.asarray(spec.posture_deg, float).reshape(3, 1) * np.ones((1, t.size))
+    # responses to the deck: lean with surge acceleration, follow pitch, flex with heave
+    xa = butter_lowpass(deck[6], rate, 2.0)
+    ya = butter_lowpass(deck[7], rate, 2.0)
+    lag = int(round(0.08 * rate))
+    shift = (lambda x: np.concatenate([np.full(lag, x[0]), x[:-lag]])) if lag else (lambda x: x)
+    g = spec.sway_gain
+    dq = np.vstack([g * shift(xa) - 0.8 * np.degrees(deck[2]),
+                    -0.8 * g * shift(xa) - 0.6 * g * shift(ya),
+                    0.5 * g * shift(xa) + 0.3 * g * shift(ya)])
+    # slow postural wander: a few random sines between 0.05 and 0.5 Hz
+    for j in range(3):
+        for _ in range(4):
+            f = rng.uniform(0.05, 0.5)
+            dq[j] += rng.uniform(0.2, 0.6) * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi))
+    return base + dq
+
+
+def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None):
+    """Muscle activations (7, N) reproducing joint torques, by static optimization.
+
+    Solves, over all samples at once, ``min sum_i w_i a_i^2`` subject to
+    ``joint_torques(q, qdot, a) = tau_target`` and ``floor <= a <= 1``. The
+    torque is affine in ``a`` for a rigid tendon (``B a + c``, both from
+    CasADi), so this is a convex QP; a heavily penalized slack keeps it
+    feasible where the muscles cannot make the torque, and is reported.
+
+    Returns a function of the target torques ``tau`` (3, N) giving
+    ``(a, slack)`` (slack [N m] (3, N): torque the muscles could not make).
+    """
+    p = model.p0 if p is None else p
+    if model.compliant:
+        raise DataError("static_optimization needs a rigid-tendon model (use the rigid twin)")
+    n = q.shape[1]
+    f = model.function("joint_torques")
+    qs, qds, a = ca.SX.sym("q", 3), ca.SX.sym("qd", 3), ca.SX.sym("a", 7)
+    tau = f(qs, qds, a, p)
+    Bf = ca.Function("B", [qs, qds], [ca.jacobian(tau, a), ca.substitute(tau, a, ca.DM.zeros(7))])
+    B, c = (np.array(v) for v in Bf.map(n)(q, qdot))
+    B = B.reshape(3, n, 7).transpose(1, 0, 2)          # (N, 3, 7)
+    w = np.ones(7) if weights is None else np.asarray(weights, float)
+
+    def solve(tau_target):
+        r = np.asarray(tau_target, float) - c                # (3, N)
+        x = ca.SX.sym("x", 10)                         # a (7) and slack (3) of one sample
+        Bk, rk = ca.SX.sym("B", 3, 7), ca.SX.sym("r", 3)
+        obj = ca.Function("o", [x], [ca.sum1(ca.DM(w) * x[:7] ** 2) + 1e4 * ca.sumsqr(x[7:] / 100.0)])
+        con = ca.Function("g", [x, Bk, rk], [ca.mtimes(Bk, x[:7]) + x[7:] - rk])
+        X = ca.MX.sym("X", 10, n)
+        Bp = ca.MX.sym("Bp", 3, 7 * n)
+        Rp = ca.MX.sym("Rp", 3, n)
+        J = ca.sum2(obj.map(n)(X))
+        G = con.map(n)(X, Bp, Rp)
+        nlp = {"x": ca.vec(X), "p": ca.vertcat(ca.vec(Bp), ca.vec(Rp)), "f": J, "g": ca.vec(G)}
+        solver = ca.nlpsol("so", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                                 "ipopt.tol": 1e-10, "ipopt.max_iter": 200})
+        lbx = np.tile(np.r_[np.full(7, floor), np.full(3, -np.inf)], n)
+        ubx = np.tile(np.r_[np.ones(7), np.full(3, np.inf)], n)
+        pval = np.concatenate([B.transpose(1, 0, 2).reshape(3, 7 * n).ravel(order="F"), r.ravel(order="F")])
+        x0 = np.tile(np.r_[np.full(7, max(floor, 0.05)), np.zeros(3)], n)
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=pval)
+        st = solver.stats()
+        if not st["success"]:
+            raise DataError(f"static optimization failed: {st['return_status']}")
+        Xs = np.array(sol["x"]).reshape(n, 10).T
+        return Xs[:7], Xs[7:]
+
+    return solve
+
+
+def invert_activation_chain(model, A, dt, p=None):
+    """Envelopes (7, N) that the model's EMG-to-activation chain turns into ``A``.
+
+    Inverts, in order, Lloyd's nonlinearity, the activation dynamics' exact
+    step (if the model has them), the twitch filter (2.2) and the delay
+    (advanced by spline interpolation). The last ``delay`` of the output
+    repeats the last value (the caller pads its trials).
+    """
+    vals = model.values(p)
+    n = A.shape[1]
+    E = np.empty_like(A)
+    t = np.arange(n) * dt
+    for i, m in enumerate(MUSCLES):
+        G, g1, g2, d = (vals[f"{m}.{k}"] for k in ("G", "g1", "g2", "delay"))
+        a = np.clip(A[i], 0.0, 1.0)
+        u = a.copy() if abs(G) < 1e-8 else np.log1p(a * np.expm1(G)) / G
+        if model.activation_dynamics:
+            ta, td = vals["activation.tau_act"], vals["activation.tau_deact"]
+            drive = u
+            u = drive.copy()
+            for k in range(1, n):
+                ap = drive[k - 1]
+                tau = ta * (0.5 + 1.5 * ap) if drive[k] > ap else td / (0.5 + 1.5 * ap)
+                Ek = np.exp(-dt / tau)
+                u[k] = (drive[k] - ap * Ek) / (1 - Ek)
+        alpha, b1, b2 = act.twitch_coefficients(g1, g2)
+        up = np.concatenate([[u[0], u[0]], u])
+        ed = (up[2:] + b1 * up[1:-1] + b2 * up[:-2]) / alpha
+        spline = make_interp_spline(t, ed, k=3)
+        E[i] = np.where(t + d <= t[-1], spline(np.minimum(t + d, t[-1])), ed[-1])
+    return E
+
+
+def _compliant_activation(truth, q, qdot, FT, dt, p):
+    """Activations of a compliant-tendon muscle producing tendon forces ``FT`` along ``q(t)``."""
+    vals = truth.values(p)
+    geo = truth.geometry.functions["LMT"]
+    n = q.shape[1]
+    LMT = np.array(geo.map(n)(np.degrees(q)))
+    c = {k: vals[f"curves.{k}"] for k in ("kPE", "e0", "gammaL", "Sf", "Flen", "vmax", "e0T")}
+    e0T = c["e0T"]
+    etoe, klin, ktoe, Ftoe = 0.609 * e0T, 1.712 / e0T, 3.0, 0.33
+    t = np.arange(n) * dt
+    A = np.empty((7, n))
+    LMs = np.empty((7, n))
+    x = ca.SX.sym("x")
+    fv = ca.Function("fv", [x], [force_velocity(x, c["Sf"], c["Flen"])])
+    for i, m in enumerate(MUSCLES):
+        L0, Ls, a0, Fiso = (vals[f"{m}.{k}"] for k in ("L0", "Ls", "alpha0", "Fiso"))
+        fT = np.maximum(FT[i] / Fiso, 0.0)
+        eps = np.where(fT <= Ftoe, etoe / ktoe * np.log1p(fT * (np.exp(ktoe) - 1) / Ftoe),
+                       (fT - Ftoe) / klin + etoe)
+        LT = Ls * (1 + eps)
+        h = L0 * np.sin(a0)
+        w = np.maximum(LMT[i] - LT, 1e-6)
+        LM = np.sqrt(w**2 + h**2)
+        cos_a = np.maximum(w / LM, 0.1)
+        _, VM, _ = spline_derivatives(t, LM)
+        lM = LM / L0
+        fL = np.exp(-((lM - 1) ** 2) / c["gammaL"])
+        fPE = np.where(lM <= 1 + c["e0"], np.exp(c["kPE"] * (lM - 1) / c["e0"] - c["kPE"]),
+                       1 + c["kPE"] / c["e0"] * (lM - 1 - c["e0"]))
+        fV = np.array(fv.map(n)(VM / (c["vmax"] * L0))).ravel()
+        A[i] = (fT / cos_a - fPE) / (fL * fV)
+        LMs[i] = LM
+    return A, LMs
+
+
+def _rigid_twin(truth):
+    from .model import Model
+    effects = [e for e in truth.effects if getattr(e, "tendon", None) != "compliant"]
+    P = truth.to_parameters()
+    P.effects = {e.name: P.effects.get(e.name, {}) for e in effects}
+    return Model(P, effects, truth.fibre_velocity_form, truth.activation_smoothing, truth.muscle_model)
+
+
+def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec | None = None,
+                   floor: float = 0.02, seed: int = 0, write_torques: bool = False, p=None):
+    """Generate one trial from the truth model; returns ``(Trial, record)``.
+
+    ``record`` (a JSON-able dict) holds what went in and diagnostics: the
+    static-optimization slack, the share of envelope samples clipped, the
+    RMS torque error of the truth model driven by the noise-free envelopes
+    (the inversion's own error), and the spec.
+    """
+    from .deck import DeckMotion
+    from .trial import Trial
+    noise = NoiseSpec() if noise is None else noise
+    rng = np.random.default_rng(seed)
+    p = truth.p0 if p is None else np.asarray(p, float)
+    dt = 1.0 / rate
+    n_pad = int(round(PAD * rate))
+    n = int(round(spec.duration * rate)) + 1
+    N = n + 2 * n_pad
+    t_full = (np.arange(N) - n_pad) * dt
+    deck_start = spec.deck_start
+    if spec.deck:
+        deck_motion = DeckMotion.from_config(spec.deck)
+        # the padding must lie inside the profile too (a profile is never extrapolated)
+        deck_start = max(spec.deck_start, deck_motion.start + PAD)
+        if deck_start + spec.duration + PAD > deck_motion.end + 1e-9:
+            raise DataError(f"trial '{spec.name}': the deck profile '{deck_motion.name}' ends at "
+                            f"{deck_motion.end:g} s; a {spec.duration:g} s trial from {deck_start:g} s "
+                            f"(plus {PAD:g} s of padding) does not fit")
+        deck = deck_motion.evaluate(t_full + deck_start)
+    else:
+        deck = np.zeros((9, N))
+    if spec.kind == "squat":
+        from .skeleton import segment_properties
+        v = truth.values(p)
+        anthro = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("anthropometry.")}
+        seg = segment_properties(v["subject.height"], v["subject.mass"], anthro, v["legs"])
+        q_deg = _squat(np.maximum(t_full, 0.0), spec, rng, seg)
+    elif spec.kind == "sway":
+        q_deg = _sway(t_full, spec, deck, rng, rate)
+    else:
+        raise DataError(f"trial '{spec.name}': kind must be 'squat' or 'sway', got {spec.kind!r}")
+    for i, j in enumerate(JOINTS):
+        lo, hi = JOINT_RANGES_DEG[j]
+        if q_deg[i].min() < lo or q_deg[i].max() > hi:
+            raise DataError(f"trial '{spec.name}': the {j} trajectory ({q_deg[i].min():.1f} to "
+                            f"{q_deg[i].max():.1f} deg) leaves the geometry's range [{lo:g}, {hi:g}]; "
+                            f"reduce depth_deg or sway_gain")
+    q = np.radians(q_deg)
+    derivs = [spline_derivatives(t_full, q[i]) for i in range(3)]
+    qd = np.array([d[1] for d in derivs])
+    qdd = np.array([d[2] for d in derivs])
+    tau_id = truth.evaluate("inverse_dynamics", p=p, q=q, qdot=qd, qddot=qdd, deck=deck)["tau"]
+    rigid = _rigid_twin(truth) if truth.compliant else truth
+    A_so, slack = static_optimization(rigid, q, qd, floor, p=rigid.pvector(**{k: v for k, v in truth.values(p).items()
+                                                                               if k in rigid.index}))(tau_id)
+    if truth.compliant:
+        FT = rigid.evaluate("musculotendon", q=q, qdot=qd, a=A_so)["FT"]
+        A, _ = _compliant_activation(truth, q, qd, FT, dt, p)
+    else:
+        A = A_so
+    clipped_a = float(np.mean((A < 0) | (A > 1)))
+    E = invert_activation_chain(truth, np.clip(A, 0, 1), dt, p)
+    clipped_e = float(np.mean((E < 0) | (E > 1.5)))
+    E = np.clip(E, 0.0, 1.5)
+    # what the truth model makes of the noise-free envelopes: the data's own consistency
+    A_fwd = truth.activations(E, dt, p)
+    args = {"q": q, "qdot": qd, "a": A_fwd}
+    if truth.compliant:
+        args["LM"] = _simulate_fibres(truth, q, qd, A_fwd, dt, p)
+    tau_model = truth.evaluate("joint_torques", p=p, **args)["tau"]
+    keep = slice(n_pad, n_pad + n)
+    inv_err = np.sqrt(np.mean((tau_model[:, keep] - tau_id[:, keep]) ** 2, axis=1))
+    # noise
+    white = rng.standard_normal((7, N))
+    en = butter_lowpass(white, rate, 6.0)
+    en /= en.std(axis=1, keepdims=True)
+    E_noisy = np.clip(E * (1 + noise.emg * en), 0.0, 1.5)
+    q_noisy = q_deg + noise.angle_deg * rng.standard_normal(q_deg.shape)
+    time = np.arange(n) * dt
+    torque = None
+    if write_torques:
+        torque = tau_id[:, keep] + noise.torque * rng.standard_normal((3, n))
+    Edot = truth.evaluate("energetics", p=p, **{**args, "u": A_fwd})["total"].ravel()
+    met = np.full(n, np.nan)
+    breath = int(round(3.0 * rate))          # one respirometry value every ~3 s (a breath average)
+    for k in range(breath, n, breath):
+        met[k] = Edot[keep][k - breath:k].mean() * (1 + noise.metabolic * rng.standard_normal())
+    # quantized far below the noise (angles 1e-4 deg vs 0.02 deg noise), so files stay small
+    derivatives = {}
+    for i, name in enumerate(DECK[:3]):
+        derivatives[f"{name}_vel"] = np.round(deck[3 + i, keep], 7)
+        derivatives[f"{name}_acc"] = np.round(deck[6 + i, keep], 6)
+    lo = np.array([JOINT_RANGES_DEG[j][0] for j in JOINTS])[:, None]
+    hi = np.array([JOINT_RANGES_DEG[j][1] for j in JOINTS])[:, None]
+    trial = Trial.from_arrays(np.round(time, 9), np.round(deck[:3, keep], 8),
+                              np.round(np.clip(q_noisy[:, keep], lo, hi), 4), np.round(E_noisy[:, keep], 6),
+                              torque=None if torque is None else np.round(torque, 3),
+                              metabolic_power=np.round(met, 2), derivatives=derivatives, name=spec.name)
+    record = {"trial": spec.name, "spec": asdict(spec), "deck_start_used": deck_start, "rate": rate,
+              "seed": seed, "noise": asdict(noise),
+              "cocontraction_floor": floor,
+              "truth_effects": {e.name: {s.name.split(".", 1)[1]: truth.values(p)[s.name]
+                                         for s in e.parameter_specs()} for e in truth.effects},
+              "static_optimization_max_slack_Nm": float(np.abs(slack[:, keep]).max()),
+              "activation_clipped_fraction": clipped_a, "envelope_clipped_fraction": clipped_e,
+              "inversion_rmse_Nm": dict(zip(JOINTS, map(float, inv_err))),
+              "torque_rms_Nm": dict(zip(JOINTS, map(float, np.sqrt(np.mean(tau_id[:, keep] ** 2, axis=1)))))}
+    return trial, record
+
+
+def _simulate_fibres(model, q, qdot, A, dt, p):
+    """Fibre lengths (7, N) of a compliant-tendon model along a trial, by implicit Euler steps."""
+    from .series import compliant_fibre_series
+    return compliant_fibre_series(model, q, qdot, A, dt, p)
+
+
+# ---------------------------------------------------------------------------- configs and CLI
+
+SYNTH_KEYS = ("out", "rate", "seed", "noise", "cocontraction_floor", "write_torques", "subjects", "trials")
+SUBJECT_KEYS = ("subject", "model", "fiso_scale", "fiso_scale_range", "parameters", "effects", "trials")
+TRIAL_KEYS = tuple(TrialSpec.__dataclass_fields__)
+NOISE_KEYS = tuple(NoiseSpec.__dataclass_fields__)
+
+
+def _subject_from(entry, folder):
+    from .subject import THESIS_SUBJECTS, Subject, load_subject
+    if isinstance(entry, dict):
+        return Subject(**entry)
+    if entry in THESIS_SUBJECTS:
+        return THESIS_SUBJECTS[entry]
+    path = entry if os.path.isabs(entry) else os.path.join(folder, entry)
+    return load_subject(path)
+
+
+def truth_model(subject, model="consistent", effects=None, fiso_scale=None, parameters=None):
+    """The truth model of a synthetic subject: a parameter set, per-muscle ``Fiso`` scales,
+    flat parameter overrides and truth-side effects (a mapping name -> parameter values)."""
+    from .model import build_model
+    from .parameters import load_parameters
+    P = load_parameters(model).with_subject(subject.height, subject.mass)
+    changes = dict(parameters or {})
+    for m, sc in (fiso_scale or {}).items():
+        if m not in MUSCLES:
+            raise DataError(f"fiso_scale: unknown muscle '{m}'; muscles: {', '.join(MUSCLES)}")
+        changes[f"{m}.Fiso"] = P[f"{m}.Fiso"] * float(sc)
+    base_changes = {k: v for k, v in changes.items() if k in P.values}
+    P = P.copy(**base_changes)
+    P.effects = {k: dict(v or {}) for k, v in (effects or {}).items()}
+    return build_model(P)
+
+
+def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
+    """Generate a data set from a synth config (the ``nmsk synth`` YAML as a dict).
+
+    Writes, per subject, ``<out>/<S>/<S>.yaml``, the trials ``<S>_<trial>.csv.gz``
+    with their ``.truth.json`` records, and the truth model
+    ``<S>_truth_model.yaml``; returns (and writes) ``<out>/synth_summary.json``.
+    """
+    from .subject import save_subject
+    from .trial import save_trial
+    from ._keys import check_keys
+    check_keys(config, SYNTH_KEYS, "synth config")
+    out = config.get("out", "synth_out")
+    out = out if os.path.isabs(out) else os.path.join(folder, out)
+    rate = float(config.get("rate", 100.0))
+    seed = int(config.get("seed", 0))
+    noise_cfg = config.get("noise", {}) or {}
+    check_keys(noise_cfg, NOISE_KEYS, "synth config: noise")
+    noise = NoiseSpec(**noise_cfg)
+    floor = float(config.get("cocontraction_floor", 0.02))
+    write_torques = bool(config.get("write_torques", False))
+    default_trials = config.get("trials", []) or []
+    subjects = config.get("subjects") or []
+    if not subjects:
+        raise DataError("synth config: 'subjects' is empty; list at least one (e.g. '- subject: S1')")
+    summary = {"out": out, "subjects": {}}
+    rng = np.random.default_rng(seed)
+    for si, entry in enumerate(subjects):
+        entry = {"subject": entry} if isinstance(entry, str) else dict(entry)
+        check_keys(entry, SUBJECT_KEYS, f"synth config: subjects[{si}]")
+        subject = _subject_from(entry["subject"], folder)
+        fs = entry.get("fiso_scale")
+        if fs == "random":
+            lo, hi = entry.get("fiso_scale_range", (0.75, 1.25))
+            fs = {m: float(rng.uniform(lo, hi)) for m in MUSCLES}
+        model_spec = entry.get("model", "consistent")
+        if isinstance(model_spec, str) and model_spec.endswith(".yaml") and not os.path.isabs(model_spec):
+            model_spec = os.path.join(folder, model_spec)
+        truth = truth_model(subject, model_spec, entry.get("effects"), fs, entry.get("parameters"))
+        sdir = os.path.join(out, subject.name)
+        os.makedirs(sdir, exist_ok=True)
+        save_subject(subject, os.path.join(sdir, f"{subject.name}.yaml"))
+        truth.to_parameters().save(os.path.join(sdir, f"{subject.name}_truth_model.yaml"))
+        files = []
+        for ti, tcfg in enumerate(entry.get("trials", default_trials)):
+            check_keys(tcfg, TRIAL_KEYS, f"synth config: trials[{ti}]")
+            spec = TrialSpec(**{**tcfg, "name": f"{subject.name}_{tcfg['name']}"})
+            progress(f"[synth] {subject.name}: {spec.name} ({spec.kind}, {spec.duration:g} s)")
+            trial, record = generate_trial(truth, spec, rate, noise, floor, seed=seed * 1000 + si * 37 + ti,
+                                           write_torques=write_torques)
+            record["subject"] = {"name": subject.name, "height": subject.height, "mass": subject.mass}
+            record["fiso_scale"] = fs or {m: 1.0 for m in MUSCLES}
+            record["truth_model"] = f"{subject.name}_truth_model.yaml"
+            path = os.path.join(sdir, f"{spec.name}.csv.gz")
+            save_trial(trial, path)
+            with open(os.path.join(sdir, f"{spec.name}.truth.json"), "w") as f:
+                json.dump(record, f, indent=1)
+            files.append(path)
+        summary["subjects"][subject.name] = {"trials": files, "fiso_scale": fs or {m: 1.0 for m in MUSCLES},
+                                             "effects": {e.name: {} for e in truth.effects}}
+    with open(os.path.join(out, "synth_summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    return summary
+
+
+def cmd_synth(args):
+    import yaml
+    with open(args.config) as f:
+        cfg = yaml.safe_load(f) or {}
+    if args.out:
+        cfg["out"] = args.out
+    summary = synthesize(cfg, os.path.dirname(os.path.abspath(args.config)))
+    n = sum(len(s["trials"]) for s in summary["subjects"].values())
+    print(f"wrote {n} trials for {len(summary['subjects'])} subjects to {summary['out']}")
+    return 0
+
+
+def add_cli(sub):
+    s = sub.add_parser("synth", help="generate physically consistent synthetic trials from a YAML config")
+    s.add_argument("config", help="synth YAML (subjects, truth effects, trials, noise, out)")
+    s.add_argument("--out", default=None, help="output folder (overrides the config's 'out')")
+    s.set_defaults(func=cmd_synth)
