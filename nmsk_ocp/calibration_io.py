@@ -117,8 +117,11 @@ def build_from_config(cfg):
     return model, subject, train, val
 
 
-def run_calibration(cfg: dict, progress: bool = True, stream=None):
-    """Calibrate as a normalized config says and write every output; returns ``(result, summary)``."""
+def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary: bool = True):
+    """Calibrate as a normalized config says and write every output; returns ``(result, summary)``.
+
+    ``progress`` prints one line per Ipopt iteration, ``show_summary`` the final tables.
+    """
     stream = stream or sys.stdout
     t0 = time.perf_counter()
     model, subject, train, val = build_from_config(cfg)
@@ -131,7 +134,7 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None):
     summary["total_time_s"] = time.perf_counter() - t0
     with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    if progress:
+    if show_summary:
         print(format_summary(summary), file=stream)
     if not result.success:
         from .errors import SolverError

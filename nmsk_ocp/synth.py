@@ -127,11 +127,13 @@ def _sway(t, spec, deck, rng, rate):
     return base + dq
 
 
-def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None):
+def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smoothness=0.0):
     """Muscle activations (7, N) reproducing joint torques, by static optimization.
 
-    Solves, over all samples at once, ``min sum_i w_i a_i^2`` subject to
-    ``joint_torques(q, qdot, a) = tau_target`` and ``floor <= a <= 1``. The
+    Solves, over all samples at once, ``min sum_k sum_i w_i a_ik^2 +
+    smoothness sum_k |a_k - a_(k-1)|^2`` subject to ``joint_torques(q, qdot,
+    a) = tau_target`` and ``floor <= a <= 1`` (the smoothness term keeps the
+    activations free of corners the EMG chain cannot produce). The
     torque is affine in ``a`` for a rigid tendon (``B a + c``, both from
     CasADi), so this is a convex QP; a heavily penalized slack keeps it
     feasible where the muscles cannot make the torque, and is reported.
@@ -155,15 +157,18 @@ def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None):
         r = np.asarray(tau_target, float) - c                # (3, N)
         x = ca.SX.sym("x", 10)                         # a (7) and slack (3) of one sample
         Bk, rk = ca.SX.sym("B", 3, 7), ca.SX.sym("r", 3)
-        obj = ca.Function("o", [x], [ca.sum1(ca.DM(w) * x[:7] ** 2) + 1e4 * ca.sumsqr(x[7:] / 100.0)])
+        # slack penalty 1e4 per (N m)^2: torques the muscles can make are matched to ~1e-5 N m
+        obj = ca.Function("o", [x], [ca.sum1(ca.DM(w) * x[:7] ** 2) + 1e4 * ca.sumsqr(x[7:])])
         con = ca.Function("g", [x, Bk, rk], [ca.mtimes(Bk, x[:7]) + x[7:] - rk])
         X = ca.MX.sym("X", 10, n)
         Bp = ca.MX.sym("Bp", 3, 7 * n)
         Rp = ca.MX.sym("Rp", 3, n)
         J = ca.sum2(obj.map(n)(X))
+        if smoothness > 0:
+            J += smoothness * ca.sumsqr(X[:7, 1:] - X[:7, :-1])
         G = con.map(n)(X, Bp, Rp)
         nlp = {"x": ca.vec(X), "p": ca.vertcat(ca.vec(Bp), ca.vec(Rp)), "f": J, "g": ca.vec(G)}
-        solver = ca.nlpsol("so", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+        solver = ca.nlpsol("so", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                                                  "ipopt.tol": 1e-10, "ipopt.max_iter": 200})
         lbx = np.tile(np.r_[np.full(7, floor), np.full(3, -np.inf)], n)
         ubx = np.tile(np.r_[np.ones(7), np.full(3, np.inf)], n)
@@ -255,8 +260,15 @@ def _rigid_twin(truth):
     return Model(P, effects, truth.fibre_velocity_form, truth.activation_smoothing, truth.muscle_model)
 
 
+#: Weight of the activation-smoothness term of the generator's static optimization: with
+#: it, inverting activation dynamics needs no negative excitation (inversion error 0.07
+#: instead of 2.2 N m at the ankle on a squat; the torques are matched exactly either way).
+SMOOTHNESS = 100.0
+
+
 def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec | None = None,
-                   floor: float = 0.02, seed: int = 0, write_torques: bool = False, p=None):
+                   floor: float = 0.02, seed: int = 0, write_torques: bool = False, p=None,
+                   smoothness: float = SMOOTHNESS):
     """Generate one trial from the truth model; returns ``(Trial, record)``.
 
     ``record`` (a JSON-able dict) holds what went in and diagnostics: the
@@ -308,8 +320,8 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     qdd = np.array([d[2] for d in derivs])
     tau_id = truth.evaluate("inverse_dynamics", p=p, q=q, qdot=qd, qddot=qdd, deck=deck)["tau"]
     rigid = _rigid_twin(truth) if truth.compliant else truth
-    A_so, slack = static_optimization(rigid, q, qd, floor, p=rigid.pvector(**{k: v for k, v in truth.values(p).items()
-                                                                               if k in rigid.index}))(tau_id)
+    p_rigid = rigid.pvector(**{k: v for k, v in truth.values(p).items() if k in rigid.index})
+    A_so, slack = static_optimization(rigid, q, qd, floor, p=p_rigid, smoothness=smoothness)(tau_id)
     if truth.compliant:
         FT = rigid.evaluate("musculotendon", q=q, qdot=qd, a=A_so)["FT"]
         A, _ = _compliant_activation(truth, q, qd, FT, dt, p)
@@ -355,7 +367,7 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
                               metabolic_power=np.round(met, 2), derivatives=derivatives, name=spec.name)
     record = {"trial": spec.name, "spec": asdict(spec), "deck_start_used": deck_start, "rate": rate,
               "seed": seed, "noise": asdict(noise),
-              "cocontraction_floor": floor,
+              "cocontraction_floor": floor, "smoothness": smoothness,
               "truth_effects": {e.name: {s.name.split(".", 1)[1]: truth.values(p)[s.name]
                                          for s in e.parameter_specs()} for e in truth.effects},
               "static_optimization_max_slack_Nm": float(np.abs(slack[:, keep]).max()),
