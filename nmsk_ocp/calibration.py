@@ -250,15 +250,18 @@ def specialized(model, name, base, A):
     return model._fcache[key]
 
 
-def trial_torques(model, trial: CalibrationTrial, x, base, A, x0):
-    """Symbolic (MX) target and model torques (3 x N) of one trial as functions of the free
-    parameters ``x`` (MX), with ``p = base + A x``.
+def trial_residual(model, trial: CalibrationTrial, x, base, A, x0):
+    """Torque residual (target minus model, 3 x N, MX) of one trial as a function of the free
+    parameters ``x`` (MX), with ``p = base + A x``, and its transposed Jacobian (nx x 3N).
 
     The envelopes pass through the model's activation chain; with
     ``tendon_compliance`` the fibre lengths are integrated along the trial.
     Parts that do not depend on ``x`` (the activations when no activation
-    parameter is free; inverse dynamics when no segment parameter is) are
-    evaluated once, numerically, at ``x0``.
+    parameter is free, the fibre lengths, inverse dynamics when no segment
+    parameter is) are evaluated once, numerically, at ``x0``. When the
+    time-series parts are constant, the residual is separable by sample and one
+    mapped SX function returns each sample's residual and exact Jacobian rows;
+    otherwise the Jacobian comes from CasADi's MX differentiation of the whole.
     """
     n = trial.n
     p = ca.DM(base) + ca.mtimes(ca.DM(A), x)
@@ -268,20 +271,54 @@ def trial_torques(model, trial: CalibrationTrial, x, base, A, x0):
             return expr
         return ca.DM(ca.Function("c", [x], [expr])(x0))
 
-    act = constant_if_free_of_x(model.activation_series(n, trial.dt)(ca.DM(trial.emg), p)[2])
-    args = [ca.DM(trial.q), ca.DM(trial.qdot), act]
+    act = model.activation_series(n, trial.dt)(ca.DM(trial.emg), p)[2]
+    freed = {i for i in np.nonzero(A.any(axis=1))[0]}
+    if not any(model.index[nm_] in freed for nm_ in model.activation_parameter_names):
+        act = ca.DM(ca.Function("c", [x], [act])(x0))      # (depends_on through mapaccum is conservative)
+    lm = None
     if model.compliant:
         from .series import fibre_series_function
         guess = model._rigid_guess_fn(trial.q[:, 0], model.p0)
         LM0 = model.function("compliant_equilibrium")(ca.DM(trial.q[:, 0]), act[:, 0], guess, p)
-        args.append(constant_if_free_of_x(fibre_series_function(model, n, trial.dt)(LM0, ca.DM(trial.q), act, p)))
-    tau_model = specialized(model, "joint_torques", base, A).map(n)(*args, x)
+        lm = constant_if_free_of_x(fibre_series_function(model, n, trial.dt)(LM0, ca.DM(trial.q), act, p))
+    jt = specialized(model, "joint_torques", base, A)
+    idf = specialized(model, "inverse_dynamics", base, A)
+    series_const = isinstance(act, ca.DM) and (lm is None or isinstance(lm, ca.DM))
+    if series_const:
+        target_mode = trial.target
+        xs_probe = ca.SX.sym("x", A.shape[1])
+        id_probe = idf(*[ca.SX.sym(k, d) for k, d in (("q", 3), ("qd", 3), ("qdd", 3), ("deck", 9))], xs_probe)
+        if target_mode != "measured" and not ca.depends_on(id_probe, xs_probe):
+            target_mode = "given"      # inverse dynamics independent of x: evaluated once, below
+        key = ("sample_residual", target_mode, base.tobytes(), A.tobytes())
+        if key not in model._fcache:
+            q, qd, qdd, dk, a, lms, tgt = (ca.SX.sym(k, d) for k, d in (
+                ("q", 3), ("qd", 3), ("qdd", 3), ("deck", 9), ("a", 7), ("LM", 7), ("target", 3)))
+            xs = ca.SX.sym("x", A.shape[1])
+            tau_m = jt(*([q, qd, a] + ([lms] if model.compliant else []) + [xs]))
+            tau_t = idf(q, qd, qdd, dk, xs) if target_mode == "inverse_dynamics" else tgt
+            r = tau_t - tau_m
+            model._fcache[key] = ca.Function("sample_residual", [q, qd, qdd, dk, a, lms, tgt, xs],
+                                             [r, ca.jacobian(r, xs).T])
+        f = model._fcache[key].map(n)
+        if target_mode == "measured":
+            target = ca.DM(trial.measured_torque)
+        elif target_mode == "given":
+            target = idf.map(n)(ca.DM(trial.q), ca.DM(trial.qdot), ca.DM(trial.qddot), ca.DM(trial.deck), x0)
+        else:
+            target = ca.DM.zeros(3, n)
+        R, JT = f(ca.DM(trial.q), ca.DM(trial.qdot), ca.DM(trial.qddot), ca.DM(trial.deck), act,
+                  lm if lm is not None else ca.DM.zeros(7, n), target, x)
+        return R, JT
+    args = [ca.DM(trial.q), ca.DM(trial.qdot), act] + ([lm] if model.compliant else [])
+    tau_model = jt.map(n)(*args, x)
     if trial.target == "measured":
         tau_target = ca.DM(trial.measured_torque)
     else:
-        tau_target = constant_if_free_of_x(specialized(model, "inverse_dynamics", base, A).map(n)(
-            ca.DM(trial.q), ca.DM(trial.qdot), ca.DM(trial.qddot), ca.DM(trial.deck), x))
-    return tau_target, tau_model
+        tau_target = constant_if_free_of_x(idf.map(n)(ca.DM(trial.q), ca.DM(trial.qdot), ca.DM(trial.qddot),
+                                                      ca.DM(trial.deck), x))
+    R = tau_target - tau_model
+    return R, ca.jacobian(ca.vec(R), x).T
 
 
 def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
@@ -430,24 +467,28 @@ class Calibration:
         x = ca.MX.sym("x", len(self.free))
         base, A = _parameter_map(self.model, self.free)
         x0 = _initial(self.model, self.free)
-        res = []
+        Rs, JTs = [], []
         for tr in self.trials:
-            tt, tm = trial_torques(self.model, tr, x, base, A, x0)
-            res.append(tt - tm)
-        R = ca.horzcat(*res)                         # 3 x N_total
+            R_, JT_ = trial_residual(self.model, tr, x, base, A, x0)
+            Rs.append(R_)
+            JTs.append(JT_)
+        R = ca.horzcat(*Rs)                          # 3 x N_total
         N = self.n_samples
-        # scaled residual: cost = 0.5 * sum(r^2) = 0.5 * (JA^2 + JK^2 + JH^2)
+        # scaled residual: cost = 0.5 |r|^2 = 0.5 (JA^2 + JK^2 + JH^2), J_j the pooled RMSEs
         r = ca.vec(R) / np.sqrt(N)
-        J = ca.jacobian(r, x)
+        JT = ca.horzcat(*JTs) / np.sqrt(N)           # nx x 3N_total: the Jacobian of r, transposed
         resid = ca.Function("residual", [x], [r, R], ["x"], ["r", "R"])
-        jac = ca.Function("residual_jacobian", [x], [J], ["x"], ["J"])
+        jac = ca.Function("residual_jacobian", [x], [JT.T], ["x"], ["J"])
         f = 0.5 * ca.sumsqr(r)
         nlp = {"x": x, "f": f}
         opts = {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.print_level": 0,
                 "print_time": False, "ipopt.sb": "yes"}
+        # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J)
+        p_ = ca.MX.sym("p", 0)
+        opts["grad_f"] = ca.Function("nlp_grad_f", [x, p_], [f, ca.mtimes(JT, r)], ["x", "p"], ["f", "grad"])
         if self.hessian == "gauss-newton":
             sigma = ca.MX.sym("sigma")
-            H = ca.triu(ca.mtimes(J.T, J))
+            H = ca.triu(ca.mtimes(JT, JT.T))
             opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": x, "lam_f": sigma, "hess_gamma_x_x": sigma * H},
                                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
         self._history = []

@@ -477,6 +477,25 @@ class Model:
         return np.array(self._rigid_guess_fn(q, p))
 
     # ------------------------------------------------------------------ series
+    @cached_property
+    def activation_parameter_names(self) -> frozenset:
+        """Names of the parameters the EMG-to-activation chain depends on (exact, from the SX
+        step expressions: delay, twitch, activation dynamics, Lloyd, and effects that change
+        activations). Calibration uses it to evaluate the chain once when none is free."""
+        e, st, uu, ap = (ca.SX.sym(k, d) for k, d in (("e", 7), ("st", 14), ("uu", 7), ("ap", 7)))
+        exprs = [ca.vertcat(*[ca.vertcat(*act.delay_weights(self.P(f"{m}.delay"), 0.01, 4)) for m in MUSCLES]),
+                 act.twitch_step(e, st[:7], st[7:], self.muscle_vector("g1"), self.muscle_vector("g2")),
+                 act.lloyd_nonlinearity(uu, self.muscle_vector("G"))]
+        if self.activation_dynamics:
+            exprs.append(act.activation_exact_step(ap, uu, 0.01, self.P("activation.tau_act"),
+                                                   self.P("activation.tau_deact")))
+        allx = ca.vertcat(*exprs)
+        names = {n for i, n in enumerate(self.names) if ca.depends_on(allx, self.p[i])}
+        for eff in self.effects:
+            if hasattr(eff, "activation_series"):
+                names |= {s.name for s in eff.parameter_specs()}
+        return frozenset(names)
+
     def activation_series(self, n: int, dt: float) -> ca.Function:
         """The EMG-to-activation chain over ``n`` samples at step ``dt`` [s] (MX Function).
 
