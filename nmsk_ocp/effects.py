@@ -7,11 +7,19 @@ one or more of these hooks (all optional):
 * ``tendon = "compliant"``: the fibre lengths become states (model.md section 3);
 * ``activation_dynamics = True``: the first-order activation dynamics sit
   between the twitch filter and Lloyd's nonlinearity;
-* ``joint_torque(model, q, qdot) -> SX (3,)``: a joint moment [N m] added to
-  the muscles' (whole-body value, not multiplied by ``legs``);
+* ``overrides(model) -> {name: SX}``: re-expresses base parameters (e.g. one
+  shared delay for all muscles); read base entries with ``model.raw(name)``;
+* ``joint_torque(model, q, qdot, a) -> SX (3,)``: a joint moment [N m] added to
+  the muscles' (whole-body: joint-level effects are not multiplied by ``legs``;
+  muscle-level ones multiply by ``model.legs`` themselves);
 * ``segments(model, seg) -> seg``: changes the skeleton's segment properties;
 * ``fiso_factor(model) -> SX (7,)``: multiplies each muscle's Fiso;
-* ``activation_series(model, A, E, p, dt) -> A``: changes the activations over a trial.
+* ``activation_series(model, A, E, p, dt) -> A``: changes the activations over a
+  trial (with ``invert_activation_series`` for the data generator).
+
+``truth_range`` gives, per parameter, the realistic range from which tests and
+benchmarks draw a hidden truth; ``signature`` names the residual pattern the
+effect explains (used in the diagnosis's evidence).
 
 Parameters are declared as ``(short_name, default, lower, upper, unit, doc)``
 and live in the model's vector ``p`` as ``"<effect>.<short_name>"``, read in a
@@ -25,7 +33,7 @@ Example: a user effect, registered and switched on by name
 ...     name = "ankle_spring"
 ...     description = "a linear spring at the ankle"
 ...     parameters = (("k", 0.0, 0.0, 500.0, "N m/rad", "ankle stiffness"),)
-...     def joint_torque(self, model, q, qdot):
+...     def joint_torque(self, model, q, qdot, a):
 ...         return ca.vertcat(-model.P("ankle_spring.k") * q[0], 0, 0)
 >>> register_effect(AnkleSpring)
 >>> import nmsk_ocp as nm
@@ -38,7 +46,11 @@ from __future__ import annotations
 
 import difflib
 
+import casadi as ca
+import numpy as np
+
 from .errors import DataError
+from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from .parameters import ParameterSpec
 
 
@@ -48,6 +60,10 @@ class Effect:
     name: str = ""
     description: str = ""
     parameters: tuple = ()
+    truth_range: dict = {}
+    signature: str = ""
+    #: parameters whose default is a base parameter's current value: {short name: base name}
+    defaults_from: dict = {}
 
     def parameter_specs(self) -> list[ParameterSpec]:
         """The effect's parameters as :class:`ParameterSpec` with full names ``<effect>.<name>``."""
@@ -58,20 +74,210 @@ class Effect:
         return f"<effect {self.name}>"
 
 
-class TendonCompliance(Effect):
-    """The compliant tendon of model.md section 3 instead of the rigid one (fibre length a state)."""
+class ElectromechanicalDelay(Effect):
+    """The EMG-to-force delay as a calibrated parameter, shared by all muscles (base: 40 ms fixed)."""
 
-    name = "tendon_compliance"
-    description = "compliant tendon (fibre lengths become states), model.md section 3"
-    tendon = "compliant"
+    name = "electromechanical_delay"
+    description = "the electromechanical delay as a calibrated parameter"
+    parameters = (("delay", 0.040, 0.0, 0.15, "s", "EMG-to-force delay, all muscles"),)
+    truth_range = {"delay": (0.08, 0.12)}
+    defaults_from = {"delay": "GLU.delay"}
+    signature = "lag"
+
+    def overrides(self, model):
+        return {f"{m}.delay": model.P(f"{self.name}.delay") for m in MUSCLES}
+
+
+class ActivationNonlinearity(Effect):
+    """Lloyd's shape factor G (2.5) as a calibrated parameter, shared by all muscles (base: -1 fixed)."""
+
+    name = "activation_nonlinearity"
+    description = "Lloyd's activation nonlinearity G as a calibrated parameter"
+    parameters = (("G", -1.0, -3.0, -0.01, "1", "shape of the EMG-to-activation nonlinearity"),)
+    truth_range = {"G": (-3.0, -2.2)}
+    defaults_from = {"G": "GLU.G"}
+    signature = "activation"
+
+    def overrides(self, model):
+        return {f"{m}.G": model.P(f"{self.name}.G") for m in MUSCLES}
 
 
 class ActivationDynamics(Effect):
-    """First-order activation dynamics (2.3-2.4) between excitation and activation."""
+    """First-order activation dynamics (2.3-2.4) between the twitch filter and Lloyd's
+    nonlinearity, with calibrated time constants."""
 
     name = "activation_dynamics"
     description = "first-order activation dynamics (2.3-2.4) between excitation and activation"
     activation_dynamics = True
+    parameters = (("tau_act", 0.010, 0.005, 0.05, "s", "activation time constant"),
+                  ("tau_deact", 0.040, 0.02, 0.2, "s", "deactivation time constant"))
+    truth_range = {"tau_act": (0.03, 0.045), "tau_deact": (0.12, 0.18)}
+    defaults_from = {"tau_act": "activation.tau_act", "tau_deact": "activation.tau_deact"}
+    signature = "lag"
+
+    def overrides(self, model):
+        return {"activation.tau_act": model.P(f"{self.name}.tau_act"),
+                "activation.tau_deact": model.P(f"{self.name}.tau_deact")}
+
+
+class TendonCompliance(Effect):
+    """The compliant tendon of model.md section 3 instead of the rigid one (fibre lengths become
+    states), with a calibrated tendon strain at Fiso."""
+
+    name = "tendon_compliance"
+    description = "compliant tendon (fibre lengths become states), model.md section 3"
+    tendon = "compliant"
+    parameters = (("e0T", 0.033, 0.01, 0.1, "1", "tendon strain at Fiso"),)
+    truth_range = {"e0T": (0.045, 0.06)}
+    defaults_from = {"e0T": "curves.e0T"}
+    signature = "velocity"
+
+    def overrides(self, model):
+        return {"curves.e0T": model.P(f"{self.name}.e0T")}
+
+
+class Fatigue(Effect):
+    """Muscle fatigue after the three-compartment model of Xia and Frey Law (thesis 5.4.2).
+
+    The active compartment is the activation ``a`` the EMG shows; the fatigued
+    compartment ``MF`` fills with use and empties by recovery,
+    ``dMF/dt = F a - R MF``; the resting one is ``1 - a - MF``. The fatigued
+    motor units produce no force, so the force-producing activation is
+    ``a (1 - MF)``. Each trial starts rested. (The brain-effort controller of
+    the original model is replaced by the measured activation.)
+    """
+
+    name = "fatigue"
+    description = "three-compartment fatigue (Xia and Frey Law) reducing force capacity with use"
+    parameters = (("F", 0.0, 0.0, 0.1, "1/s", "fatigue rate"),
+                  ("R", 0.002, 0.0, 0.05, "1/s", "recovery rate"))
+    truth_range = {"F": (0.03, 0.05), "R": (0.001, 0.003)}
+    signature = "time"
+
+    def _step(self, model, dt):
+        mf, a = ca.SX.sym("mf", len(MUSCLES)), ca.SX.sym("a", len(MUSCLES))
+        F, R = model.P(f"{self.name}.F"), model.P(f"{self.name}.R")
+        return ca.Function("fatigue_step", [mf, a, model.p], [mf + dt * (F * a - R * mf)])
+
+    def activation_series(self, model, A, E, p, dt):
+        n = A.shape[1]
+        MF = self._step(model, dt).mapaccum("fatigue", n)(ca.DM.zeros(len(MUSCLES)), A, p)
+        return A * (1 - MF)
+
+    def invert_activation_series(self, model, A_eff, dt, p):
+        """Activations (7, N) whose force-producing part is ``A_eff`` (a quadratic per sample)."""
+        v = model.values(p)
+        F, R = v[f"{self.name}.F"], v[f"{self.name}.R"]
+        A = np.empty_like(A_eff)
+        mf = np.zeros(A_eff.shape[0])
+        for k in range(A_eff.shape[1]):
+            m = mf * (1 - R * dt)
+            if F > 0:
+                disc = np.maximum((1 - m) ** 2 - 4 * dt * F * A_eff[:, k], 0.0)
+                A[:, k] = ((1 - m) - np.sqrt(disc)) / (2 * dt * F)
+            else:
+                A[:, k] = A_eff[:, k] / (1 - m)
+            mf = m + dt * F * A[:, k]
+        return A
+
+
+#: Neutral angle [rad] of each joint's passive elastic moment (middle of the geometry's range).
+_NEUTRAL = [np.radians(np.mean(JOINT_RANGES_DEG[j])) for j in JOINTS]
+
+
+class PassiveJointMoment(Effect):
+    """Passive elastic joint moments (ligaments, capsule), stiffening away from neutral.
+
+    ``tau_j = -K_j w sinh((q_j - q_n,j) / w)`` with ``w = 0.5 rad`` and the
+    neutral angle ``q_n`` at the middle of the joint's range: stiffness ``K_j``
+    near neutral, growing exponentially toward the limits. Whole-body values.
+    """
+
+    name = "passive_joint_moment"
+    description = "passive elastic joint moments, nonlinear in angle, per joint"
+    parameters = tuple((f"{j}_stiffness", 0.0, 0.0, 150.0, "N m/rad", f"{j} passive stiffness near neutral")
+                       for j in JOINTS)
+    truth_range = {f"{j}_stiffness": (25.0, 45.0) for j in JOINTS}
+    signature = "angle"
+    width = 0.5
+
+    def joint_torque(self, model, q, qdot, a):
+        return ca.vertcat(*[-model.P(f"{self.name}.{j}_stiffness") * self.width
+                            * ca.sinh((q[i] - _NEUTRAL[i]) / self.width) for i, j in enumerate(JOINTS)])
+
+
+class JointDamping(Effect):
+    """Viscous joint damping, ``tau_j = -c_j qdot_j``, per joint (whole-body values)."""
+
+    name = "joint_damping"
+    description = "viscous joint damping, per joint"
+    parameters = tuple((f"{j}", 0.0, 0.0, 30.0, "N m s/rad", f"{j} damping") for j in JOINTS)
+    truth_range = {j: (8.0, 14.0) for j in JOINTS}
+    signature = "angular_velocity"
+
+    def joint_torque(self, model, q, qdot, a):
+        return ca.vertcat(*[-model.P(f"{self.name}.{j}") * qdot[i] for i, j in enumerate(JOINTS)])
+
+
+class SegmentInertia(Effect):
+    """The HAT segment's centre of mass and inertia: its position along the trunk, a forward
+    offset (arms held forward, trunk lean), and its radius of gyration."""
+
+    name = "segment_inertia"
+    description = "the HAT segment's centre of mass and inertia (arms forward, trunk lean)"
+    parameters = (("com", 0.626, 0.5, 0.75, "1", "HAT CoM along the trunk / HAT length"),
+                  ("com_forward", 0.0, -0.05, 0.15, "m", "HAT CoM offset forward of the trunk line"),
+                  ("gyration", 0.496, 0.35, 0.65, "1", "HAT radius of gyration / HAT length"))
+    truth_range = {"com": (0.6, 0.65), "com_forward": (0.03, 0.05), "gyration": (0.45, 0.55)}
+    defaults_from = {"com": "anthropometry.hat.com", "gyration": "anthropometry.hat.gyration"}
+    signature = "acceleration"
+
+    def overrides(self, model):
+        return {"anthropometry.hat.com": model.P(f"{self.name}.com"),
+                "anthropometry.hat.gyration": model.P(f"{self.name}.gyration")}
+
+    def segments(self, model, seg):
+        seg = dict(seg)
+        seg["com_forward"] = (0, 0, model.P(f"{self.name}.com_forward"))
+        return seg
+
+
+class MuscleGeometry(Effect):
+    """Per-muscle optimal fibre length (a scale) and tendon slack length (a shift), thesis 4.3.3."""
+
+    name = "muscle_geometry"
+    description = "per-muscle optimal fibre length and tendon slack length (thesis 4.3.3)"
+    parameters = tuple(p for m in MUSCLES for p in (
+        (f"{m}_L0_scale", 1.0, 0.7, 1.3, "1", f"{m} optimal fibre length / nominal"),
+        (f"{m}_Ls_shift", 0.0, -0.03, 0.03, "m", f"{m} tendon slack length - nominal")))
+    truth_range = {**{f"{m}_L0_scale": (0.8, 0.9) for m in MUSCLES},
+                   **{f"{m}_Ls_shift": (0.01, 0.02) for m in MUSCLES}}
+    signature = "angle"
+
+    def overrides(self, model):
+        out = {}
+        for m in MUSCLES:
+            out[f"{m}.L0"] = model.raw(f"{m}.L0") * model.P(f"{self.name}.{m}_L0_scale")
+            out[f"{m}.Ls"] = model.raw(f"{m}.Ls") + model.P(f"{self.name}.{m}_Ls_shift")
+        return out
+
+
+class UnmodelledMuscle(Effect):
+    """An extra hip flexor (iliopsoas) with no EMG of its own, driven by RF's activation:
+    ``tau_hip += legs * strength * a_RF`` (per leg, a constant moment arm)."""
+
+    name = "unmodelled_muscle"
+    description = "an additional actuator with no EMG (iliopsoas at the hip, driven by RF's channel)"
+    parameters = (("strength", 0.0, 0.0, 200.0, "N m", "hip-flexion torque per leg at full RF activation"),)
+    truth_range = {"strength": (60.0, 90.0)}
+    signature = "channel"
+    driver = "RF"
+    joint = "hip"
+
+    def joint_torque(self, model, q, qdot, a):
+        tau = [0, 0, 0]
+        tau[JOINTS.index(self.joint)] = model.legs * model.P(f"{self.name}.strength") * a[MUSCLES.index(self.driver)]
+        return ca.vertcat(*tau)
 
 
 _REGISTRY: dict[str, type] = {}
@@ -117,5 +323,9 @@ def resolve_effects(effects, from_file=None) -> list[Effect]:
     return out
 
 
-for _cls in (TendonCompliance, ActivationDynamics):
+#: The library of effects, in the order of the diagnosis issue's table (names are an interface).
+LIBRARY = (ElectromechanicalDelay, ActivationNonlinearity, ActivationDynamics, TendonCompliance, Fatigue,
+           PassiveJointMoment, JointDamping, SegmentInertia, MuscleGeometry, UnmodelledMuscle)
+
+for _cls in LIBRARY:
     register_effect(_cls)

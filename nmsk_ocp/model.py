@@ -98,7 +98,13 @@ class Model:
                 specs[s.name] = s
                 given = parameters.effects.get(eff.name, {})
                 short = s.name.split(".", 1)[1]
-                values[s.name] = s.check(given[short], f"effects.{eff.name}") if short in given else s.default
+                if short in given:
+                    values[s.name] = s.check(given[short], f"effects.{eff.name}")
+                elif short in getattr(eff, "defaults_from", {}):
+                    # an effect that re-expresses a base parameter starts from that parameter's value
+                    values[s.name] = float(values[eff.defaults_from[short]])
+                else:
+                    values[s.name] = s.default
             unknown = set(parameters.effects.get(eff.name, {})) - {s.name.split(".", 1)[1]
                                                                      for s in eff.parameter_specs()}
             if unknown:
@@ -118,11 +124,35 @@ class Model:
         self.geometry = Geometry(parameters.options.get("moment_arms", "polynomial"))
         self.p = ca.SX.sym("p", len(self.names))
         self._fcache = {}
+        # effects may re-express base parameters (e.g. one shared delay for all muscles);
+        # P(name) returns the override, raw(name) the vector entry itself
+        self._overrides = {}
+        for eff in self.effects:
+            if hasattr(eff, "overrides"):
+                self._overrides.update(eff.overrides(self))
 
     # ------------------------------------------------------------------ parameters
     def P(self, name):
-        """The symbolic parameter ``name`` (an element of ``self.p``)."""
+        """The symbolic value of parameter ``name``: its entry of ``self.p``, or the expression
+        an effect replaces it with (see :meth:`raw`)."""
+        if name in self._overrides:
+            return self._overrides[name]
         return self.p[self.index[name]]
+
+    def raw(self, name):
+        """The entry ``name`` of ``self.p`` itself, ignoring effects' overrides."""
+        return self.p[self.index[name]]
+
+    def effective_values(self, p=None) -> dict:
+        """Parameter values by name with effects' overrides applied (what the physics uses)."""
+        p = self.p0 if p is None else np.asarray(p, float).ravel()
+        out = self.values(p)
+        if self._overrides:
+            names = list(self._overrides)
+            f = ca.Function("overrides", [self.p], [ca.vertcat(*[self._overrides[n] for n in names])])
+            for n, v in zip(names, np.array(f(p)).ravel()):
+                out[n] = float(v)
+        return out
 
     def muscle_vector(self, key):
         """The 7 symbolic per-muscle values of ``key`` (e.g. ``"Fiso"``) as an SX column."""
@@ -219,11 +249,11 @@ class Model:
     def _muscle_torque_expr(self, mus):
         return self.legs * ca.mtimes(mus["R"].T, mus["FT"])
 
-    def _joint_effect_torque(self, q, qdot):
+    def _joint_effect_torque(self, q, qdot, a):
         tau = ca.SX.zeros(N_JOINTS)
         for eff in self.effects:
             if hasattr(eff, "joint_torque"):
-                tau += eff.joint_torque(self, q, qdot)
+                tau += eff.joint_torque(self, q, qdot, a)
         return tau
 
     # ------------------------------------------------------------------ skeleton
@@ -339,7 +369,7 @@ class Model:
     def _build_joint_torques(self):
         s = self._sym()
         mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"])
+        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
         return ca.Function("joint_torques", self._muscle_args(s) + [self.p], [tau],
                            self.muscle_inputs + ["p"], ["tau"])
 
@@ -365,7 +395,7 @@ class Model:
     def _muscle_ode_parts(self, s, a):
         """qddot and (compliant) LMdot driven by activations ``a``."""
         mus = self._muscles(s["q"], s["qdot"], a, s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"])
+        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
         qdd = self._forward_dynamics_expr(s["q"], s["qdot"], tau, s["deck"])
         return qdd, (mus["VM"] if self.compliant else None)
 

@@ -58,7 +58,8 @@ class Skeleton:
     """Symbolic Lagrangian mechanics of the deck-mounted 3-link pendulum.
 
     Parameters are the dict returned by :func:`segment_properties` (numbers or
-    SX) and ``gravity`` [m/s^2]. Symbols: ``th``, ``thd``, ``thdd`` (3x1) and
+    SX; an optional ``com_forward`` (3,) [m] offsets each CoM perpendicular to its
+    link, forward) and ``gravity`` [m/s^2]. Symbols: ``th``, ``thd``, ``thdd`` (3x1) and
     the deck's ``x, y`` with velocities and accelerations.
     """
 
@@ -76,12 +77,15 @@ class Skeleton:
     def points(self, th, base):
         """Joint positions and CoM positions (2x1 each): ankle, knee, hip, head (HAT top), com1..3."""
         l, k = self.seg["length"], self.seg["com"]
+        d = self.seg.get("com_forward", (0, 0, 0))      # CoM offset perpendicular to the link, forward
         e = [ca.vertcat(ca.sin(th[i]), ca.cos(th[i])) for i in range(3)]
+        nrm = [ca.vertcat(ca.cos(th[i]), -ca.sin(th[i])) for i in range(3)]
         ankle = base
         knee = ankle + l[0] * e[0]
         hip = knee + l[1] * e[1]
         head = hip + l[2] * e[2]
-        coms = [ankle + k[0] * e[0], knee + k[1] * e[1], hip + k[2] * e[2]]
+        coms = [ankle + k[0] * e[0] + d[0] * nrm[0], knee + k[1] * e[1] + d[1] * nrm[1],
+                hip + k[2] * e[2] + d[2] * nrm[2]]
         return {"ankle": ankle, "knee": knee, "hip": hip, "head": head, "com": coms}
 
     def _derive(self):

@@ -127,13 +127,15 @@ def _sway(t, spec, deck, rng, rate):
     return base + dq
 
 
-def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smoothness=0.0):
+def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smoothness=0.0, max_decay=None):
     """Muscle activations (7, N) reproducing joint torques, by static optimization.
 
     Solves, over all samples at once, ``min sum_k sum_i w_i a_ik^2 +
     smoothness sum_k |a_k - a_(k-1)|^2`` subject to ``joint_torques(q, qdot,
     a) = tau_target`` and ``floor <= a <= 1`` (the smoothness term keeps the
-    activations free of corners the EMG chain cannot produce). The
+    activations free of corners the EMG chain cannot produce). ``max_decay``
+    (0..1) adds ``a_k >= max_decay a_(k-1)``: activations fall no faster than
+    activation dynamics allow, so inverting them needs no negative excitation. The
     torque is affine in ``a`` for a rigid tendon (``B a + c``, both from
     CasADi), so this is a convex QP; a heavily penalized slack keeps it
     feasible where the muscles cannot make the torque, and is reported.
@@ -166,15 +168,19 @@ def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smooth
         J = ca.sum2(obj.map(n)(X))
         if smoothness > 0:
             J += smoothness * ca.sumsqr(X[:7, 1:] - X[:7, :-1])
-        G = con.map(n)(X, Bp, Rp)
-        nlp = {"x": ca.vec(X), "p": ca.vertcat(ca.vec(Bp), ca.vec(Rp)), "f": J, "g": ca.vec(G)}
+        G = ca.vec(con.map(n)(X, Bp, Rp))
+        n_eq = G.numel()
+        if max_decay is not None:
+            G = ca.vertcat(G, ca.vec(X[:7, 1:] - max_decay * X[:7, :-1]))
+        nlp = {"x": ca.vec(X), "p": ca.vertcat(ca.vec(Bp), ca.vec(Rp)), "f": J, "g": G}
         solver = ca.nlpsol("so", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                                                  "ipopt.tol": 1e-10, "ipopt.max_iter": 200})
         lbx = np.tile(np.r_[np.full(7, floor), np.full(3, -np.inf)], n)
         ubx = np.tile(np.r_[np.ones(7), np.full(3, np.inf)], n)
         pval = np.concatenate([B.transpose(1, 0, 2).reshape(3, 7 * n).ravel(order="F"), r.ravel(order="F")])
         x0 = np.tile(np.r_[np.full(7, max(floor, 0.05)), np.zeros(3)], n)
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0, p=pval)
+        ubg = np.concatenate([np.zeros(n_eq), np.full(G.numel() - n_eq, np.inf)])
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=ubg, p=pval)
         st = solver.stats()
         if not st["success"]:
             raise DataError(f"static optimization failed: {st['return_status']}")
@@ -192,7 +198,7 @@ def invert_activation_chain(model, A, dt, p=None):
     (advanced by spline interpolation). The last ``delay`` of the output
     repeats the last value (the caller pads its trials).
     """
-    vals = model.values(p)
+    vals = model.effective_values(p)
     n = A.shape[1]
     E = np.empty_like(A)
     t = np.arange(n) * dt
@@ -219,7 +225,7 @@ def invert_activation_chain(model, A, dt, p=None):
 
 def _compliant_activation(truth, q, qdot, FT, dt, p):
     """Activations of a compliant-tendon muscle producing tendon forces ``FT`` along ``q(t)``."""
-    vals = truth.values(p)
+    vals = truth.effective_values(p)
     geo = truth.geometry.functions["LMT"]
     n = q.shape[1]
     LMT = np.array(geo.map(n)(np.degrees(q)))
@@ -321,12 +327,23 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     tau_id = truth.evaluate("inverse_dynamics", p=p, q=q, qdot=qd, qddot=qdd, deck=deck)["tau"]
     rigid = _rigid_twin(truth) if truth.compliant else truth
     p_rigid = rigid.pvector(**{k: v for k, v in truth.values(p).items() if k in rigid.index})
-    A_so, slack = static_optimization(rigid, q, qd, floor, p=p_rigid, smoothness=smoothness)(tau_id)
+    decay = None
+    if truth.activation_dynamics:
+        # the slowest fall of activation over one step is at low activation, where
+        # tau = tau_deact / (0.5 + 1.5 a) is longest: exp(-0.5 dt / tau_deact); 0.4 leaves a margin
+        # for Lloyd's nonlinearity and the twitch filter, which sit around the dynamics
+        decay = float(np.exp(-0.4 * dt / truth.effective_values(p)["activation.tau_deact"]))
+    A_so, slack = static_optimization(rigid, q, qd, floor, p=p_rigid, smoothness=smoothness,
+                                      max_decay=decay)(tau_id)
     if truth.compliant:
         FT = rigid.evaluate("musculotendon", q=q, qdot=qd, a=A_so)["FT"]
         A, _ = _compliant_activation(truth, q, qd, FT, dt, p)
     else:
         A = A_so
+    # effects that change activations over the trial (fatigue): undo them, last first
+    for eff in reversed(truth.effects):
+        if hasattr(eff, "invert_activation_series"):
+            A = eff.invert_activation_series(truth, A, dt, p)
     clipped_a = float(np.mean((A < 0) | (A > 1)))
     E = invert_activation_chain(truth, np.clip(A, 0, 1), dt, p)
     clipped_e = float(np.mean((E < 0) | (E > 1.5)))

@@ -170,7 +170,7 @@ def test_user_effect_adds_joint_torque():
         name = "test_knee_spring"
         parameters = (("k", 50.0, 0.0, 500.0, "N m/rad", "knee stiffness"),)
 
-        def joint_torque(self, model, q, qdot):
+        def joint_torque(self, model, q, qdot, a):
             return ca.vertcat(0, -model.P("test_knee_spring.k") * q[1], 0)
 
     register_effect(KneeSpring, replace=True)
