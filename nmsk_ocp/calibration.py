@@ -464,9 +464,13 @@ class Calibration:
     def _build(self):
         if self._built is not None:
             return self._built
-        x = ca.MX.sym("x", len(self.free))
-        base, A = _parameter_map(self.model, self.free)
-        x0 = _initial(self.model, self.free)
+        # Ipopt works in z in [0, 1]: x = lower + (upper - lower) z, so that parameters of very
+        # different units (a scale near 1, a length shift of millimetres) are equally conditioned
+        x = ca.MX.sym("z", len(self.free))
+        base_x, A_x = _parameter_map(self.model, self.free)
+        lo, w = self._scaling()
+        base, A = base_x + A_x @ lo, A_x * w[None, :]
+        x0 = (_initial(self.model, self.free) - lo) / w
         Rs, JTs = [], []
         for tr in self.trials:
             R_, JT_ = trial_residual(self.model, tr, x, base, A, x0)
@@ -501,6 +505,10 @@ class Calibration:
         self._built = (solver, resid, jac, base, A)
         return self._built
 
+    def _scaling(self):
+        lo = np.array([f.lower for f in self.free], float)
+        return lo, np.array([f.upper for f in self.free], float) - lo
+
     def solve(self, check: bool = True) -> CalibrationResult:
         """Run Ipopt. With ``check`` (default) a failed or stopped solve raises
         :class:`~nmsk_ocp.errors.SolverError` with Ipopt's status and the reason."""
@@ -515,17 +523,19 @@ class Calibration:
                   f"{self.n_samples} samples; Ipopt, {self.hessian} Hessian", file=self.stream)
             print(f"{'iter':>4s} {'cost':>12s} " + " ".join(f"{j + ' RMSE':>11s}" for j in JOINTS)
                   + f" {'norm':>8s}  [N m]", file=self.stream)
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx)
+        lo, w = self._scaling()
+        sol = solver(x0=(x0 - lo) / w, lbx=0.0, ubx=1.0)
         stats = solver.stats()
         # Ipopt relaxes bounds by 1e-8 (bound_relax_factor): report values inside them
-        xs = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
-        p = base + A @ xs
+        zs = np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
+        xs = lo + w * zs
+        p = base + A @ zs
         wall = time.perf_counter() - t0
         status = stats["return_status"]
         success = bool(stats["success"])
         after = rmse_table(self.model, self.trials, p)
-        Jn = np.array(jac(xs))
-        rn = np.array(resid(xs)[0]).ravel()
+        Jn = np.array(jac(zs)) / w[None, :]       # Jacobian with respect to x itself
+        rn = np.array(resid(zs)[0]).ravel()
         at_bounds, not_id, se = _identifiability(self.free, xs, Jn, rn, self.trials, self.model)
         result = CalibrationResult(self.model, self.free, {f.name: float(v) for f, v in zip(self.free, xs)}, p,
                                    status, success, int(stats["iter_count"]), wall, float(sol["f"]), before, after,

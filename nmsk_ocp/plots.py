@@ -121,3 +121,129 @@ def energetics(time, muscle_rate, joint_power, path, respirometry=None, title=""
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def residual_time(res, windows, path):
+    """Residual (inverse dynamics minus model) per joint over time, worst windows shaded."""
+    plt = _plt()
+    names = list(res)
+    fig, ax = plt.subplots(3, len(names), figsize=(5 * len(names), 6.5), sharex="col", squeeze=False)
+    for c, name in enumerate(names):
+        r = res[name]
+        for i, j in enumerate(JOINTS):
+            ax[i, c].plot(r["time"], r["residual"][i], lw=0.8, color="tab:red")
+            ax[i, c].axhline(0, color="k", lw=0.5)
+            for w in windows:
+                if w["trial"] == name:
+                    ax[i, c].axvspan(w["start_s"], w["end_s"], color="tab:orange", alpha=0.2)
+            ax[i, c].set_ylabel(f"{j} residual [N m]")
+        ax[0, c].set_title(f"{name}: residual of the calibrated base model\n(shaded: worst windows)", fontsize=9)
+        ax[-1, c].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def residual_spectrum(spec, path):
+    """Residual power spectral density per joint, with the deck's excitation band."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4))
+    f = np.asarray(spec["frequency_hz"])
+    for j in JOINTS:
+        ax.semilogy(f[1:], np.asarray(spec["psd"][j])[1:], lw=1.0, label=j)
+    lo, hi = spec["deck_band_hz"]
+    if hi > 0:
+        ax.axvspan(lo, hi, color="tab:gray", alpha=0.25, label=f"deck band {lo:.2f}-{hi:.2f} Hz")
+    ax.set_xlim(0, min(10.0, f[-1]))
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("residual PSD [(N m)^2/Hz]")
+    ax.legend(fontsize=8)
+    ax.set_title("where in frequency the model fails", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def residual_state(res, regression, path):
+    """Binned mean residual against each state variable, per joint (with the quadratic-fit R^2)."""
+    plt = _plt()
+    from .diagnosis import CROSSING
+    keys = ["joint_angle", "angular_velocity", "time_into_trial", "activation_level", "musculotendon_velocity",
+            "deck_acceleration", "RF_activation"]
+    fig, ax = plt.subplots(3, len(keys), figsize=(2.6 * len(keys), 6.5), squeeze=False)
+    R = np.hstack([r["residual"] for r in res.values()])
+    t_into = np.concatenate([r["time"] - r["time"][0] for r in res.values()])
+    A = np.hstack([r["activation"] for r in res.values()])
+    V = np.hstack([r["VMT"] for r in res.values()])
+    Q = np.hstack([r["q"] for r in res.values()])
+    QD = np.hstack([r["qdot"] for r in res.values()])
+    D = np.hstack([r["deck"] for r in res.values()])
+    for i, j in enumerate(JOINTS):
+        idx = [MUSCLES.index(m) for m in CROSSING[j]]
+        xs = {"joint_angle": np.degrees(Q[i]), "angular_velocity": QD[i], "time_into_trial": t_into,
+              "activation_level": A[idx].mean(axis=0), "musculotendon_velocity": V[idx].mean(axis=0),
+              "deck_acceleration": D[6], "RF_activation": A[MUSCLES.index("RF")]}
+        for c, k in enumerate(keys):
+            x = xs[k]
+            a = ax[i, c]
+            if np.ptp(x) > 1e-12:
+                edges = np.quantile(x, np.linspace(0, 1, 13))
+                mid, mean = [], []
+                for lo, hi in zip(edges[:-1], edges[1:]):
+                    sel = (x >= lo) & (x <= hi)
+                    if sel.any():
+                        mid.append(0.5 * (lo + hi))
+                        mean.append(R[i, sel].mean())
+                a.plot(mid, mean, "o-", ms=3, lw=1)
+            a.axhline(0, color="k", lw=0.5)
+            a.set_title(f"R^2 {regression[j][k]:.2f}", fontsize=8)
+            if c == 0:
+                a.set_ylabel(f"{j} residual [N m]")
+            if i == 2:
+                a.set_xlabel(k.replace("_", " "), fontsize=8)
+            a.tick_params(labelsize=7)
+    fig.suptitle("residual against state (binned means)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def ranking(d, path):
+    """Held-out improvement of each candidate effect (significant ones highlighted)."""
+    plt = _plt()
+    rows = [e for e in d["ranking"] if e.get("improvement") is not None]
+    fig, ax = plt.subplots(1, 1, figsize=(8, 0.45 * len(rows) + 1.5))
+    names = [e["effect"] for e in rows][::-1]
+    vals = [100 * e["improvement"] for e in rows][::-1]
+    colors = ["tab:green" if e["significant"] else "tab:gray" for e in rows][::-1]
+    ax.barh(names, vals, color=colors)
+    ax.axvline(100 * d["criterion"]["min_improvement"], color="k", lw=0.8, ls="--")
+    ax.set_xlabel("fall of the held-out error norm [%] (green: significant)")
+    ax.set_title(f"which effect is missing? verdict: {d['verdict']}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def before_after(time, target, before, after, label, path):
+    """A validation trial's torques: inverse dynamics vs the base model vs base + the verdict."""
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, j in enumerate(JOINTS):
+        r0 = np.sqrt(np.mean((target[i] - before[i]) ** 2))
+        r1 = np.sqrt(np.mean((target[i] - after[i]) ** 2))
+        ax[i].plot(time, target[i], color="k", lw=1.3, label="inverse dynamics")
+        ax[i].plot(time, before[i], color="tab:orange", lw=1.0, label="base model")
+        ax[i].plot(time, after[i], color="tab:blue", lw=1.0, label=f"base + {label}")
+        ax[i].set_ylabel(f"{j} [N m]")
+        ax[i].set_title(f"{j}: RMSE {r0:.2f} -> {r1:.2f} N m", fontsize=9, loc="left")
+    ax[0].legend(fontsize=8, ncol=3, loc="upper right")
+    ax[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path

@@ -72,7 +72,8 @@ def test_cost_gradient_matches_finite_differences(clean_data):
                                                             "bounds": [0.0, 0.15]}])
     cal = Calibration(model, [prepare_trial(squat, model)], free)
     _, resid, jac, _, _ = cal._build()
-    x = np.array([1.1, 0.9, 1.05, 0.95, 1.0, 1.02, 0.97, 0.043])
+    lo, w = cal._scaling()          # the solver's variables: z in [0, 1], x = lo + w z
+    x = (np.array([1.1, 0.9, 1.05, 0.95, 1.0, 1.02, 0.97, 0.043]) - lo) / w
     r = np.array(resid(x)[0]).ravel()
     grad = np.array(jac(x)).T @ r                       # gradient of 0.5 |r|^2 from CasADi's Jacobian
     cost = lambda z: 0.5 * float(np.sum(np.array(resid(z)[0]) ** 2))  # noqa: E731
