@@ -1,0 +1,337 @@
+"""The YAML form of an optimal-control study (what ``nmsk ocp CONFIG.yaml`` reads).
+
+Every key is checked; an unknown key is a DataError naming the nearest known
+one. Input paths (model YAML, subject, trials) are relative to the config
+file's folder; the output folder is relative to the working directory.
+Angles are given in degrees where a key ends in ``_deg``, otherwise SI
+(rad). The sections::
+
+    name: hold_posture
+    model:                     # nmsk_ocp.build_model arguments
+      parameters: consistent   # a parameter set or a model YAML
+      subject: S1.yaml         # or height / mass
+      effects: []
+      muscle_model: thesis     # or degroote2016
+      moment_arms: polynomial  # optional override
+      activation_smoothing: 0.1
+    actuation: muscle          # or torque
+    deck: {profile: chirp, axis: surge, amplitude: 0.042, f0: 0.3, kf: 0.2, duration: 5.0}
+                               # any DeckMotion.from_config mapping, a trial CSV path, or still
+    horizon: 5.0               # s, or {start: 0.0, duration: 5.0}
+    transcription: {scheme: hermite-simpson, n_intervals: 100}
+    goals:
+      - {type: effort, weight: 1.0, exponent: 3}
+      - {type: posture_tracking, weight: 10.0, reference_deg: {ankle: 20, knee: -40, hip: 30}}
+    bounds:
+      knee: {path_deg: [-90, -10]}
+      excitation: {path: [0.0, 1.0]}
+    initial: {posture_deg: {ankle: 20, knee: -40, hip: 30}, velocity: 0.0, activation: steady}
+                               # or: static (the semi-squat at rest); activation: free (default) or steady
+    final: null                # same form as initial
+    periodic: null             # true (all states) or a list of names/groups
+    guess: static              # or {activation: 0.05}, or a result folder
+    solver: {max_iter: 1000, tol: 1.0e-6}
+    output: {directory: results/hold_posture, plots: true}
+    strategies:                # optional: solves that differ in their goals
+      min_effort: {goals: [...]}
+      min_energy: {goals: [...]}
+
+Example
+-------
+>>> cfg = load_config("configs/ocp_hold_posture.yaml")         # doctest: +SKIP
+>>> ocp = build_problem(cfg)                                    # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from .._keys import check_keys, nearest_hint
+from ..errors import DataError
+from ..names import JOINTS
+from . import goals as G
+from .problem import OptimalControlProblem
+from .solve import IpoptOptions
+from .transcription import DirectCollocation
+
+TOP_KEYS = ("name", "model", "actuation", "deck", "horizon", "transcription", "goals", "bounds", "initial",
+            "final", "periodic", "guess", "solver", "output", "strategies")
+MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects", "muscle_model", "moment_arms",
+              "activation_smoothing", "fibre_velocity")
+BOUND_KEYS = ("path", "initial", "final", "path_deg", "initial_deg", "final_deg")
+POSTURE_KEYS = ("posture_deg", "posture", "velocity", "activation")
+OUTPUT_KEYS = ("directory", "plots")
+STRATEGY_KEYS = ("goals", "description")
+
+
+@dataclass(frozen=True)
+class OCPConfig:
+    """A checked study config (one frozen record per file; see the module docstring).
+
+    Attributes mirror the YAML sections; ``base_dir`` is the config file's folder.
+    """
+
+    name: str
+    model: dict
+    actuation: str
+    deck: dict | None
+    start: float | None
+    duration: float
+    transcription: dict
+    goals: list
+    bounds: dict
+    initial: object
+    final: object
+    periodic: object
+    guess: object
+    solver: IpoptOptions
+    output: dict
+    strategies: dict = field(default_factory=dict)
+    base_dir: str = "."
+    source: str | None = None
+
+
+def _path(base_dir, p):
+    p = os.path.expanduser(str(p))
+    return p if os.path.isabs(p) else os.path.normpath(os.path.join(base_dir, p))
+
+
+def load_config(path) -> OCPConfig:
+    """Read and check an OCP study YAML; raise DataError naming the bad key.
+
+    Example
+    -------
+    >>> cfg = load_config("configs/bracing_surge.yaml")            # doctest: +SKIP
+    >>> list(cfg.strategies)                                       # doctest: +SKIP
+    ['min_effort', 'min_metabolic_energy', 'co_contraction', 'head_stability']
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise DataError(f"config file '{path}' does not exist")
+    with open(path) as f:
+        try:
+            d = yaml.safe_load(f) or {}
+        except yaml.YAMLError as e:
+            raise DataError(f"{path}: not valid YAML: {e}") from None
+    return config_from_dict(d, base_dir=os.path.dirname(os.path.abspath(path)), source=os.path.abspath(path))
+
+
+def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
+    """Check a config mapping (the YAML form) and return an :class:`OCPConfig`."""
+    where = source or "config"
+    check_keys(d, TOP_KEYS, where)
+    model = dict(d.get("model") or {})
+    check_keys(model, MODEL_KEYS, f"{where}: model")
+    actuation = d.get("actuation", "muscle")
+    deck = d.get("deck")
+    if deck is not None and not isinstance(deck, dict):
+        if deck == "still":
+            deck = None
+        elif isinstance(deck, str) and deck.endswith((".csv", ".csv.gz")):
+            deck = {"profile": "trial", "path": deck}          # a trial's recorded deck motion
+        else:
+            raise DataError(f"{where}: deck must be a mapping (DeckMotion.from_config), a trial CSV or 'still'")
+    hz = d.get("horizon")
+    if hz is None:
+        raise DataError(f"{where}: 'horizon' is required (duration in s, or {{start, duration}})")
+    if isinstance(hz, dict):
+        check_keys(hz, ("start", "duration"), f"{where}: horizon")
+        start, duration = hz.get("start"), hz.get("duration")
+    else:
+        start, duration = None, hz
+    try:
+        duration = float(duration)
+        start = None if start is None else float(start)
+    except (TypeError, ValueError):
+        raise DataError(f"{where}: horizon duration/start must be numbers (s), got {hz!r}") from None
+    tr = dict(d.get("transcription") or {})
+    check_keys(tr, ("scheme", "n_intervals", "degree"), f"{where}: transcription")
+    goal_list = d.get("goals") or []
+    strategies = d.get("strategies") or {}
+    if not isinstance(strategies, dict):
+        raise DataError(f"{where}: strategies must be a mapping name -> {{goals: [...]}}")
+    for name, s in strategies.items():
+        check_keys(s, STRATEGY_KEYS, f"{where}: strategies.{name}")
+        if not s.get("goals"):
+            raise DataError(f"{where}: strategies.{name} needs a list of goals")
+        for i, g in enumerate(s["goals"]):
+            _check_goal(g, f"{where}: strategies.{name}.goals[{i}]")
+    if not goal_list and not strategies:
+        raise DataError(f"{where}: give 'goals' (a list) or 'strategies'")
+    for i, g in enumerate(goal_list):
+        _check_goal(g, f"{where}: goals[{i}]")
+    bounds = d.get("bounds") or {}
+    if not isinstance(bounds, dict):
+        raise DataError(f"{where}: bounds must be a mapping variable -> {{path, initial, final}}")
+    for k, b in bounds.items():
+        check_keys(b, BOUND_KEYS, f"{where}: bounds.{k}")
+    for key in ("initial", "final"):
+        v = d.get(key)
+        if v is not None and v != "static":
+            check_keys(v, POSTURE_KEYS, f"{where}: {key}")
+    output = dict(d.get("output") or {})
+    check_keys(output, OUTPUT_KEYS, f"{where}: output")
+    solver = IpoptOptions.from_config(d.get("solver"))
+    return OCPConfig(name=str(d.get("name", os.path.splitext(os.path.basename(source or "ocp"))[0])),
+                     model=model, actuation=actuation, deck=deck, start=start, duration=duration,
+                     transcription=tr, goals=list(goal_list), bounds=bounds, initial=d.get("initial", "static"),
+                     final=d.get("final"), periodic=d.get("periodic"), guess=d.get("guess", "static"),
+                     solver=solver, output=output, strategies=dict(strategies), base_dir=base_dir, source=source)
+
+
+# ---------------------------------------------------------------------- goals
+
+
+def _goal_class(g, where):
+    if not isinstance(g, dict) or "type" not in g:
+        raise DataError(f"{where}: a goal is a mapping with a 'type' ({', '.join(G.GOAL_TYPES)})")
+    t = g["type"]
+    if t not in G.GOAL_TYPES:
+        raise DataError(f"{where}: unknown goal type '{t}'{nearest_hint(t, G.GOAL_TYPES)}")
+    return G.GOAL_TYPES[t]
+
+
+def _goal_keys(cls):
+    params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    extra = {"posture_tracking": ["reference_deg"], "kinematics_tracking": ["trial", "cutoff_hz"],
+             "emg_tracking": ["trial"]}.get(cls.name, [])
+    if cls.name in ("kinematics_tracking", "emg_tracking"):
+        params = [p for p in params if p not in ("time", "q", "emg")]
+    return ["type"] + params + extra
+
+
+def _check_goal(g, where):
+    cls = _goal_class(g, where)
+    check_keys(g, _goal_keys(cls), where)
+
+
+def _degrees_posture(v, where):
+    if isinstance(v, dict):
+        check_keys(v, JOINTS, where)
+        return {k: np.radians(float(x)) for k, x in v.items()}
+    arr = np.asarray(v, float).ravel()
+    if arr.shape != (3,):
+        raise DataError(f"{where}: a posture is {{ankle, knee, hip}} or a list of 3 angles")
+    return np.radians(arr)
+
+
+def make_goal(g, base_dir=".", where="goal"):
+    """A Goal from its YAML mapping (``type`` plus the class's keyword arguments).
+
+    Example
+    -------
+    >>> make_goal({"type": "effort", "weight": 2.0, "exponent": 2}).exponent
+    2.0
+    """
+    cls = _goal_class(g, where)
+    check_keys(g, _goal_keys(cls), where)
+    kw = {k: v for k, v in g.items() if k != "type"}
+    try:
+        if cls is G.PostureTracking and "reference_deg" in kw:
+            if "reference" in kw:
+                raise DataError(f"{where}: give reference (rad) or reference_deg, not both")
+            kw["reference"] = _degrees_posture(kw.pop("reference_deg"), f"{where}.reference_deg")
+        if cls in (G.KinematicsTracking, G.EMGTracking):
+            from ..trial import load_trial
+            if "trial" not in kw:
+                raise DataError(f"{where}: {cls.name} needs 'trial' (a trial CSV)")
+            trial = load_trial(_path(base_dir, kw.pop("trial")))
+            return cls.from_trial(trial, **kw)
+        return cls(**kw)
+    except TypeError as e:
+        raise DataError(f"{where}: {e}") from None
+
+
+# ---------------------------------------------------------------------- the problem
+
+
+def build_model_from_config(cfg: OCPConfig):
+    """The Model of a config's ``model`` section."""
+    from ..model import build_model
+    m = dict(cfg.model)
+    params = m.pop("parameters", "consistent")
+    from ..parameters import PARAMETER_SETS
+    if params not in PARAMETER_SETS:
+        params = _path(cfg.base_dir, params)
+    subject = m.pop("subject", None)
+    if subject is not None:
+        from ..subject import load_subject
+        subject = load_subject(_path(cfg.base_dir, subject))
+    effects = m.pop("effects", None) or ()
+    if isinstance(effects, str):
+        effects = [effects]
+    return build_model(params, subject, effects, **m)
+
+
+def build_deck(cfg: OCPConfig):
+    """The DeckMotion of a config (None for a still deck)."""
+    if cfg.deck is None:
+        return None
+    from ..deck import DeckMotion
+    return DeckMotion.from_config(cfg.deck, base_dir=cfg.base_dir)
+
+
+def build_problem(cfg: OCPConfig, goals=None, model=None, deck=None, name=None) -> OptimalControlProblem:
+    """The OptimalControlProblem a config describes (``goals`` overrides the config's goal list).
+
+    Example
+    -------
+    >>> ocp = build_problem(load_config("configs/ocp_hold_posture.yaml"))   # doctest: +SKIP
+    """
+    where = cfg.source or "config"
+    model = model if model is not None else build_model_from_config(cfg)
+    deck = deck if deck is not None else build_deck(cfg)
+    goal_dicts = cfg.goals if goals is None else goals
+    gl = [make_goal(g, cfg.base_dir, f"{where}: goals[{i}]") for i, g in enumerate(goal_dicts)]
+    tr = DirectCollocation(**cfg.transcription)
+    ocp = OptimalControlProblem(model, deck, duration=cfg.duration, start=cfg.start, goals=gl, transcription=tr,
+                                actuation=cfg.actuation, name=name or cfg.name)
+    for var, b in cfg.bounds.items():
+        kw = {}
+        for key in ("path", "initial", "final"):
+            if key in b and f"{key}_deg" in b:
+                raise DataError(f"{where}: bounds.{var}: give {key} or {key}_deg, not both")
+            if key in b:
+                kw[key] = b[key]
+            elif f"{key}_deg" in b:
+                members = ocp.members(var)
+                if not all(m in JOINTS or m.endswith("_vel") for m in members):
+                    raise DataError(f"{where}: bounds.{var}: {key}_deg is for joint angles and speeds only")
+                kw[key] = np.radians(np.asarray(b[f"{key}_deg"], float))
+        ocp.bound(var, **kw)
+    for key, setter in (("initial", ocp.initial_posture), ("final", ocp.final_posture)):
+        v = getattr(cfg, key)
+        if v is None:
+            continue
+        if v == "static":
+            setter(None)
+            continue
+        if "posture" in v and "posture_deg" in v:
+            raise DataError(f"{where}: {key}: give posture (rad) or posture_deg, not both")
+        posture = (_degrees_posture(v["posture_deg"], f"{where}: {key}.posture_deg") if "posture_deg" in v
+                   else v.get("posture"))
+        setter(posture, velocity=v.get("velocity", 0.0))
+        act = v.get("activation", "free")
+        if act not in ("free", "steady"):
+            raise DataError(f"{where}: {key}.activation must be 'free' or 'steady', got {act!r}")
+        if act == "steady":
+            if key != "initial":
+                raise DataError(f"{where}: activation: steady is for the initial state only")
+            ocp.start_steady()
+    if cfg.periodic:
+        ocp.set_periodic(None if cfg.periodic is True else cfg.periodic)
+    return ocp
+
+
+def resolve_guess(cfg: OCPConfig):
+    """The initial guess of a config: ``static``, a dict of values, or a Result folder."""
+    g = cfg.guess
+    if g is None or g == "static" or isinstance(g, dict):
+        return g
+    from .result import Result
+    return Result.load(_path(cfg.base_dir, g))

@@ -1,0 +1,390 @@
+"""The result of an optimal-control solve: a plain, saveable object.
+
+A :class:`Result` holds the trajectories by name on the transcription's grid
+(every grid point: mesh nodes, and midpoints or Radau points), the solver's
+report (``summary``: status, iterations, times, constraint violation,
+dynamics error, goal values, the problem's description) and the study
+metrics (:meth:`Result.metrics`: energy expended, peak muscle forces, joint
+excursions, co-contraction index). It writes a folder and reads it back:
+
+* ``trajectories.csv``: one row per grid point, ``time`` first; joint angles
+  in deg and speeds in deg/s (the trial format's units, spec/data-format.md),
+  everything else SI; ``quadrature_weight`` [s] integrates a column exactly as
+  the solver did;
+* ``states.sto``, ``controls.sto`` (OpenSim Storage, angles in degrees) and
+  ``outputs.sto`` (forces, torques, power, head and deck motion; SI);
+* ``summary.json``;
+* ``trajectories.png`` (angles, excitations and activations, muscle forces,
+  joint torques, energy rate), written by :meth:`Result.plot`.
+
+Trajectory names: the problem's states and controls (``knee``,
+``knee_vel``, ``activation_VAS``, ``excitation_VAS``, ``torque_knee``), and
+``muscle_force_<M>`` (tendon force of one leg's muscle [N]),
+``joint_torque_<joint>`` [N m], ``metabolic_power`` [W, whole body],
+``energy_rate_<M>`` [W, one leg's muscle], ``head_x``, ``head_y`` [m] (the
+HAT top, inertial), ``head_vx``, ``head_vy`` [m/s], ``head_ax``, ``head_ay`` [m/s^2],
+``platform_x`` ... (the deck, names.DECK).
+
+Example
+-------
+>>> res = Result.load("results/ocp_hold_posture")          # doctest: +SKIP
+>>> res.trajectory("activation")["VAS"].max()               # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import platform
+
+import numpy as np
+
+from ..errors import DataError
+from ..names import DECK, JOINTS, MUSCLES
+from .goals import ANTAGONIST_PAIRS
+
+#: Trajectory groups: name -> (prefix, members).
+GROUPS = {"angle": ("", JOINTS), "velocity": ("_vel", JOINTS), "activation": ("activation_", MUSCLES),
+          "excitation": ("excitation_", MUSCLES), "fibre_length": ("fibre_length_", MUSCLES),
+          "torque": ("torque_", JOINTS), "muscle_force": ("muscle_force_", MUSCLES),
+          "joint_torque": ("joint_torque_", JOINTS), "energy_rate": ("energy_rate_", MUSCLES)}
+
+
+def _group_names(group):
+    prefix, members = GROUPS[group]
+    if group == "angle":
+        return {m: m for m in members}
+    if group == "velocity":
+        return {m: f"{m}_vel" for m in members}
+    return {m: f"{prefix}{m}" for m in members}
+
+
+def _is_angular(name):
+    return name in JOINTS or (name.endswith("_vel") and name[:-4] in JOINTS)
+
+
+class Result:
+    """Trajectories by name, the solver's report and the study metrics of one solve.
+
+    Parameters
+    ----------
+    time : array (N,)
+        Grid times [s].
+    trajectories : dict[str, array (N,)]
+        SI units (angles in rad).
+    summary : dict
+        The report (see :func:`nmsk_ocp.ocp.solve`); JSON-serializable.
+    weights : array (N,), optional
+        Quadrature weights [s] of the grid points (default trapezoidal).
+    is_node : array of bool (N,), optional
+        Which points are mesh nodes.
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> r = Result(np.linspace(0, 1, 3), {"knee": np.radians([-40.0, -41.0, -40.0])}, {"status": "x"})
+    >>> round(r.metrics()["joint_excursion_deg"]["knee"], 6)
+    1.0
+    """
+
+    def __init__(self, time, trajectories, summary, weights=None, is_node=None):
+        self.time = np.asarray(time, float)
+        self.trajectories = {k: np.asarray(v, float) for k, v in trajectories.items()}
+        self.summary = summary
+        if weights is None:
+            dt = np.diff(self.time)
+            weights = np.zeros_like(self.time)
+            weights[:-1] += dt / 2
+            weights[1:] += dt / 2
+        self.weights = np.asarray(weights, float)
+        self.is_node = np.ones(self.time.size, bool) if is_node is None else np.asarray(is_node, bool)
+
+    # ------------------------------------------------------------------ access
+    @property
+    def success(self) -> bool:
+        return bool(self.summary.get("success", False))
+
+    @property
+    def status(self) -> str:
+        return str(self.summary.get("status", "unknown"))
+
+    @property
+    def iterations(self):
+        return self.summary.get("iterations")
+
+    @property
+    def objective(self):
+        return self.summary.get("objective")
+
+    @property
+    def wall_time(self) -> dict:
+        return self.summary.get("wall_time", {})
+
+    def trajectory(self, name):
+        """One trajectory (array, SI) by name, or a group as a dict by muscle/joint.
+
+        Groups: angle, velocity, activation, excitation, fibre_length, torque,
+        muscle_force, joint_torque, energy_rate.
+
+        Example
+        -------
+        >>> r.trajectory("knee")                   # doctest: +SKIP
+        >>> r.trajectory("activation")["SOL"]      # doctest: +SKIP
+        """
+        if name in self.trajectories:
+            return self.trajectories[name]
+        if name in GROUPS:
+            out = {m: self.trajectories[n] for m, n in _group_names(name).items() if n in self.trajectories}
+            if out:
+                return out
+        from .._keys import nearest_hint
+        raise DataError(f"no trajectory '{name}' in this result{nearest_hint(name, list(self.trajectories))}")
+
+    def integral(self, name) -> float:
+        """The integral of a trajectory over the horizon with the solver's quadrature (unit x s)."""
+        return float(self.weights @ self.trajectory(name))
+
+    # ------------------------------------------------------------------ study metrics
+    def metrics(self) -> dict:
+        """The quantities a bracing study compares (those the trajectories allow).
+
+        * ``energy_J``: integral of ``metabolic_power`` [J];
+          ``mean_metabolic_power_W`` [W];
+        * ``peak_muscle_force_N``: the largest tendon force of each muscle [N];
+        * ``joint_excursion_deg``: max - min of each joint angle [deg];
+        * ``co_contraction_index``: per joint, the Falconer-Winter index
+          ``2 int min(a_i, a_j) dt / int (a_i + a_j) dt`` averaged over the
+          joint's antagonist pairs (goals.ANTAGONIST_PAIRS), in [0, 1];
+        * ``head_excursion_mm``: max - min of the head's x and y [mm];
+          ``head_acceleration_rms``: RMS of its inertial acceleration [m/s^2];
+        * ``effort``: ``integral sum_i u_i^2 dt``.
+        """
+        tr = self.trajectories
+        m = {}
+        if "metabolic_power" in tr:
+            m["energy_J"] = self.integral("metabolic_power")
+            m["mean_metabolic_power_W"] = m["energy_J"] / max(self.time[-1] - self.time[0], 1e-12)
+        if "muscle_force_GLU" in tr:
+            m["peak_muscle_force_N"] = {mu: float(np.max(tr[f"muscle_force_{mu}"])) for mu in MUSCLES}
+        m["joint_excursion_deg"] = {j: float(np.degrees(np.ptp(tr[j]))) for j in JOINTS if j in tr}
+        if "activation_GLU" in tr:
+            cci = {}
+            for j, pairs in ANTAGONIST_PAIRS.items():
+                vals = []
+                for a, b in pairs:
+                    xa, xb = tr[f"activation_{a}"], tr[f"activation_{b}"]
+                    den = self.weights @ (xa + xb)
+                    vals.append(float(2 * (self.weights @ np.minimum(xa, xb)) / den) if den > 0 else 0.0)
+                cci[j] = float(np.mean(vals))
+            m["co_contraction_index"] = cci
+        if "head_x" in tr:
+            m["head_excursion_mm"] = {"x": float(1e3 * np.ptp(tr["head_x"])), "y": float(1e3 * np.ptp(tr["head_y"]))}
+        if "head_ax" in tr:
+            T = max(self.time[-1] - self.time[0], 1e-12)
+            m["head_acceleration_rms"] = {k: float(np.sqrt(self.weights @ tr[f"head_a{k}"] ** 2 / T)) for k in "xy"}
+        if "excitation_GLU" in tr:
+            m["effort"] = float(sum(self.weights @ tr[f"excitation_{mu}"] ** 2 for mu in MUSCLES))
+        return m
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_solution(cls, problem, w, info) -> "Result":
+        """Build from a problem and its decision vector (used by :func:`nmsk_ocp.ocp.solve`)."""
+        tr = problem.transcript
+        X, U, _ = tr.unpack(w)
+        model = problem.model
+        p = problem.parameters
+        traj = {n: X[i] for i, n in enumerate(problem.state_names)}
+        traj.update({n: U[i] for i, n in enumerate(problem.control_names)})
+        q, qd = X[0:3], X[3:6]
+        D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
+        if problem.actuation == "muscle":
+            a = X[6:13]
+            ins = {"q": q, "qdot": qd, "a": a}
+            if model.compliant:
+                ins["LM"] = X[13:20]
+            mt = model.evaluate("musculotendon", p=p, **ins)
+            tau = model.evaluate("joint_torques", p=p, **ins)["tau"]
+            en = model.evaluate("energetics", p=p, u=U, **ins)
+            for i, m in enumerate(MUSCLES):
+                traj[f"muscle_force_{m}"] = mt["FT"][i]
+                traj[f"energy_rate_{m}"] = en["Edot"][i]
+            traj["metabolic_power"] = en["total"].ravel()
+        else:
+            tau = U
+        for i, j in enumerate(JOINTS):
+            traj[f"joint_torque_{j}"] = np.asarray(tau)[i]
+        pts = model.evaluate("points", p=p, q=q, deck=D)
+        traj["head_x"], traj["head_y"] = pts["head"][0], pts["head"][1]
+        V, A = (np.array(v) for v in _head_motion(problem).map(tr.n_points)(np.vstack([X, U]), D, p))
+        traj["head_vx"], traj["head_vy"], traj["head_ax"], traj["head_ay"] = V[0], V[1], A[0], A[1]
+        for i, n in enumerate(DECK):
+            traj[n] = D[i]
+        summary = dict(info)
+        summary["problem"] = describe_problem(problem)
+        res = cls(tr.time, traj, summary, tr.quadrature_weights(), tr.is_node)
+        summary["metrics"] = res.metrics()
+        return res
+
+    # ------------------------------------------------------------------ files
+    def to_csv(self, path):
+        """Write ``trajectories.csv`` (angles deg, speeds deg/s, else SI; a quadrature_weight column)."""
+        cols = {"time": self.time, "quadrature_weight": self.weights, "is_node": self.is_node.astype(float)}
+        for k, v in self.trajectories.items():
+            cols[k] = np.degrees(v) if _is_angular(k) else v
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        with open(path, "w", newline="") as f:
+            wr = csv.writer(f)
+            wr.writerow(list(cols))
+            for row in zip(*cols.values()):
+                wr.writerow([repr(float(x)) for x in row])
+        return path
+
+    def to_sto(self, folder):
+        """Write ``states.sto``, ``controls.sto`` (OpenSim Storage, angles in degrees) and ``outputs.sto`` (SI)."""
+        from ..storage import write_storage
+        os.makedirs(folder, exist_ok=True)
+        states = self.summary.get("problem", {}).get("states", [])
+        controls = self.summary.get("problem", {}).get("controls", [])
+        paths = []
+        for fname, names in (("states.sto", states), ("controls.sto", controls),
+                             ("outputs.sto", [k for k in self.trajectories if k not in states + controls])):
+            cols = {k: (np.degrees(self.trajectories[k]) if _is_angular(k) else self.trajectories[k])
+                    for k in names if k in self.trajectories}
+            path = os.path.join(folder, fname)
+            # the outputs hold no joint angle (the deck pitch stays in rad)
+            write_storage(path, self.time, cols, in_degrees=fname != "outputs.sto", name=fname[:-4])
+            paths.append(path)
+        return paths
+
+    def save(self, folder, plot: bool = True) -> str:
+        """Write the result folder (CSV, .sto, summary.json, and the figure); returns the folder."""
+        os.makedirs(folder, exist_ok=True)
+        self.to_csv(os.path.join(folder, "trajectories.csv"))
+        self.to_sto(folder)
+        with open(os.path.join(folder, "summary.json"), "w") as f:
+            json.dump(_jsonable(self.summary), f, indent=2)
+        if plot:
+            self.plot(os.path.join(folder, "trajectories.png"))
+        return folder
+
+    @classmethod
+    def load(cls, folder) -> "Result":
+        """Reopen a folder written by :meth:`save`."""
+        csv_path = os.path.join(folder, "trajectories.csv")
+        if not os.path.exists(csv_path):
+            raise DataError(f"{folder}: no trajectories.csv (not a result folder written by Result.save)")
+        with open(csv_path) as f:
+            rows = list(csv.reader(f))
+        header, data = rows[0], np.array(rows[1:], dtype=float)
+        cols = {h: data[:, i] for i, h in enumerate(header)}
+        time, weights, is_node = cols.pop("time"), cols.pop("quadrature_weight"), cols.pop("is_node") > 0.5
+        traj = {k: (np.radians(v) if _is_angular(k) else v) for k, v in cols.items()}
+        summary = {}
+        sp = os.path.join(folder, "summary.json")
+        if os.path.exists(sp):
+            with open(sp) as f:
+                summary = json.load(f)
+        return cls(time, traj, summary, weights, is_node)
+
+    # ------------------------------------------------------------------ figure
+    def plot(self, path, title=None):
+        """Angles, excitations and activations, muscle forces, joint torques, energy rate; a PNG."""
+        from ..plots import _plt
+        plt = _plt()
+        muscles = "activation_GLU" in self.trajectories
+        rows = 5 if muscles else 2
+        fig, ax = plt.subplots(rows, 1, figsize=(8.5, 2.2 * rows), sharex=True)
+        t = self.time
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for i, j in enumerate(JOINTS):
+            ax[0].plot(t, np.degrees(self.trajectories[j]), label=j)
+        ax[0].set_ylabel("joint angle [deg]")
+        ax[0].legend(loc="upper right", ncol=3, fontsize=7)
+        k = 1
+        if muscles:
+            for i, m in enumerate(MUSCLES):
+                c = colors[i % len(colors)]
+                ax[k].plot(t, self.trajectories[f"excitation_{m}"], "--", color=c, lw=0.8)
+                ax[k].plot(t, self.trajectories[f"activation_{m}"], color=c, label=m)
+            ax[k].set_ylabel("excitation (--),\nactivation")
+            ax[k].legend(loc="upper right", ncol=7, fontsize=6)
+            for i, m in enumerate(MUSCLES):
+                ax[k + 1].plot(t, self.trajectories[f"muscle_force_{m}"], color=colors[i % len(colors)], label=m)
+            ax[k + 1].set_ylabel("muscle force\n(one leg) [N]")
+            k += 2
+        for i, j in enumerate(JOINTS):
+            ax[k].plot(t, self.trajectories[f"joint_torque_{j}"], label=j)
+        ax[k].set_ylabel("joint torque [N m]")
+        ax[k].legend(loc="upper right", ncol=3, fontsize=7)
+        if muscles:
+            ax[k + 1].plot(t, self.trajectories["metabolic_power"], color="k")
+            ax[k + 1].set_ylabel("metabolic\npower [W]")
+        ax[-1].set_xlabel("time [s]")
+        s = self.summary
+        fig.suptitle(title or f"{s.get('problem', {}).get('name', 'ocp')}: {self.status}, "
+                              f"objective {s.get('objective', float('nan')):.6g}", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+    def __repr__(self):
+        return (f"<Result {self.summary.get('problem', {}).get('name', '')}: {self.status}, "
+                f"{self.iterations} iterations, objective {self.objective}>")
+
+
+def _head_motion(problem):
+    """(z = [x; u], deck, p) -> head velocity [m/s], acceleration [m/s^2] (inertial, 2x1 each)."""
+    import casadi as ca
+
+    from .goals import Sample
+    nx = len(problem.state_names)
+    z = ca.SX.sym("z", nx + len(problem.control_names))
+    d, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", problem.model.p0.size)
+    s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:], d, p)
+    return ca.Function("head_motion", [z, d, p], [s.head_velocity, s.head_acceleration])
+
+
+def describe_problem(problem) -> dict:
+    """A JSON-ready description of a problem (what was solved)."""
+    import casadi
+
+    from .. import __version__
+    model = problem.model
+    b = {n: {k: list(v) for k, v in problem.bounds(n).items()} for n in problem.state_names + problem.control_names}
+    return {
+        "name": problem.name,
+        "actuation": problem.actuation,
+        "model": {"parameters": model.parameters.name, "source": model.parameters.source,
+                  "muscle_model": getattr(model, "muscle_model", "thesis"),
+                  "effects": [e.name for e in model.effects], "compliant": bool(model.compliant),
+                  "moment_arms": model.geometry.moment_arms,
+                  "activation_smoothing": model.activation_smoothing},
+        "deck": getattr(problem.deck, "name", "still") if problem.deck is not None else "still",
+        "horizon_s": [problem.start, problem.end],
+        "transcription": problem.transcription.describe(),
+        "goals": [g.describe() for g in problem.goals],
+        "periodic": list(problem.periodic_names),
+        "path_constraints": [c[0] for c in problem.path_constraints],
+        "states": list(problem.state_names),
+        "controls": list(problem.control_names),
+        "bounds": b,
+        "versions": {"nmsk_ocp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
+                     "python": platform.python_version()},
+    }
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None if np.isnan(obj) else (1e308 if obj > 0 else -1e308)
+    return obj

@@ -1,0 +1,418 @@
+"""Solving: Ipopt on the transcribed NLP, then an honest report of what came out.
+
+:func:`solve` is the only place Ipopt runs. It builds the problem's NLP (once
+per problem), starts from a static-posture guess or a previous solution,
+runs Ipopt with CasADi's exact first and second derivatives and MUMPS, and
+returns a :class:`~nmsk_ocp.ocp.result.Result` whatever happened: the
+solver status, iterations, wall times, the largest constraint violation of
+the returned point, and the *dynamics error*: the optimal controls
+re-simulated by CVODES (interpolated between control points as the
+transcription assumes) and compared with the collocation states, both
+interval by interval (the local error of the mesh) and over the whole
+horizon from the initial state (the open-loop error, which also grows with
+any instability of the motion).
+
+Example
+-------
+>>> import numpy as np
+>>> import nmsk_ocp as nm
+>>> from nmsk_ocp.ocp import OptimalControlProblem, DirectCollocation, goals, solve
+>>> model = nm.build_model("consistent")
+>>> ocp = OptimalControlProblem(model, duration=0.4, goals=[goals.Effort(exponent=2)],
+...                             transcription=DirectCollocation(n_intervals=8))
+>>> ocp.initial_posture(); ocp.final_posture()
+>>> res = solve(ocp)                                            # doctest: +SKIP
+>>> res.success, res.status                                     # doctest: +SKIP
+(True, 'Solve_Succeeded')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .._keys import check_keys
+from ..errors import DataError, SolverError
+from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+
+#: Ipopt return statuses that count as a converged solution.
+SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass
+class IpoptOptions:
+    """Ipopt settings (CasADi ``nlpsol``), exact Hessian and MUMPS by default.
+
+    Attributes
+    ----------
+    tol : float
+        Ipopt's ``tol`` (scaled NLP optimality error).
+    constr_viol_tol : float
+        Absolute constraint violation accepted at convergence.
+    max_iter : int
+    linear_solver : str
+        ``mumps`` (shipped with CasADi) or an HSL solver when installed.
+    hessian : {"exact", "limited-memory"}
+        Exact Hessian of the Lagrangian from CasADi, or L-BFGS.
+    print_level : int
+        Ipopt's output (0 silent, 5 the usual table).
+    expand : bool
+        Expand the NLP's objective and constraints to SX before solving.
+    derivatives : {"structured", "casadi"}
+        ``structured``: the exact Jacobian and Hessian assembled from the
+        per-grid-point derivative Functions of the transcription (fast to
+        build); ``casadi``: CasADi differentiates the whole NLP graph (the
+        same numbers, slower to build). Both are exact, no finite differences.
+    extra : dict
+        Further Ipopt options by their Ipopt names (e.g. ``mu_strategy``).
+
+    Example
+    -------
+    >>> IpoptOptions(max_iter=200).max_iter
+    200
+    """
+
+    tol: float = 1e-6
+    constr_viol_tol: float = 1e-6
+    max_iter: int = 1000
+    linear_solver: str = "mumps"
+    hessian: str = "exact"
+    print_level: int = 0
+    expand: bool = False
+    derivatives: str = "structured"
+    extra: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, d) -> "IpoptOptions":
+        """From a YAML ``solver`` mapping (keys as the attributes; unknown keys are errors)."""
+        d = dict(d or {})
+        known = [f.name for f in dataclasses.fields(cls)]
+        check_keys(d, known, "solver")
+        if d.get("hessian", "exact") not in ("exact", "limited-memory"):
+            raise DataError(f"solver.hessian must be exact or limited-memory, got {d['hessian']!r}")
+        if d.get("derivatives", "structured") not in ("structured", "casadi"):
+            raise DataError(f"solver.derivatives must be structured or casadi, got {d['derivatives']!r}")
+        if not isinstance(d.get("extra", {}), dict):
+            raise DataError("solver.extra must be a mapping of Ipopt option names to values")
+        return cls(**d)
+
+    def nlpsol_options(self, transcript=None) -> dict:
+        """The options dict of :func:`casadi.nlpsol` (with the transcript's derivative Functions)."""
+        ip = {"tol": self.tol, "constr_viol_tol": self.constr_viol_tol, "max_iter": int(self.max_iter),
+              "linear_solver": self.linear_solver, "print_level": int(self.print_level),
+              "hessian_approximation": self.hessian, "sb": "yes"}
+        ip.update(self.extra)
+        opts = {"ipopt": ip, "expand": bool(self.expand), "print_time": False, "error_on_fail": False}
+        if transcript is not None and self.derivatives == "structured":
+            d = transcript.derivatives
+            opts["grad_f"], opts["jac_g"] = d["grad_f"], d["jac_g"]
+            if self.hessian == "exact":
+                opts["hess_lag"] = d["hess_lag"]
+        return opts
+
+
+# ---------------------------------------------------------------------- the deck as a function of time
+
+
+def deck_expression(deck, t):
+    """The deck's 9-vector (names.DECK order) as a CasADi expression of time ``t`` [s].
+
+    Chirp, multisine and still axes are written exactly (the formulas of
+    :mod:`nmsk_ocp.deck`); a sampled axis (a trial's deck) is a cubic
+    B-spline through its values at 1 kHz.
+
+    Example
+    -------
+    >>> from nmsk_ocp.deck import DeckMotion
+    >>> t = ca.SX.sym("t")
+    >>> f = ca.Function("d", [t], [deck_expression(DeckMotion.chirp("surge", 0.01, f0=1.0, kf=0.0,
+    ...                                                                duration=2.0), t)])
+    >>> round(float(f(0.25)[0]), 6)
+    0.01
+    """
+    from ..deck import Chirp, Multisine, Zero
+    if deck is None:
+        return ca.SX.zeros(len(DECK)) if isinstance(t, ca.SX) else ca.MX.zeros(len(DECK))
+    rows = {}
+    for axis_i, axis in enumerate(("surge", "heave", "pitch")):
+        a = getattr(deck, axis)
+        if isinstance(a, Zero):
+            x = v = acc = 0 * t
+        elif isinstance(a, Chirp):
+            phase = 2 * np.pi * (a.f0 * t + 0.5 * a.kf * t**2)
+            w = 2 * np.pi * (a.f0 + a.kf * t)
+            x = a.amplitude * ca.sin(phase)
+            v = a.amplitude * w * ca.cos(phase)
+            acc = -a.amplitude * w**2 * ca.sin(phase) + a.amplitude * 2 * np.pi * a.kf * ca.cos(phase)
+        elif isinstance(a, Multisine):
+            x = v = acc = 0 * t
+            for A, n, ph in zip(a.amplitudes, a.harmonics, a.phases):
+                w = n * a.w0
+                x += A * ca.sin(w * t + ph)
+                v += A * w * ca.cos(w * t + ph)
+                acc += -A * w**2 * ca.sin(w * t + ph)
+        else:
+            grid = np.linspace(deck.start, deck.end, max(int(round(deck.duration * 1000)) + 1, 4))
+            vals = np.array(a.evaluate(grid))
+            spl = [ca.interpolant(f"deck_{axis}_{k}", "bspline", [grid], vals[k]) for k in range(3)]
+            x, v, acc = (s(t) for s in spl)
+        rows[axis_i] = (x, v, acc)
+    out = [rows[i][0] for i in range(3)] + [rows[i][1] for i in range(3)] + [rows[i][2] for i in range(3)]
+    return ca.vertcat(*out)
+
+
+# ---------------------------------------------------------------------- initial guess
+
+
+def initial_guess(problem, guess=None) -> np.ndarray:
+    """The starting decision vector of the problem's NLP.
+
+    Parameters
+    ----------
+    problem : OptimalControlProblem
+    guess : None, "static", dict, or Result
+        ``None``/``"static"``: a static posture, the initial posture if fixed
+        (otherwise the reference semi-squat clipped to the bounds), zero
+        speeds, activations and excitations 0.1, the static holding torque
+        (torque-driven), the equilibrium fibre length (compliant tendon).
+        A dict changes that static guess by name (``{"activation": 0.05}``,
+        ``{"knee": -0.7}``; groups allowed). A :class:`Result` (a previous
+        solution, of this or another mesh or horizon) is interpolated onto
+        this grid by name.
+
+    Returns
+    -------
+    ndarray
+        The decision vector, clipped into its bounds.
+
+    Example
+    -------
+    >>> w0 = initial_guess(ocp, {"activation": 0.05})       # doctest: +SKIP
+    """
+    tr = problem.transcript
+    X = np.zeros((tr.nx, tr.n_points))
+    Ud = np.zeros((tr.nu, tr.n_controls))
+    values = _static_values(problem)
+    if isinstance(guess, dict):
+        for name, v in guess.items():
+            for m in problem.members(name):
+                values[m] = float(v)
+    elif guess is not None and guess != "static" and not hasattr(guess, "trajectories"):
+        raise DataError(f"guess must be None, 'static', a dict of values by name, or a Result; got {guess!r}")
+    for i, n in enumerate(problem.state_names):
+        X[i] = values[n]
+    for i, n in enumerate(problem.control_names):
+        Ud[i] = values[n]
+    if hasattr(guess, "trajectories"):
+        t_old = np.asarray(guess.time, float)
+        for i, n in enumerate(problem.state_names):
+            if n in guess.trajectories:
+                X[i] = np.interp(tr.time, t_old, guess.trajectories[n])
+        for i, n in enumerate(problem.control_names):
+            if n in guess.trajectories:
+                Ud[i] = np.interp(tr.control_time, t_old, guess.trajectories[n])
+    w0 = tr.pack(X, Ud)
+    return np.clip(w0, tr.lbx, tr.ubx)
+
+
+def _static_values(problem) -> dict:
+    model = problem.model
+    vals = {}
+    q = []
+    for j in JOINTS:
+        b = problem.bounds(j)
+        lo, hi = b["initial"]
+        ref = np.radians(REFERENCE_POSTURE_DEG[j])
+        v = 0.5 * (lo + hi) if hi - lo < 1e-9 else float(np.clip(ref, *b["path"]))
+        vals[j] = v
+        q.append(v)
+        vals[f"{j}_vel"] = 0.0
+    q = np.array(q)
+    if problem.actuation == "torque":
+        z = np.zeros(3)
+        deck0 = problem.deck.evaluate([problem.start])[:, 0] if problem.deck is not None else np.zeros(len(DECK))
+        tau = np.array(model.function("inverse_dynamics")(q, z, z, deck0, problem.parameters)).ravel()
+        for j, v in zip(JOINTS, tau):
+            vals[f"torque_{j}"] = float(v)
+        return vals
+    for m in MUSCLES:
+        vals[f"activation_{m}"] = 0.1
+        vals[f"excitation_{m}"] = 0.1
+    if model.compliant:
+        LM = model.equilibrium_fibre_length(q, np.full(7, 0.1), problem.parameters)
+        for m, v in zip(MUSCLES, LM):
+            vals[f"fibre_length_{m}"] = float(v)
+    return vals
+
+
+# ---------------------------------------------------------------------- solve
+
+
+def _solver(tr, options: IpoptOptions):
+    key = repr(dataclasses.asdict(options))
+    cache = tr.__dict__.setdefault("_solvers", {})
+    if key not in cache:
+        t = _time.perf_counter()
+        try:
+            solver = ca.nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr))
+        except RuntimeError as e:
+            msg = str(e)
+            if "IPOPT option" in msg or "option" in msg.lower():
+                raise DataError(f"solver options rejected by Ipopt: {msg.splitlines()[-1].split(': ', 1)[-1]}") from None
+            raise
+        cache[key] = (solver, _time.perf_counter() - t)
+    return cache[key]
+
+
+def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool = False,
+          resimulate: bool = True):
+    """Solve an optimal-control problem with Ipopt; always returns a Result.
+
+    Parameters
+    ----------
+    problem : OptimalControlProblem
+    options : IpoptOptions, optional
+    guess : None, "static", dict or Result
+        See :func:`initial_guess`.
+    check : bool
+        Raise :class:`~nmsk_ocp.errors.SolverError` when Ipopt did not converge.
+    resimulate : bool
+        Re-simulate the optimal controls and report the dynamics error.
+
+    Returns
+    -------
+    Result
+        ``success``, ``status``, ``iterations``, ``objective``, ``goal_values``,
+        ``wall_time`` (``build_s``, ``solve_s``), ``constraint_violation``,
+        ``dynamics_error``, trajectories by name.
+
+    Raises
+    ------
+    DataError
+        The problem is not well posed (checked before building).
+    SolverError
+        ``check=True`` and Ipopt failed.
+
+    Example
+    -------
+    >>> res = solve(ocp, IpoptOptions(print_level=0))          # doctest: +SKIP
+    >>> res.summary["status"]                                    # doctest: +SKIP
+    'Solve_Succeeded'
+    """
+    from .result import Result
+    options = options or IpoptOptions()
+    t_build = _time.perf_counter()
+    tr = problem.transcript
+    build_nlp = _time.perf_counter() - t_build
+    solver, build_solver = _solver(tr, options)
+    P = tr.parameter_values()
+    w0 = initial_guess(problem, guess)
+    t0 = _time.perf_counter()
+    sol = solver(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
+    solve_s = _time.perf_counter() - t0
+    stats = solver.stats()
+    status = str(stats.get("return_status", "unknown"))
+    if status == "Invalid_Option":
+        raise DataError(f"Ipopt rejected an option in {options.extra or options}; see Ipopt's option list")
+    w = np.array(sol["x"]).ravel()
+    g = np.array(sol["g"]).ravel()
+    viol = np.maximum(np.maximum(tr.lbg - g, g - tr.ubg), 0)
+    bviol = np.maximum(np.maximum(tr.lbx - w, w - tr.ubx), 0)
+    by_block = {name: float(viol[idx].max()) if idx.size else 0.0 for name, idx in tr.blocks.items()}
+    success = bool(stats.get("success", False)) and status in SUCCESS_STATUSES
+    iters = stats.get("iter_count")
+    info = {
+        "success": success,
+        "status": status,
+        "iterations": int(iters) if iters is not None else None,
+        "objective": float(sol["f"]),
+        "goal_values": {f"{i}:{type(gl).__name__}": float(v) for i, (gl, v) in
+                        enumerate(zip(problem.goals, np.array(tr.goal_values(w, P)).ravel()))},
+        "wall_time": {"build_nlp_s": build_nlp, "build_solver_s": build_solver, "solve_s": solve_s,
+                      "ipopt_s": float(stats.get("t_wall_total", solve_s))},
+        "constraint_violation": {"max": float(max(viol.max(initial=0.0), bviol.max(initial=0.0))),
+                                 "bounds": float(bviol.max(initial=0.0)), **by_block},
+        "n_variables": int(w.size), "n_constraints": int(g.size),
+    }
+    result = Result.from_solution(problem, w, info)
+    if resimulate:
+        result.summary["dynamics_error"] = dynamics_error(problem, w)
+    if check and not success:
+        raise SolverError(f"problem '{problem.name}': Ipopt returned {status} after {info['iterations']} "
+                          f"iterations (largest constraint violation {info['constraint_violation']['max']:.3g})")
+    return result
+
+
+# ---------------------------------------------------------------------- re-simulation
+
+
+def _interval_integrator(problem, tr, rtol=1e-8, atol=1e-9):
+    """CVODES over one interval on scaled time s in [0, 1]: (x0, [uA; uB; t0; h], p) -> x(1)."""
+    model = problem.model
+    nx, nu = tr.nx, tr.nu
+    x = ca.SX.sym("x", nx)
+    s = ca.SX.sym("s")
+    prm = ca.SX.sym("prm", 2 * nu + 2 + model.p0.size)
+    ua, ub, t0, h = prm[:nu], prm[nu:2 * nu], prm[2 * nu], prm[2 * nu + 1]
+    p = prm[2 * nu + 2:]
+    u = ua + s * (ub - ua)
+    t = t0 + s * h
+    f = model.function(problem.ode_name)(x, u, deck_expression(problem.deck, t), p)
+    dae = {"x": x, "p": prm, "t": s, "ode": h * f}
+    return ca.integrator("resimulate", "cvodes", dae, 0.0, 1.0,
+                         {"reltol": rtol, "abstol": atol, "max_num_steps": 100000})
+
+
+def dynamics_error(problem, w) -> dict:
+    """Re-simulate the controls of decision vector ``w`` and compare with its states.
+
+    Each mesh interval is integrated by CVODES from the collocation state at
+    its start with the controls interpolated as the transcription assumes
+    (linear between nodes for trapezoidal and Hermite-Simpson, constant per
+    interval for Radau); the state reached is compared with the collocation
+    state at the interval's end (``interval``, the local error of the mesh).
+    The same integration chained from the initial state gives the open-loop
+    trajectory (``open_loop``). Errors by group: angles [deg], speeds
+    [deg/s], activations [1], fibre lengths [mm].
+
+    Returns
+    -------
+    dict
+        ``{"interval": {...}, "open_loop": {...}, "method": str}``.
+    """
+    tr = problem.transcript
+    X, U, Ud = tr.unpack(w)
+    N = tr.N
+    F = _interval_integrator(problem, tr)
+    nodes = np.flatnonzero(tr.is_node)
+    t_nodes = tr.time[nodes]
+    if tr.control_interpolation == "linear":
+        UA, UB = Ud[:, :-1], Ud[:, 1:]
+    else:
+        UA = UB = Ud
+    prm = np.vstack([UA, UB, t_nodes[:-1][None, :], np.diff(t_nodes)[None, :],
+                     np.repeat(problem.parameters[:, None], N, axis=1)])
+    Xn = X[:, nodes]
+    local = np.array(F.map(N)(x0=Xn[:, :-1], p=prm)["xf"])
+    chain = np.array(F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])
+    return {"interval": _group_errors(problem, local - Xn[:, 1:]),
+            "open_loop": _group_errors(problem, chain - Xn[:, 1:]),
+            "method": f"CVODES (rtol 1e-8), controls {tr.control_interpolation} between control points"}
+
+
+def _group_errors(problem, E) -> dict:
+    names = problem.state_names
+    out = {}
+    groups = [("angle_deg", list(JOINTS), np.degrees(1.0)), ("velocity_deg_s", [f"{j}_vel" for j in JOINTS],
+                                                               np.degrees(1.0)),
+              ("activation", [f"activation_{m}" for m in MUSCLES], 1.0),
+              ("fibre_length_mm", [f"fibre_length_{m}" for m in MUSCLES], 1e3)]
+    for key, members, scale in groups:
+        idx = [names.index(m) for m in members if m in names]
+        if idx:
+            out[key] = float(np.abs(E[idx]).max() * scale)
+    return out

@@ -1,0 +1,223 @@
+"""Running a study config: one solve, or several strategies compared side by side.
+
+A config with a ``strategies`` section (e.g. ``configs/bracing_surge.yaml``)
+solves the same problem once per strategy, each with its own goals, and
+writes, beside one result folder per strategy, the comparison:
+``comparison.json`` and ``comparison.csv`` (per strategy: energy expended,
+peak muscle forces, joint excursions, co-contraction index, head excursion,
+solver status) and ``comparison.png``.
+
+Example
+-------
+>>> from nmsk_ocp.ocp.config import load_config
+>>> results = run_config(load_config("configs/bracing_surge.yaml"))      # doctest: +SKIP
+>>> sorted(results)                                                       # doctest: +SKIP
+['co_contraction', 'head_stability', 'min_effort', 'min_metabolic_energy']
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+
+import numpy as np
+
+from ..errors import SolverError
+from ..names import JOINTS, MUSCLES
+from .config import build_deck, build_model_from_config, build_problem, resolve_guess
+from .result import _jsonable
+from .solve import solve
+
+
+def report_line(name, res) -> str:
+    """One line a person reads: status, iterations, times, objective, violation, dynamics error."""
+    s = res.summary
+    de = s.get("dynamics_error", {}).get("interval", {})
+    wt = s.get("wall_time", {})
+    err = ", ".join(f"{k} {v:.3g}" for k, v in de.items())
+    return (f"{name}: {res.status} in {res.iterations} iterations, {wt.get('solve_s', 0):.2f} s "
+            f"(+{wt.get('build_nlp_s', 0) + wt.get('build_solver_s', 0):.2f} s build); objective "
+            f"{res.objective:.6g}; max constraint violation {s['constraint_violation']['max']:.2g}; "
+            f"re-simulation error per interval: {err}")
+
+
+def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
+    """Solve a config's problem (or each of its strategies) and write the results.
+
+    Parameters
+    ----------
+    cfg : OCPConfig
+    out_dir : str, optional
+        Output folder (default: the config's ``output.directory``, else
+        ``results/<name>``).
+    plots : bool, optional
+        Write the figures (default: the config's ``output.plots``, true).
+    echo : callable
+        Where progress lines go (``print``; ``None`` for silence).
+    only : sequence of str, optional
+        Run only these strategies.
+
+    Returns
+    -------
+    dict
+        Strategy name (or the config's name) -> Result.
+
+    Raises
+    ------
+    SolverError
+        After writing everything, if a solve did not converge.
+    """
+    echo = echo or (lambda *a, **k: None)
+    out_dir = out_dir or cfg.output.get("directory") or os.path.join("results", cfg.name)
+    plots = cfg.output.get("plots", True) if plots is None else plots
+    t0 = time.perf_counter()
+    model = build_model_from_config(cfg)
+    deck = build_deck(cfg)
+    guess = resolve_guess(cfg)
+    runs = cfg.strategies or {cfg.name: {"goals": cfg.goals}}
+    if only:
+        missing = [n for n in only if n not in runs]
+        if missing:
+            from .._keys import nearest_hint
+            from ..errors import DataError
+            raise DataError(f"no strategy '{missing[0]}' in {cfg.source}{nearest_hint(missing[0], runs)}")
+        runs = {n: runs[n] for n in only}
+    # every problem is checked before the first solve, so a bad strategy fails fast
+    problems = {n: build_problem(cfg, goals=s["goals"], model=model, deck=deck, name=n) for n, s in runs.items()}
+    for p in problems.values():
+        p.validate()
+    results, failed = {}, []
+    for name, ocp in problems.items():
+        res = solve(ocp, cfg.solver, guess=guess)
+        folder = out_dir if len(problems) == 1 and not cfg.strategies else os.path.join(out_dir, name)
+        if cfg.strategies and runs[name].get("description"):
+            res.summary["description"] = runs[name]["description"]
+        res.summary["config"] = cfg.source
+        res.save(folder, plot=plots)
+        echo(report_line(name, res))
+        echo(f"  wrote {folder}")
+        results[name] = res
+        if not res.success:
+            failed.append(f"{name} ({res.status})")
+    if cfg.strategies:
+        table = comparison(results)
+        os.makedirs(out_dir, exist_ok=True)
+        with open(os.path.join(out_dir, "comparison.json"), "w") as f:
+            json.dump(_jsonable(table), f, indent=2)
+        write_comparison_csv(table, os.path.join(out_dir, "comparison.csv"))
+        echo(format_comparison(table))
+        if plots:
+            echo(f"  wrote {comparison_figure(results, os.path.join(out_dir, 'comparison.png'))}")
+    echo(f"total {time.perf_counter() - t0:.1f} s")
+    if failed:
+        raise SolverError(f"{len(failed)} of {len(results)} solve(s) did not converge: {', '.join(failed)}; "
+                          f"results written to {out_dir}")
+    return results
+
+
+def comparison(results) -> dict:
+    """Per strategy: the Result metrics plus status, iterations, objective and solve time."""
+    out = {}
+    for name, r in results.items():
+        m = dict(r.metrics())
+        m.update(status=r.status, iterations=r.iterations, objective=r.objective,
+                 solve_s=r.wall_time.get("solve_s"), description=r.summary.get("description", ""))
+        out[name] = m
+    return out
+
+
+def write_comparison_csv(table, path):
+    """One row per strategy, one column per scalar metric."""
+    rows = []
+    for name, m in table.items():
+        row = {"strategy": name, "status": m.get("status"), "iterations": m.get("iterations"),
+               "objective": m.get("objective"), "energy_J": m.get("energy_J"),
+               "mean_metabolic_power_W": m.get("mean_metabolic_power_W"), "effort": m.get("effort")}
+        for mu, v in m.get("peak_muscle_force_N", {}).items():
+            row[f"peak_force_{mu}_N"] = v
+        for j, v in m.get("joint_excursion_deg", {}).items():
+            row[f"excursion_{j}_deg"] = v
+        for j, v in m.get("co_contraction_index", {}).items():
+            row[f"cci_{j}"] = v
+        for a, v in m.get("head_excursion_mm", {}).items():
+            row[f"head_excursion_{a}_mm"] = v
+        for a, v in m.get("head_acceleration_rms", {}).items():
+            row[f"head_acc_rms_{a}"] = v
+        rows.append(row)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def format_comparison(table) -> str:
+    """The comparison as a text table."""
+    lines = [f"{'strategy':22s} {'energy J':>9s} {'mean W':>8s} {'peak F N (max)':>15s} "
+             f"{'excursion deg a/k/h':>20s} {'CCI a/k/h':>15s} {'head mm x/y':>12s} {'head acc rms':>12s}"]
+    for name, m in table.items():
+        pk = m.get("peak_muscle_force_N", {})
+        ex = m.get("joint_excursion_deg", {})
+        cc = m.get("co_contraction_index", {})
+        hd = m.get("head_excursion_mm", {})
+        top = max(pk, key=pk.get) if pk else ""
+        lines.append(f"{name:22s} {m.get('energy_J', float('nan')):9.1f} "
+                     f"{m.get('mean_metabolic_power_W', float('nan')):8.1f} "
+                     f"{(pk.get(top, float('nan'))):9.0f} {top:>5s} "
+                     f"{'/'.join(f'{ex.get(j, np.nan):.1f}' for j in JOINTS):>20s} "
+                     f"{'/'.join(f'{cc.get(j, np.nan):.2f}' for j in JOINTS):>15s} "
+                     f"{hd.get('x', np.nan):5.1f}/{hd.get('y', np.nan):<5.1f} "
+                     f"{m.get('head_acceleration_rms', {}).get('x', np.nan):6.3f}/"
+                     f"{m.get('head_acceleration_rms', {}).get('y', np.nan):.3f}")
+    return "\n".join(lines)
+
+
+def comparison_figure(results, path):
+    """Bars of energy, peak muscle forces, joint excursions, co-contraction; head and knee traces."""
+    from ..plots import _plt
+    plt = _plt()
+    names = list(results)
+    table = comparison(results)
+    fig, ax = plt.subplots(2, 3, figsize=(13, 7))
+    ax = ax.ravel()
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    x = np.arange(len(names))
+    ax[0].bar(x, [table[n].get("energy_J", np.nan) for n in names], color=colors[:len(names)])
+    ax[0].set_xticks(x, names, rotation=20, fontsize=8)
+    ax[0].set_ylabel("metabolic energy [J]")
+    width = 0.8 / max(len(names), 1)
+    for k, n in enumerate(names):
+        pk = table[n].get("peak_muscle_force_N", {})
+        ax[1].bar(np.arange(len(MUSCLES)) + k * width, [pk.get(m, np.nan) for m in MUSCLES], width,
+                  label=n, color=colors[k % len(colors)])
+        ex = table[n].get("joint_excursion_deg", {})
+        ax[2].bar(np.arange(3) + k * width, [ex.get(j, np.nan) for j in JOINTS], width, color=colors[k % len(colors)])
+        cc = table[n].get("co_contraction_index", {})
+        ax[3].bar(np.arange(3) + k * width, [cc.get(j, np.nan) for j in JOINTS], width, color=colors[k % len(colors)])
+    ax[1].set_xticks(np.arange(len(MUSCLES)) + 0.4 - width / 2, MUSCLES, fontsize=8)
+    ax[1].set_ylabel("peak muscle force, one leg [N]")
+    ax[1].legend(fontsize=7)
+    for a, lab in ((ax[2], "joint excursion [deg]"), (ax[3], "co-contraction index")):
+        a.set_xticks(np.arange(3) + 0.4 - width / 2, JOINTS)
+        a.set_ylabel(lab)
+    for k, n in enumerate(names):
+        r = results[n]
+        c = colors[k % len(colors)]
+        ax[4].plot(r.time, 1e3 * (r.trajectories["head_x"] - r.trajectories["head_x"][0]), color=c, label=n)
+        ax[5].plot(r.time, np.degrees(r.trajectories["knee"]), color=c, label=n)
+    r0 = results[names[0]]
+    ax[4].plot(r0.time, 1e3 * (r0.trajectories["platform_x"] - r0.trajectories["platform_x"][0]), "k:", lw=0.8,
+               label="deck")
+    ax[4].set_ylabel("head surge from start [mm]")
+    ax[4].legend(fontsize=7)
+    ax[5].set_ylabel("knee angle [deg]")
+    for a in ax[4:]:
+        a.set_xlabel("time [s]")
+    fig.suptitle("bracing strategies compared")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
