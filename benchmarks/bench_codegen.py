@@ -15,12 +15,10 @@ What is timed (best of several calls for evaluations; one solve each for NLPs):
   :func:`nmsk_ocp.codegen.fast_evaluator` (numpy in and out without DM
   conversion). The JSON also gives the single-thread time and the plain
   ``compiled(model.mapped(...))`` external called like the VM.
-* ``calibration_*``: until ``nmsk_ocp.calibration`` exposes its NLP, a
-  stand-in of the same shape: the 7 per-muscle Fiso scales in [0.5, 1.5]
-  fitted by Gauss-Newton least squares to the joint torques of a 20,000-sample
-  trial (structured derivatives; see :func:`calibration_standin`). VM:
-  ``casadi.nlpsol``; C: :func:`nmsk_ocp.codegen.compiled_nlpsol`; the same
-  options, so the same iterations.
+* ``calibration_*``: the real calibration (7 Fiso scales on demo subject
+  S1's 10 s squat, build + solve) with ``fast_core=False`` (VM) and
+  ``fast_core=True`` (per-sample residual and Jacobian compiled, from the
+  cache); the compile time apart.
 * ``ocp_P1_*``: spec/benchmarks.md P1 (hold the semi-squat on a still deck
   for 1 s, minimize the integral of squared excitations, Hermite-Simpson with
   50 intervals, De Groote 2016 muscles) built by ``nmsk_ocp.ocp``; when that
@@ -121,44 +119,30 @@ def bench_torques(model, repeats: int) -> dict:
 
 
 # ---------------------------------------------------------------------------- NLP stand-ins
-def calibration_standin(model, n: int):
-    """Gauss-Newton fit of the 7 Fiso scales to the torques of an n-sample trial.
+def bench_calibration(repeats: int = 3) -> dict:
+    """The real calibration (7 Fiso scales, demo subject S1's 10 s squat) on the VM and on the fast
+    core (its per-sample residual and Jacobian as compiled C); compile timed apart (first solve
+    minus a cached one)."""
+    import time
+    from importlib import resources
+    from nmsk_ocp.calibration import Calibration, load_calibration_trial
+    demo = resources.files("nmsk_ocp") / "data" / "demo" / "S1"
+    model = nm.build_model("consistent", nm.load_subject(str(demo / "S1.yaml")))
+    tr = load_calibration_trial(str(demo / "S1_squat.csv.gz"), model)
+    Calibration(model, [tr], fast_core=False).solve()          # builds the model's Functions once
 
-    Structured as a compiled NLP should be: one SX Function per sample gives
-    the residual's cost, gradient J'r and Gauss-Newton Hessian J'J (J = dr/dx
-    by SX AD), summed over the samples by a reducing map; the trial data are
-    NLP parameters, not constants in the graph. (Differentiating a map of
-    residuals with casadi's MX AD instead generates index arrays that grow
-    with the samples: ~60 MB of C for 2,000 samples.)
-
-    Returns (nlp, solve arguments, nlpsol options, description).
-    """
-    f = model.function("muscle_torques")
-    q, qdot, a = trial(n, seed=2)
-    iF = [model.index[f"{m}.Fiso"] for m in MUSCLES]
-    true_scale = np.linspace(0.8, 1.2, len(MUSCLES))
-    p_true = model.p0.copy()
-    p_true[iF] *= true_scale
-    tau_meas = np.array(model.mapped("muscle_torques", n)(q, qdot, a, p_true))
-    B = np.zeros((model.p0.size, len(MUSCLES)))
-    B[iF, range(len(MUSCLES))] = model.p0[iF]
-    s, qs, qds, as_, ms = (ca.SX.sym(k, d) for k, d in (("s", 7), ("q", 3), ("qdot", 3), ("a", 7), ("tau", 3)))
-    r = f(qs, qds, as_, ca.DM(model.p0) + ca.mtimes(ca.DM(B), s - 1)) - ms
-    J = ca.jacobian(r, s)
-    per_sample = ca.Function("lsq_sample", [s, qs, qds, as_, ms],
-                             [0.5 * ca.sumsqr(r), ca.mtimes(J.T, r), ca.mtimes(J.T, J)])
-    total = per_sample.map("lsq", "serial", n, [0], [0, 1, 2])
-    x, data = ca.MX.sym("x", len(MUSCLES)), ca.MX.sym("data", 16 * n)
-    cols = [ca.reshape(data[i0 * n:i1 * n], i1 - i0, n) for i0, i1 in ((0, 3), (3, 6), (6, 13), (13, 16))]
-    cost, grad, H = (v / n for v in total(x, *cols))
-    sigma, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", 0)
-    opts = dict(IPOPT, grad_f=ca.Function("nlp_grad_f", [x, data], [cost, grad], ["x", "p"], ["f", "grad_f_x"]),
-                hess_lag=ca.Function("nlp_hess_l", [x, data, sigma, lam_g], [ca.triu(sigma * H)],
-                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]))
-    values = np.concatenate([v.ravel(order="F") for v in (q, qdot, a, tau_meas)])
-    args = {"x0": np.ones(len(MUSCLES)), "lbx": 0.5, "ubx": 1.5, "p": values}
-    return ({"x": x, "p": data, "f": cost}, args, opts,
-            f"stand-in: 7 Fiso scales, Gauss-Newton least squares on {n:,} samples of muscle torques")
+    def one(fast):
+        t0 = time.perf_counter()
+        r = Calibration(model, [tr], fast_core=fast).solve()
+        return time.perf_counter() - t0, r
+    first_c, rc = one(True)                                     # compiles into the fresh cache
+    vm = min(one(False)[0] for _ in range(repeats))
+    c = min(one(True)[0] for _ in range(repeats))
+    rv = one(False)[1]
+    return {"calibration_vm_s": vm, "calibration_c_s": c, "compile_calibration_s": max(first_c - c, 0.0),
+            "calibration_iterations_vm": rv.iterations, "calibration_iterations_c": rc.iterations,
+            "calibration_status": rc.status,
+            "calibration_max_scale_diff": max(abs(rc.scale[m] - rv.scale[m]) for m in nm.MUSCLES)}
 
 
 def ocp_p1_module():
@@ -259,14 +243,14 @@ def main(argv=None) -> int:
               f"ratio VM/C {res['torques_200s_vm_s'] / res['torques_200s_c_s']:.0f}; "
               f"compile {res['compile_torques_s']:.2f} s; max |C - VM| {res['torques_max_abs_diff_Nm']:.1e} N m")
 
-        n_cal = 2000 if args.quick else N_SAMPLES
-        nlp, solve_args, opts, what = calibration_standin(model, n_cal)
-        cal = bench_nlp("calibration", nlp, solve_args, opts, flags=("-O2",))
+        cal = bench_calibration(2 if args.quick else 3)
         res.update(cal)
-        print(f"calibration [{what}]: VM {cal['calibration_vm_s']:.3f} s, C {cal['calibration_c_s']:.3f} s "
+        print(f"calibration [nmsk_ocp.calibration, 7 Fiso scales, S1's 10 s squat, build + solve]: "
+              f"VM {cal['calibration_vm_s']:.3f} s, C {cal['calibration_c_s']:.3f} s "
               f"(ratio {cal['calibration_vm_s'] / cal['calibration_c_s']:.1f}); "
               f"{cal['calibration_iterations_c']} iterations (VM {cal['calibration_iterations_vm']}), "
-              f"{cal['calibration_status']}; compile {cal['compile_calibration_s']:.2f} s")
+              f"{cal['calibration_status']}; max scale difference {cal['calibration_max_scale_diff']:.1e}; "
+              f"compile {cal['compile_calibration_s']:.2f} s")
 
         try:
             nlp, solve_args, opts, what = ocp_p1_module()
@@ -282,7 +266,7 @@ def main(argv=None) -> int:
               f"(VM {ocp['ocp_P1_iterations_vm']}), {ocp['ocp_P1_status']}, objective {ocp['ocp_P1_objective']:.8f};"
               f" compile {ocp['compile_ocp_P1_s']:.2f} s")
         res["compile_s"] = res["compile_torques_s"] + res["compile_calibration_s"] + res["compile_ocp_P1_s"]
-        res["calibration_timed"] = "stand-in"
+        res["calibration_timed"] = "nmsk_ocp.calibration"
         res.update({"machine_" + k: v for k, v in info.items()})
     finally:
         shutil.rmtree(cache, ignore_errors=True)

@@ -250,7 +250,7 @@ def specialized(model, name, base, A):
     return model._fcache[key]
 
 
-def trial_residual(model, trial: CalibrationTrial, x, base, A, x0):
+def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=False):
     """Torque residual (target minus model, 3 x N, MX) of one trial as a function of the free
     parameters ``x`` (MX), with ``p = base + A x``, and its transposed Jacobian (nx x 3N).
 
@@ -300,7 +300,16 @@ def trial_residual(model, trial: CalibrationTrial, x, base, A, x0):
             r = tau_t - tau_m
             model._fcache[key] = ca.Function("sample_residual", [q, qd, qdd, dk, a, lms, tgt, xs],
                                              [r, ca.jacobian(r, xs).T])
-        f = model._fcache[key].map(n)
+        f = model._fcache[key]
+        if fast_core:
+            # the fast core: the per-sample residual and Jacobian as compiled C, independent of the
+            # trial data, so one cached library serves every trial of this model
+            from .codegen import compiled
+            ckey = key + ("compiled",)
+            if ckey not in model._fcache:
+                model._fcache[ckey] = compiled(f, {"flags": ("-O1",), "derivatives": 1})
+            f = model._fcache[ckey]
+        f = f.map(n)
         if target_mode == "measured":
             target = ca.DM(trial.measured_torque)
         elif target_mode == "given":
@@ -341,7 +350,8 @@ def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
     ener = model.evaluate("energetics", p=p, **{**args, "u": U})
     joint_power = np.sum(np.abs(tau_target * trial.qdot), axis=0)
     return {"time": trial.time, "tau_target": tau_target, "tau_model": tau_model, "activation": A,
-            "excitation": U, "FT": mt["FT"], "lM": mt["lM"], "VM": mt["VM"], "energy_rate": ener["total"].ravel(),
+            "excitation": U, "FT": mt["FT"], "lM": mt["lM"], "VM": mt["VM"], "VMT": mt["VMT"],
+            "energy_rate": ener["total"].ravel(),
             "Edot": ener["Edot"], "joint_power": joint_power}
 
 
@@ -437,10 +447,13 @@ class Calibration:
     max_iter, tol : Ipopt options.
     progress : bool
         Print one line per iteration (cost and per-joint RMSE).
+    fast_core : bool, optional
+        Evaluate the per-sample residuals and Jacobians as compiled C (cached; see
+        :mod:`nmsk_ocp.codegen`). Default: :func:`nmsk_ocp.codegen.fast_core_enabled`.
     """
 
     def __init__(self, model, trials, free=None, hessian="gauss-newton", max_iter=100, tol=1e-8,
-                 progress=False, stream=None):
+                 progress=False, stream=None, fast_core=None):
         if not trials:
             raise DataError("a calibration needs at least one training trial")
         if hessian not in ("gauss-newton", "exact"):
@@ -455,6 +468,10 @@ class Calibration:
         self.tol = float(tol)
         self.progress = progress
         self.stream = stream or sys.stdout
+        if fast_core is None:
+            from .codegen import fast_core_enabled
+            fast_core = fast_core_enabled()
+        self.fast_core = bool(fast_core)
         self._built = None
 
     @property
@@ -473,7 +490,7 @@ class Calibration:
         x0 = (_initial(self.model, self.free) - lo) / w
         Rs, JTs = [], []
         for tr in self.trials:
-            R_, JT_ = trial_residual(self.model, tr, x, base, A, x0)
+            R_, JT_ = trial_residual(self.model, tr, x, base, A, x0, self.fast_core)
             Rs.append(R_)
             JTs.append(JT_)
         R = ca.horzcat(*Rs)                          # 3 x N_total
@@ -485,8 +502,10 @@ class Calibration:
         jac = ca.Function("residual_jacobian", [x], [JT.T], ["x"], ["J"])
         f = 0.5 * ca.sumsqr(r)
         nlp = {"x": x, "f": f}
+        # no NLP parameters, and our own gradient: nothing needs CasADi's reverse mode through the
+        # (possibly compiled) residual
         opts = {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.print_level": 0,
-                "print_time": False, "ipopt.sb": "yes"}
+                "print_time": False, "ipopt.sb": "yes", "calc_lam_p": False, "calc_lam_x": False}
         # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J)
         p_ = ca.MX.sym("p", 0)
         opts["grad_f"] = ca.Function("nlp_grad_f", [x, p_], [f, ca.mtimes(JT, r)], ["x", "p"], ["f", "grad"])

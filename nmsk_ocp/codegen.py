@@ -96,6 +96,26 @@ class CompileError(RuntimeError):
 
 
 # ---------------------------------------------------------------------------- compiler
+#: Set to 0 (or false/no/off) to run calibration, diagnosis and optimal control on CasADi's
+#: virtual machine even when a C compiler is present.
+FAST_CORE_ENV = "NMSK_FAST_CORE"
+
+
+def fast_core_enabled() -> bool:
+    """Whether calibration, diagnosis and optimal control use generated C (the fast core).
+
+    True unless ``$NMSK_FAST_CORE`` is ``0``/``false``/``no``/``off``. (Without a C
+    compiler the compiled paths fall back to the virtual machine on their own, with a
+    one-line notice.)
+
+    Example
+    -------
+    >>> import os; os.environ["NMSK_FAST_CORE"] = "0"; fast_core_enabled()
+    False
+    """
+    return os.environ.get(FAST_CORE_ENV, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
 def find_compiler() -> list[str] | None:
     """The C compiler command as an argv list, or None when there is none.
 

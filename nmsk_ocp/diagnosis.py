@@ -63,17 +63,10 @@ def residuals(model, trials, p=None) -> dict:
     out = {}
     for tr in trials:
         s = trial_series(model, tr, p)
-        mt = model.evaluate("musculotendon", p=model.p0 if p is None else p, q=tr.q, qdot=tr.qdot,
-                            a=s["activation"], **({"LM": _fibres(model, tr, s, p)} if model.compliant else {}))
         out[tr.name] = {"time": tr.time, "target": s["tau_target"], "model": s["tau_model"],
                         "residual": s["tau_target"] - s["tau_model"], "activation": s["activation"],
-                        "VMT": mt["VMT"], "q": tr.q, "qdot": tr.qdot, "deck": tr.deck}
+                        "VMT": s["VMT"], "q": tr.q, "qdot": tr.qdot, "deck": tr.deck}
     return out
-
-
-def _fibres(model, tr, s, p):
-    from .series import compliant_fibre_series
-    return compliant_fibre_series(model, tr.q, tr.qdot, s["activation"], tr.dt, p)
 
 
 def pooled(res: dict) -> dict:

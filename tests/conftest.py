@@ -7,6 +7,9 @@ import pytest
 
 SHARED = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "shared"))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The suite runs on CasADi's virtual machine (no compile in every test); tests/test_fast_core.py
+# runs the compiled paths and checks that they give the same answers.
+os.environ.setdefault("NMSK_FAST_CORE", "0")
 
 
 @pytest.fixture

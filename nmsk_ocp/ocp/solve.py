@@ -258,7 +258,13 @@ def _solver(tr, options: IpoptOptions):
     if key not in cache:
         t = _time.perf_counter()
         try:
-            solver = ca.nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr))
+            from ..codegen import compiled_nlpsol, fast_core_enabled
+            if fast_core_enabled():
+                # the fast core: the NLP's functions as compiled C, cached by content (-O1 compiles
+                # large NLPs twice as fast as -O2 for a few percent of run time)
+                solver = compiled_nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr), flags=("-O1",))
+            else:
+                solver = ca.nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr))
         except RuntimeError as e:
             msg = str(e)
             if "IPOPT option" in msg or "option" in msg.lower():
