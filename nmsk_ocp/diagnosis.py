@@ -152,17 +152,28 @@ def analyse_residuals(res: dict, window_s: float = 2.0) -> dict:
                 best = (L / fs, gain)
         out["lag"][j] = {"lag_s": float(best[0]), "explained": float(best[1])}
     # regressions of the residual on state (R^2 of a quadratic fit)
+    for j, regs in state_regressors(res).items():
+        out["regression"][j] = {k: _r2(x, R[JOINTS.index(j)]) for k, x in regs.items()}
+    return out
+
+
+def state_regressors(res: dict) -> dict:
+    """Per joint, the state variables the residual is regressed on (all trials pooled): joint
+    angle [rad], angular velocity [rad/s], time into the trial [s], mean activation of the muscles
+    crossing the joint, their mean musculotendon velocity [m/s], deck surge acceleration [m/s^2],
+    and RF's activation (the channel an unmodelled hip flexor would follow)."""
     t_into = np.concatenate([r["time"] - r["time"][0] for r in res.values()])
     A = np.hstack([r["activation"] for r in res.values()])
     V = np.hstack([r["VMT"] for r in res.values()])
     Q = np.hstack([r["q"] for r in res.values()])
     QD = np.hstack([r["qdot"] for r in res.values()])
+    D = np.hstack([r["deck"] for r in res.values()])
+    out = {}
     for i, j in enumerate(JOINTS):
         idx = [MUSCLES.index(m) for m in CROSSING[j]]
-        regs = {"joint_angle": Q[i], "angular_velocity": QD[i], "time_into_trial": t_into,
-                "activation_level": A[idx].mean(axis=0), "musculotendon_velocity": V[idx].mean(axis=0),
-                "deck_acceleration": D[6], "RF_activation": A[MUSCLES.index("RF")]}
-        out["regression"][j] = {k: _r2(x, R[i]) for k, x in regs.items()}
+        out[j] = {"joint_angle": Q[i], "angular_velocity": QD[i], "time_into_trial": t_into,
+                  "activation_level": A[idx].mean(axis=0), "musculotendon_velocity": V[idx].mean(axis=0),
+                  "deck_acceleration": D[6], "RF_activation": A[MUSCLES.index("RF")]}
     return out
 
 

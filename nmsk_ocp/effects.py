@@ -128,7 +128,7 @@ class TendonCompliance(Effect):
     description = "compliant tendon (fibre lengths become states), model.md section 3"
     tendon = "compliant"
     parameters = (("e0T", 0.033, 0.01, 0.1, "1", "tendon strain at Fiso"),)
-    truth_range = {"e0T": (0.045, 0.06)}
+    truth_range = {"e0T": (0.06, 0.08)}
     defaults_from = {"e0T": "curves.e0T"}
     signature = "velocity"
 
@@ -227,8 +227,10 @@ class SegmentInertia(Effect):
     description = "the HAT segment's centre of mass and inertia (arms forward, trunk lean)"
     parameters = (("com", 0.626, 0.5, 0.75, "1", "HAT CoM along the trunk / HAT length"),
                   ("com_forward", 0.0, -0.05, 0.15, "m", "HAT CoM offset forward of the trunk line"),
-                  ("gyration", 0.496, 0.35, 0.65, "1", "HAT radius of gyration / HAT length"))
-    truth_range = {"com": (0.6, 0.65), "com_forward": (0.03, 0.05), "gyration": (0.45, 0.55)}
+                  # a narrow band: a free gyration can shrink the HAT's inertia and with it the kinematic
+                  # noise inverse dynamics amplifies into the target, a spurious "improvement"
+                  ("gyration", 0.496, 0.45, 0.55, "1", "HAT radius of gyration / HAT length"))
+    truth_range = {"com": (0.6, 0.65), "com_forward": (0.03, 0.05), "gyration": (0.47, 0.53)}
     defaults_from = {"com": "anthropometry.hat.com", "gyration": "anthropometry.hat.gyration"}
     signature = "acceleration"
 
@@ -268,8 +270,8 @@ class UnmodelledMuscle(Effect):
 
     name = "unmodelled_muscle"
     description = "an additional actuator with no EMG (iliopsoas at the hip, driven by RF's channel)"
-    parameters = (("strength", 0.0, 0.0, 200.0, "N m", "hip-flexion torque per leg at full RF activation"),)
-    truth_range = {"strength": (60.0, 90.0)}
+    parameters = (("strength", 0.0, 0.0, 500.0, "N m", "hip-flexion torque per leg at full RF activation"),)
+    truth_range = {"strength": (300.0, 400.0)}
     signature = "channel"
     driver = "RF"
     joint = "hip"

@@ -169,22 +169,14 @@ def residual_spectrum(spec, path):
 def residual_state(res, regression, path):
     """Binned mean residual against each state variable, per joint (with the quadratic-fit R^2)."""
     plt = _plt()
-    from .diagnosis import CROSSING
+    from .diagnosis import state_regressors
     keys = ["joint_angle", "angular_velocity", "time_into_trial", "activation_level", "musculotendon_velocity",
             "deck_acceleration", "RF_activation"]
     fig, ax = plt.subplots(3, len(keys), figsize=(2.6 * len(keys), 6.5), squeeze=False)
     R = np.hstack([r["residual"] for r in res.values()])
-    t_into = np.concatenate([r["time"] - r["time"][0] for r in res.values()])
-    A = np.hstack([r["activation"] for r in res.values()])
-    V = np.hstack([r["VMT"] for r in res.values()])
-    Q = np.hstack([r["q"] for r in res.values()])
-    QD = np.hstack([r["qdot"] for r in res.values()])
-    D = np.hstack([r["deck"] for r in res.values()])
+    regs = state_regressors(res)
     for i, j in enumerate(JOINTS):
-        idx = [MUSCLES.index(m) for m in CROSSING[j]]
-        xs = {"joint_angle": np.degrees(Q[i]), "angular_velocity": QD[i], "time_into_trial": t_into,
-              "activation_level": A[idx].mean(axis=0), "musculotendon_velocity": V[idx].mean(axis=0),
-              "deck_acceleration": D[6], "RF_activation": A[MUSCLES.index("RF")]}
+        xs = dict(regs[j], joint_angle=np.degrees(regs[j]["joint_angle"]))
         for c, k in enumerate(keys):
             x = xs[k]
             a = ax[i, c]

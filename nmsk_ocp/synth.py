@@ -435,6 +435,32 @@ def truth_model(subject, model="consistent", effects=None, fiso_scale=None, para
     return build_model(P)
 
 
+def hidden_effect_truth(effect: str, seed: int, parameters="consistent", fiso_range=(0.8, 1.2)):
+    """A truth model hiding ``effect`` (or ``"none"``) for tests and benchmarks of the diagnosis.
+
+    A thesis subject (``S1``..``S7`` by seed), random Fiso scales in ``fiso_range`` and the
+    effect's parameters drawn from its ``truth_range``, all seeded. Returns ``(subject, truth,
+    effect_values)``.
+
+    Example
+    -------
+    >>> subject, truth, values = hidden_effect_truth("joint_damping", seed=3)
+    >>> sorted(values["joint_damping"])
+    ['ankle', 'hip', 'knee']
+    """
+    from .effects import get_effect
+    from .subject import THESIS_SUBJECTS
+    rng = np.random.default_rng(seed)
+    subject = THESIS_SUBJECTS[f"S{1 + seed % 7}"]
+    effects = {}
+    if effect != "none":
+        eff = get_effect(effect)
+        effects = {effect: {k: float(rng.uniform(*r)) for k, r in eff.truth_range.items()}}
+    truth = truth_model(subject, parameters, effects=effects,
+                        fiso_scale={m: float(rng.uniform(*fiso_range)) for m in MUSCLES})
+    return subject, truth, effects
+
+
 def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     """Generate a data set from a synth config (the ``nmsk synth`` YAML as a dict).
 
