@@ -450,10 +450,13 @@ class Calibration:
     fast_core : bool, optional
         Evaluate the per-sample residuals and Jacobians as compiled C (cached; see
         :mod:`nmsk_ocp.codegen`). Default: :func:`nmsk_ocp.codegen.fast_core_enabled`.
+    ridge : float
+        Weight of ``0.5 ridge |z - z0|^2`` on the variables scaled to [0, 1] (a
+        Levenberg-style regularization, so that flat directions do not stall Ipopt).
     """
 
     def __init__(self, model, trials, free=None, hessian="gauss-newton", max_iter=100, tol=1e-8,
-                 progress=False, stream=None, fast_core=None):
+                 progress=False, stream=None, fast_core=None, ridge=1e-4):
         if not trials:
             raise DataError("a calibration needs at least one training trial")
         if hessian not in ("gauss-newton", "exact"):
@@ -472,6 +475,7 @@ class Calibration:
             from .codegen import fast_core_enabled
             fast_core = fast_core_enabled()
         self.fast_core = bool(fast_core)
+        self.ridge = float(ridge)
         self._built = None
 
     @property
@@ -500,18 +504,32 @@ class Calibration:
         JT = ca.horzcat(*JTs) / np.sqrt(N)           # nx x 3N_total: the Jacobian of r, transposed
         resid = ca.Function("residual", [x], [r, R], ["x"], ["r", "R"])
         jac = ca.Function("residual_jacobian", [x], [JT.T], ["x"], ["J"])
-        f = 0.5 * ca.sumsqr(r)
+        # a tiny ridge on the scaled variables: flat directions (parameters the data barely
+        # constrain) get curvature, so Ipopt converges instead of wandering along them; a
+        # well-determined parameter moves by about ridge / curvature (~1e-8 here)
+        nz = len(self.free)
+        dz = x - ca.DM(x0)
+        f = 0.5 * ca.sumsqr(r) + 0.5 * self.ridge * ca.sumsqr(dz)
         nlp = {"x": x, "f": f}
         # no NLP parameters, and our own gradient: nothing needs CasADi's reverse mode through the
         # (possibly compiled) residual
         opts = {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.print_level": 0,
-                "print_time": False, "ipopt.sb": "yes", "calc_lam_p": False, "calc_lam_x": False}
+                "print_time": False, "ipopt.sb": "yes", "calc_lam_p": False, "calc_lam_x": False,
+                # kinks of the model (a tendon reaching slack, the force-velocity kink at zero
+                # velocity) can keep the optimality measure from settling while the cost has
+                # converged: then stop at Ipopt's acceptable level (reported as such) once the cost
+                # changes by less than 1e-6 relative over 10 iterations (seen: muscle_geometry's 21
+                # parameters with a tendon near slack, cost settled to 3e-7 at iteration 20 while
+                # the dual infeasibility oscillated between 7e-4 and 5e-3 for 180 more)
+                "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 10,
+                "ipopt.acceptable_obj_change_tol": 1e-6}
         # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J)
         p_ = ca.MX.sym("p", 0)
-        opts["grad_f"] = ca.Function("nlp_grad_f", [x, p_], [f, ca.mtimes(JT, r)], ["x", "p"], ["f", "grad"])
+        opts["grad_f"] = ca.Function("nlp_grad_f", [x, p_], [f, ca.mtimes(JT, r) + self.ridge * dz], ["x", "p"],
+                                     ["f", "grad"])
         if self.hessian == "gauss-newton":
             sigma = ca.MX.sym("sigma")
-            H = ca.triu(ca.mtimes(JT, JT.T))
+            H = ca.triu(ca.mtimes(JT, JT.T) + self.ridge * ca.DM.eye(nz))
             opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": x, "lam_f": sigma, "hess_gamma_x_x": sigma * H},
                                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
         self._history = []
