@@ -5,8 +5,8 @@ written once as CasADi expressions; everything else is derived from it.
 
 >>> import nmsk_ocp as nm
 >>> model = nm.build_model("consistent", height=1.75, mass=75.0)
->>> sorted(model.function_names)[:3]
-['compliant_equilibrium', 'energetics', 'energy']
+>>> "inverse_dynamics" in model.function_names
+True
 """
 
 from .errors import DataError, SolverError

@@ -481,6 +481,42 @@ class Model:
         return ca.Function("compliant_equilibrium", [q, a, LM0, p], [rf(LM0, q, a, p)],
                            ["q", "a", "LM_guess", "p"], ["LM"])
 
+    def _build_compliant_implicit(self):
+        """The implicit compliant tendon at one sample (optimal control, model.md section 3).
+
+        ``(q, qdot, a, LM, vM, p) -> (residual, tau)``. ``vM`` (7,) is the
+        normalized fibre velocity ``VM / Vmax`` of every muscle, an input instead
+        of the explicit ``fV^-1(fA / (a fL))``. ``residual`` (7,) is the
+        tendon-fibre equilibrium ``Fiso fT(eps) - FM(a, lM, vM) cos(alpha)``
+        divided by Fiso, ``FM = Fiso (a fL fV(vM) + fPE)``, for the compliant
+        muscles, 0 for the rigid ones; ``tau`` (3,) the joint torques (muscles +
+        joint effects, as ``joint_torques``). No activation floor: for ``a >=
+        0.01`` (the explicit form's floor) a zero residual is exactly the
+        explicit fibre velocity. fV's kink at ``vM = 0`` (slope ``1 + 1/Sf``
+        shortening, twice that lengthening) is rounded over ``|vM| ~ 1e-3``,
+        ``|vM|`` replaced by ``vM tanh(vM / 1e-3)`` in its ``(1 + 1/Sf) |vM| / 2``
+        part: C1, ``fV(0) = 1`` kept, ``fV`` changed by less than 7e-4; a
+        Newton method cannot settle on the kink, where a held posture sits.
+        """
+        s = self._sym()
+        vM = ca.SX.sym("vM", N_MUSCLES)
+        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
+        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
+        c = self.curves
+        res = []
+        for i, m in enumerate(MUSCLES):
+            if m not in self.compliant_muscles:
+                res.append(ca.SX(0))
+                continue
+            v = vM[i]
+            absv = ca.if_else(v < 0, -v, v)       # its slope at 0 matches fV's branch there (v >= 0)
+            fV = con.force_velocity(v, c["Sf"], c["Flen"]) \
+                - 0.5 * (1 + 1 / c["Sf"]) * (absv - v * ca.tanh(v / 1e-3))
+            fM = s["a"][i] * mus["fL"][i] * fV + mus["fPE"][i]
+            res.append(mus["FT"][i] / mus["Fiso"][i] - fM * ca.cos(mus["alpha"][i]))
+        return ca.Function("compliant_implicit", [s["q"], s["qdot"], s["a"], s["LM"], vM, self.p],
+                           [ca.vertcat(*res), tau], ["q", "qdot", "a", "LM", "vM", "p"], ["residual", "tau"])
+
     def equilibrium_fibre_length(self, q, a, p=None):
         """Static-equilibrium fibre lengths [m] (7,) at joint angles q [rad] and activations a.
 

@@ -4,6 +4,7 @@ results on disk, configs and the command line."""
 
 import json
 import os
+from dataclasses import replace as dataclasses_replace
 
 import casadi as ca
 import numpy as np
@@ -367,3 +368,164 @@ def test_tracking_recovers_a_known_motion(dg_model, tmp_path):
     from nmsk_ocp.ocp import build_problem
     rc = solve(build_problem(cfg), check=True)
     assert np.abs(np.vstack([rc.trajectory(j) for j in nm.JOINTS]) - q).max() < np.radians(0.3)
+
+
+# ---------------------------------------------------------------------- compliant tendon (implicit form)
+
+
+@pytest.fixture(scope="module")
+def compliant_model():
+    return nm.build_model("consistent", effects=["tendon_compliance"], activation_smoothing=0.2)
+
+
+def _hold(model, p=None, scheme="hermite-simpson", n=12, floor=None):
+    ocp = OptimalControlProblem(model, duration=1.0, goals=[goals.Effort(exponent=2), goals.PostureTracking()],
+                                transcription=DirectCollocation(scheme, n), parameters=p)
+    ocp.initial_posture(Q_STAR)
+    ocp.final_posture(Q_STAR)
+    ocp.start_steady()
+    if floor is not None:                          # the compliant problem's default activation bounds
+        ocp.bound("activation", path=(floor, 1.0))
+        ocp.bound("excitation", path=(floor, 1.0))
+    return ocp
+
+
+def _muscle_inputs(res):
+    q = np.vstack([res.trajectory(j) for j in nm.JOINTS])
+    qd = np.vstack([res.trajectory(f"{j}_vel") for j in nm.JOINTS])
+    a = np.vstack([res.trajectory(f"activation_{m}") for m in nm.MUSCLES])
+    LM = np.vstack([res.trajectory(f"fibre_length_{m}") for m in nm.MUSCLES])
+    vM = np.vstack([res.trajectory(f"fibre_velocity_{m}") if f"fibre_velocity_{m}" in res.trajectories
+                    else np.zeros(res.time.size) for m in nm.MUSCLES])
+    return q, qd, a, LM, vM
+
+
+def test_compliant_tendon_hold_converges_to_the_rigid_optimum_as_the_tendon_stiffens(compliant_model):
+    """The semi-squat held on a still deck with compliant tendons (implicit form): Ipopt
+    converges; with a stiff tendon the optimum is within a few percent of the rigid one and
+    nearer still with a stiffer one; the fibres satisfy the tendon-fibre equilibrium at every
+    grid point and start in static equilibrium; the explicit compliant model re-simulated from
+    the collocation states stays on the solution."""
+    model = compliant_model
+    assert model.compliant_muscles == ("GLU", "RF", "BF", "TA", "GAS", "SOL")       # VAS: Ls < 1 cm
+    p = model.pvector(**{"tendon_compliance.e0T": 0.01})
+    ocp = _hold(model, p)
+    assert ocp.algebraic_names == [f"fibre_velocity_{m}" for m in model.compliant_muscles]
+    assert ocp.bounds("fibre_velocity_SOL") == {"path": (-1.0, 1.0), "initial": (0.0, 0.0), "final": (-1.0, 1.0)}
+    assert ocp.bounds("activation_SOL")["path"] == (0.01, 1.0)
+    res = solve(ocp, IpoptOptions(constr_viol_tol=1e-10), check=True)
+    s = res.summary
+    assert s["status"] == "Solve_Succeeded" and s["constraint_violation"]["max"] < 1e-10
+    assert "path:tendon_equilibrium" in s["constraint_violation"]
+    # the rigid optimum of the same problem (same activation bounds); the compliant fibres are a
+    # little shorter than optimal (the tendon stretches), so holding costs a little more
+    rigid = solve(_hold(nm.build_model("consistent", activation_smoothing=0.2), floor=0.01), check=True)
+    gap = res.objective / rigid.objective - 1
+    assert 0 < gap < 0.04
+    stiffer = solve(_hold(model, model.pvector(**{"tendon_compliance.e0T": 0.005})), check=True)
+    assert 0 < stiffer.objective / rigid.objective - 1 < gap
+    # the equilibrium holds at every grid point (the model's own residual, per Fiso)
+    q, qd, a, LM, vM = _muscle_inputs(res)
+    F = model.function("compliant_implicit").map(res.time.size)
+    residual, tau = (np.array(v) for v in F(q, qd, a, LM, vM, p))
+    assert np.abs(residual).max() < 1e-10
+    np.testing.assert_allclose(tau, model.evaluate("joint_torques", p=p, q=q, qdot=qd, a=a, LM=LM)["tau"],
+                               rtol=1e-12, atol=1e-9)
+    # ... so the algebraic fibre velocities are the explicit form's (up to the rounded kink of fV)
+    explicit = model.evaluate("musculotendon", p=p, q=q, qdot=qd, a=a, LM=LM)
+    comp = [nm.MUSCLES.index(m) for m in model.compliant_muscles]
+    assert np.abs(explicit["vM"][comp] - vM[comp]).max() < 3e-4
+    # the fibres start in static equilibrium at the initial posture and activations
+    LM0 = model.equilibrium_fibre_length(q[:, 0], a[:, 0], p)
+    np.testing.assert_allclose(LM[:, 0], LM0, rtol=0, atol=1e-12)
+    # the rigid-tendon VAS's state follows the rigid fibre length (exactly at the start, then up to
+    # the collocation error of integrating its rate)
+    assert LM[2, 0] == pytest.approx(explicit["LM"][2, 0], abs=1e-15)
+    np.testing.assert_allclose(LM[2], explicit["LM"][2], rtol=0, atol=1e-5)
+    de = s["dynamics_error"]
+    assert "explicit compliant-tendon model" in de["method"]
+    # (the local error of this coarse mesh: as small as the rigid problem's)
+    assert de["interval"]["angle_deg"] < 1.5 * rigid.summary["dynamics_error"]["interval"]["angle_deg"] < 0.3
+    assert de["interval"]["fibre_length_mm"] < 0.2 and de["interval"]["activation"] < 1e-2
+    assert de["tendon_equilibrium"] < 1e-10 and de["fibre_velocity"] < 3e-4
+
+
+@pytest.mark.parametrize("scheme, n, fibre_mm", [("trapezoidal", 16, 1.0), ("radau", 8, 0.05)])
+def test_compliant_tendon_on_the_other_schemes(compliant_model, scheme, n, fibre_mm):
+    res = solve(_hold(compliant_model, scheme=scheme, n=n), check=True)
+    q, qd, a, LM, vM = _muscle_inputs(res)
+    p = compliant_model.p0
+    residual = np.array(compliant_model.function("compliant_implicit").map(res.time.size)(q, qd, a, LM, vM, p)[0])
+    assert np.abs(residual).max() < 1e-6              # radau: also at the start, which is no collocation point
+    np.testing.assert_allclose(LM[:, 0], compliant_model.equilibrium_fibre_length(q[:, 0], a[:, 0]), atol=1e-8)
+    # the mesh's local error (trapezoidal: second order, as its angles' error shows)
+    assert res.summary["dynamics_error"]["interval"]["fibre_length_mm"] < fibre_mm
+
+
+def test_compliant_transcription_derivatives_against_finite_differences(compliant_model, rng):
+    """The algebraic fibre velocities and the equilibrium path constraint in the structured
+    derivatives: gradient, Jacobian and Hessian against central differences and CasADi's."""
+    deck = DeckMotion.chirp("surge", 0.03, f0=1.0, kf=0.5, duration=0.3)
+    ocp = OptimalControlProblem(compliant_model, deck, duration=0.3,
+                                goals=[goals.Effort(exponent=3), goals.PostureTracking(weight=3.0),
+                                       goals.HeadStability(weight=0.1, quantity="acceleration")],
+                                transcription=DirectCollocation("hermite-simpson", 2))
+    ocp.initial_posture()
+    ocp.set_periodic(["fibre_velocity_SOL"])
+    ocp.add_path_constraint(lambda s: s.fibre_velocity[1:3] * s["knee"], -10.0, 10.0, name="user")
+    tr = ocp.transcript
+    assert tr.nv == 6 and tr.nlp["x"].numel() == 20 * 5 + 7 * 3 + 6 * 5
+    assert set(tr.blocks) >= {"dynamics", "periodic_and_start", "path:user", "path:tendon_equilibrium"}
+    P = tr.parameter_values()
+    w = initial_guess(ocp)
+    nx, nu, npts = tr.nx, tr.nu, tr.n_points
+    w[nx * npts + nu * 3:] = rng.uniform(-0.05, 0.05, 6 * npts)              # fibre velocities off the kink
+    w = np.clip(w + rng.normal(0, 1e-3, w.size), tr.lbx + 1e-4, np.maximum(tr.ubx - 1e-4, tr.lbx + 1e-4))
+    nlp = ca.Function("nlp", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["f"], tr.nlp["g"]])
+    d = tr.derivatives
+    grad = np.array(d["grad_f"](w, P)[1]).ravel()
+    J = np.array(ca.densify(d["jac_g"](w, P)[1]))
+    fd_grad = _fd_jac(lambda v: np.array(nlp(v, P)[0]).ravel(), w, h=1e-7).ravel()
+    np.testing.assert_allclose(grad, fd_grad, rtol=1e-5, atol=1e-6 * max(1, np.abs(fd_grad).max()))
+    fd_J = _fd_jac(lambda v: np.array(nlp(v, P)[1]).ravel(), w, h=1e-7)
+    np.testing.assert_allclose(J, fd_J, rtol=1e-4, atol=1e-5 * max(1, np.abs(fd_J).max()))
+    sigma, lam = 0.7, rng.normal(0, 1, tr.lbg.size)
+    H = np.array(ca.densify(d["hess_lag"](w, P, sigma, lam)))
+    H = H + np.triu(H, 1).T
+    L = sigma * tr.nlp["f"] + ca.dot(ca.DM(lam), tr.nlp["g"])
+    Hc = ca.Function("Hc", [tr.nlp["x"], tr.nlp["p"]], [ca.hessian(L, tr.nlp["x"])[0]])
+    np.testing.assert_allclose(H, np.array(ca.densify(Hc(w, P))), rtol=1e-9, atol=1e-9 * np.abs(H).max())
+
+
+def test_compliant_config_warm_start_and_result_files(compliant_model, tmp_path):
+    cfg = load_config(os.path.join(CONFIGS, "ocp_compliant.yaml"))
+    assert cfg.tendon_dynamics == "implicit" and cfg.model["effects"] == ["tendon_compliance"]
+    from nmsk_ocp.ocp import build_problem
+    ocp = build_problem(dataclasses_replace(cfg, duration=1.0, transcription={"n_intervals": 10}),
+                        model=compliant_model)
+    assert ocp.implicit_tendon and ocp.members("fibre_velocity")[0] == "fibre_velocity_GLU"
+    res = solve(ocp, check=True)
+    assert set(res.trajectory("fibre_velocity")) == set(compliant_model.compliant_muscles)
+    folder = res.save(str(tmp_path / "run"), plot=False)
+    back = Result.load(folder)
+    np.testing.assert_allclose(back.trajectory("fibre_velocity_SOL"), res.trajectory("fibre_velocity_SOL"),
+                               rtol=1e-13, atol=1e-13)
+    assert back.summary["problem"]["algebraics"][0] == "fibre_velocity_GLU"
+    assert back.summary["problem"]["path_constraints"] == ["tendon_equilibrium"]
+    # a previous solution (with its fibre velocities) starts a finer mesh near its optimum
+    finer = build_problem(dataclasses_replace(cfg, duration=1.0, transcription={"n_intervals": 14}),
+                          model=compliant_model)
+    w0 = initial_guess(finer, res)
+    V = finer.transcript.algebraics(w0)
+    np.testing.assert_allclose(V[-1], np.interp(finer.transcript.time, res.time, res.trajectory("fibre_velocity_SOL")))
+    again = solve(finer, guess=res, check=True)
+    assert again.iterations < 40
+    # the explicit form is still available; a bad choice is named
+    explicit = OptimalControlProblem(compliant_model, duration=0.5, goals=[goals.Effort()], tendon_dynamics="explicit")
+    assert explicit.algebraic_names == [] and not explicit.implicit_tendon
+    assert explicit.bounds("activation_SOL")["path"] == (0.0, 1.0)
+    with pytest.raises(DataError, match="did you mean 'implicit'"):
+        OptimalControlProblem(compliant_model, duration=0.5, goals=[goals.Effort()], tendon_dynamics="implict")
+    with pytest.raises(DataError, match="did you mean 'explicit'"):
+        config_from_dict(dict(yaml.safe_load(open(os.path.join(CONFIGS, "ocp_compliant.yaml"))),
+                              tendon_dynamics="explict"))

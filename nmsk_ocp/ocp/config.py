@@ -15,6 +15,7 @@ Angles are given in degrees where a key ends in ``_deg``, otherwise SI
       moment_arms: polynomial  # optional override
       activation_smoothing: 0.1
     actuation: muscle          # or torque
+    tendon_dynamics: implicit  # with tendon_compliance: implicit (default) or explicit
     deck: {profile: chirp, axis: surge, amplitude: 0.042, f0: 0.3, kf: 0.2, duration: 5.0}
                                # any DeckMotion.from_config mapping, a trial CSV path, or still
     horizon: 5.0               # s, or {start: 0.0, duration: 5.0}
@@ -55,12 +56,12 @@ from .._keys import check_keys, nearest_hint
 from ..errors import DataError
 from ..names import JOINTS
 from . import goals as G
-from .problem import OptimalControlProblem
+from .problem import TENDON_DYNAMICS, OptimalControlProblem
 from .solve import IpoptOptions
 from .transcription import DirectCollocation
 
 TOP_KEYS = ("name", "model", "actuation", "deck", "horizon", "transcription", "goals", "bounds", "initial",
-            "final", "periodic", "guess", "solver", "output", "strategies")
+            "final", "periodic", "guess", "solver", "output", "strategies", "tendon_dynamics")
 MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects", "muscle_model", "moment_arms",
               "activation_smoothing", "fibre_velocity")
 BOUND_KEYS = ("path", "initial", "final", "path_deg", "initial_deg", "final_deg")
@@ -94,6 +95,7 @@ class OCPConfig:
     strategies: dict = field(default_factory=dict)
     base_dir: str = "."
     source: str | None = None
+    tendon_dynamics: str = "implicit"
 
 
 def _path(base_dir, p):
@@ -177,11 +179,16 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
     output = dict(d.get("output") or {})
     check_keys(output, OUTPUT_KEYS, f"{where}: output")
     solver = IpoptOptions.from_config(d.get("solver"))
+    tendon_dynamics = d.get("tendon_dynamics", "implicit")
+    if tendon_dynamics not in TENDON_DYNAMICS:
+        raise DataError(f"{where}: tendon_dynamics must be one of {', '.join(TENDON_DYNAMICS)}, got "
+                        f"{tendon_dynamics!r}{nearest_hint(str(tendon_dynamics), TENDON_DYNAMICS)}")
     return OCPConfig(name=str(d.get("name", os.path.splitext(os.path.basename(source or "ocp"))[0])),
                      model=model, actuation=actuation, deck=deck, start=start, duration=duration,
                      transcription=tr, goals=list(goal_list), bounds=bounds, initial=d.get("initial", "static"),
                      final=d.get("final"), periodic=d.get("periodic"), guess=d.get("guess", "static"),
-                     solver=solver, output=output, strategies=dict(strategies), base_dir=base_dir, source=source)
+                     solver=solver, output=output, strategies=dict(strategies), base_dir=base_dir, source=source,
+                     tendon_dynamics=tendon_dynamics)
 
 
 # ---------------------------------------------------------------------- goals
@@ -290,7 +297,8 @@ def build_problem(cfg: OCPConfig, goals=None, model=None, deck=None, name=None) 
     gl = [make_goal(g, cfg.base_dir, f"{where}: goals[{i}]") for i, g in enumerate(goal_dicts)]
     tr = DirectCollocation(**cfg.transcription)
     ocp = OptimalControlProblem(model, deck, duration=cfg.duration, start=cfg.start, goals=gl, transcription=tr,
-                                actuation=cfg.actuation, name=name or cfg.name)
+                                actuation=cfg.actuation, name=name or cfg.name,
+                                tendon_dynamics=cfg.tendon_dynamics)
     for var, b in cfg.bounds.items():
         kw = {}
         for key in ("path", "initial", "final"):

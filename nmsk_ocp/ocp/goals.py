@@ -69,10 +69,24 @@ class Sample:
     reference : SX or None
         The goal's own time-varying data at this time (see :meth:`Goal.reference`).
     q, qdot, a, LM, excitation, torque_control : SX slices (None when absent).
+    v : SX or None
+        The algebraic variables (``problem.algebraic_names``: the implicit
+        compliant tendon's normalized fibre velocities), None when absent.
+    fibre_velocity : SX (7,) or None
+        The normalized fibre velocity ``VM / Vmax`` of every muscle in the
+        implicit form: the algebraic variable for the compliant muscles, the
+        rigid fibre velocity for the others.
+    tendon_equilibrium : SX or None
+        The implicit form's equilibrium residuals of the compliant muscles
+        (per Fiso; the transcription holds them at 0).
 
     Derived (built on first use): ``muscles`` (the ``musculotendon`` outputs
     by name, e.g. ``s.muscles["FT"]`` [N]), ``joint_torques`` [N m],
-    ``xdot``, ``qddot``, ``energetics`` (by name, ``total`` [W]), ``points``
+    ``xdot`` (the implicit-tendon ODE when ``v`` is given), ``qddot``, ``energetics``
+    (by name, ``total`` [W]; with a compliant tendon computed from the fibre
+    lengths by the explicit fibre velocity, which equals ``fibre_velocity``
+    wherever the equilibrium holds and ``a >= 0.01``, up to the rounding of
+    fV's kink), ``points``
     (knee, hip, head, com positions [m]), ``head_velocity`` [m/s],
     ``head_acceleration`` [m/s^2]. ``s["knee"]``, ``s["activation_VAS"]``
     index by variable name; ``s.param("VAS.Fiso")`` a model parameter.
@@ -82,13 +96,17 @@ class Sample:
     >>> s["knee_vel"] ** 2            # doctest: +SKIP
     """
 
-    def __init__(self, problem, t, x, u, deck, p, reference=None):
+    def __init__(self, problem, t, x, u, deck, p, reference=None, v=None):
         self.problem = problem
         self.model = problem.model
         self.t, self.x, self.u, self.deck, self.p = t, x, u, deck, p
         self.reference = reference
+        alg = list(getattr(problem, "algebraic_names", []))
+        self.v = v if alg else None
         self._index = {n: ("x", i) for i, n in enumerate(problem.state_names)}
         self._index.update({n: ("u", i) for i, n in enumerate(problem.control_names)})
+        if self.v is not None:
+            self._index.update({n: ("v", i) for i, n in enumerate(alg)})
         self.q, self.qdot = x[0:3], x[3:6]
         muscle = problem.actuation == "muscle"
         self.a = x[6:13] if muscle else None
@@ -100,7 +118,7 @@ class Sample:
         if name not in self._index:
             raise DataError(f"no variable '{name}' in this problem{nearest_hint(name, self._index)}")
         kind, i = self._index[name]
-        return (self.x if kind == "x" else self.u)[i]
+        return {"x": self.x, "u": self.u, "v": self.v}[kind][i]
 
     def param(self, name):
         """The model parameter ``name`` as the physics uses it, e.g. ``"VAS.Fiso"`` [N].
@@ -130,8 +148,28 @@ class Sample:
         return self.model.function("joint_torques")(*self._muscle_args())
 
     @cached_property
+    def _implicit(self):
+        if self.v is None:
+            return None
+        return self.problem.implicit_dynamics(self.x, self.u, self.v, self.deck, self.p)
+
+    @cached_property
     def xdot(self):
+        if self.v is not None:
+            return self._implicit[0]
         return self.model.function(self.problem.ode_name)(self.x, self.u, self.deck, self.p)
+
+    @property
+    def tendon_equilibrium(self):
+        return None if self.v is None else self._implicit[1]
+
+    @cached_property
+    def fibre_velocity(self):
+        if self.v is None:
+            return None
+        comp = list(self.model.compliant_muscles)
+        vM = self.muscles["vM"]
+        return ca.vertcat(*[self.v[comp.index(m)] if m in comp else vM[i] for i, m in enumerate(MUSCLES)])
 
     @property
     def qddot(self):

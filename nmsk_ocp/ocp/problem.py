@@ -21,7 +21,28 @@ name                   meaning                                     group
 ``fibre_length_<M>``   fibre lengths [m] (``tendon_compliance``)   fibre_length
 ``excitation_<M>``     controls: muscle excitations [1]            excitation
 ``torque_<joint>``     controls: joint torques [N m] (torque act.)  torque
+``fibre_velocity_<M>`` algebraic: normalized fibre velocity         fibre_velocity
+                       ``VM / Vmax`` [1] (implicit compliant
+                       tendon, compliant muscles only)
 =====================  ==========================================  =========
+
+The compliant tendon (``tendon_compliance``) is transcribed in the implicit
+form of model.md section 3 by default (``tendon_dynamics="implicit"``): for
+each compliant muscle (``model.compliant_muscles``) the normalized fibre
+velocity ``vM`` is an algebraic variable at every grid point (path bound
+[-1, 1]), the fibre-length state obeys ``dLM/dt = vM Vmax``, and the
+equilibrium ``fT(eps) - (a fL fV(vM) + fPE) cos(alpha) = 0`` (per Fiso, the
+model's ``compliant_implicit`` Function) is a path constraint at every grid
+point (block ``path:tendon_equilibrium``); activations and excitations are
+bounded to [0.01, 1] by default (the explicit form's activation floor, so
+that both forms are the same model). The rigid-tendon muscles of a
+compliant model keep their fibre-length state following the rigid fibre
+length. When the initial state is fixed (joint angles and speeds), the
+fibre velocities start at 0, i.e. the initial fibre lengths are the static
+equilibrium at the initial posture and activations
+(``model.equilibrium_fibre_length``), and the rigid muscles' fibre lengths
+start at the rigid fibre length. ``tendon_dynamics="explicit"`` keeps the
+explicit fibre velocity in the ODE (converges poorly).
 
 Example
 -------
@@ -40,6 +61,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._keys import nearest_hint
+from ..contraction import MIN_ACTIVATION
 from ..errors import DataError
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
@@ -49,6 +71,10 @@ ACTUATIONS = ("muscle", "torque")
 MAX_SPEED = 50.0
 #: Default joint-torque bound [N m] of torque-driven problems.
 MAX_TORQUE = 1000.0
+#: Compliant-tendon transcriptions (model.md section 3).
+TENDON_DYNAMICS = ("implicit", "explicit")
+#: Default bound of the normalized fibre velocity VM / Vmax of the implicit form.
+MAX_FIBRE_VELOCITY = 1.0
 
 
 def variable_names(model, actuation="muscle"):
@@ -72,10 +98,27 @@ def variable_names(model, actuation="muscle"):
     return states, [f"excitation_{m}" for m in MUSCLES]
 
 
-def _groups(states, controls):
-    names = states + controls
+def algebraic_names(model, actuation="muscle", tendon_dynamics="implicit"):
+    """Names of a problem's algebraic variables (values at every grid point, no dynamics).
+
+    The normalized fibre velocities ``fibre_velocity_<M>`` of the compliant
+    muscles when the compliant tendon is transcribed implicitly; else none.
+
+    Example
+    -------
+    >>> import nmsk_ocp as nm
+    >>> algebraic_names(nm.build_model("consistent", effects=["tendon_compliance"]))[:2]
+    ['fibre_velocity_GLU', 'fibre_velocity_RF']
+    """
+    if actuation != "muscle" or not model.compliant or tendon_dynamics != "implicit":
+        return []
+    return [f"fibre_velocity_{m}" for m in model.compliant_muscles]
+
+
+def _groups(states, controls, algebraics=()):
+    names = states + controls + list(algebraics)
     g = {"angle": list(JOINTS), "velocity": [f"{j}_vel" for j in JOINTS]}
-    for prefix in ("activation", "fibre_length", "excitation", "torque"):
+    for prefix in ("activation", "fibre_length", "excitation", "torque", "fibre_velocity"):
         members = [n for n in names if n.startswith(prefix + "_")]
         if members:
             g[prefix] = members
@@ -142,13 +185,29 @@ class OptimalControlProblem:
         parameter, so changing it does not rebuild the transcription.
     name : str
         Label for results.
+    tendon_dynamics : {"implicit", "explicit"}
+        How a compliant tendon (``tendon_compliance``) is transcribed. ``implicit``
+        (default): the normalized fibre velocities of the compliant muscles are
+        algebraic variables (``fibre_velocity_<M>``, ``algebraic_names``) at
+        every grid point, ``dLM/dt = vM Vmax``, and the tendon-fibre
+        equilibrium is a path constraint at every grid point (see the module
+        docstring). ``explicit``: the ODE's fibre velocity
+        ``Vmax fV^-1(fA / (a fL))``; that stiff, branched right-hand side
+        transcribes correctly but Ipopt converges poorly on it. Ignored
+        without a compliant tendon.
 
     Notes
     -----
-    With the ``tendon_compliance`` effect the fibre lengths are states with
-    the explicit fibre velocity of model.md section 3; that stiff, branched
-    right-hand side transcribes correctly but Ipopt converges poorly on it
-    (the implicit form, fibre velocity as a control, is not offered yet).
+    With the ``tendon_compliance`` effect the fibre lengths are states
+    (model.md section 3). The implicit form avoids the division by the
+    activation and the inverted force-velocity curve: the constraint is
+    ``fT(eps) - (a fL(lM) fV(vM) + fPE(lM)) cos(alpha) = 0`` (the model's
+    ``compliant_implicit``, whose fV has its kink at vM = 0 rounded over
+    |vM| ~ 1e-3). Activations and excitations are bounded to [0.01, 1] by
+    default, the explicit form's activation floor: there the two forms are
+    the same model, and the fibre velocity stays determined by the
+    equilibrium (at a = 0 it would not be). Ipopt runs with
+    ``mu_strategy: adaptive`` on these problems (:func:`~nmsk_ocp.ocp.solve`).
 
     Example
     -------
@@ -163,11 +222,15 @@ class OptimalControlProblem:
     """
 
     def __init__(self, model, deck=None, duration: float = 1.0, start: float | None = None, goals=(),
-                 transcription=None, actuation: str = "muscle", parameters=None, name: str = "ocp"):
+                 transcription=None, actuation: str = "muscle", parameters=None, name: str = "ocp",
+                 tendon_dynamics: str = "implicit"):
         from .transcription import DirectCollocation
         if actuation not in ACTUATIONS:
             raise DataError(f"actuation must be one of {', '.join(ACTUATIONS)}, got {actuation!r}"
                             f"{nearest_hint(actuation, ACTUATIONS)}")
+        if tendon_dynamics not in TENDON_DYNAMICS:
+            raise DataError(f"tendon_dynamics must be one of {', '.join(TENDON_DYNAMICS)}, got "
+                            f"{tendon_dynamics!r}{nearest_hint(str(tendon_dynamics), TENDON_DYNAMICS)}")
         self.model = model
         self.deck = deck
         self.duration = float(duration)
@@ -181,9 +244,13 @@ class OptimalControlProblem:
                             f"got {self.parameters.size}")
         self.name = name
         self.state_names, self.control_names = variable_names(model, actuation)
-        self.groups = _groups(self.state_names, self.control_names)
+        self.tendon_dynamics = tendon_dynamics
+        #: Algebraic variables (at every grid point): the implicit tendon's fibre velocities.
+        self.algebraic_names = algebraic_names(model, actuation, tendon_dynamics)
+        self.groups = _groups(self.state_names, self.control_names, self.algebraic_names)
         self._bounds = {n: {"path": None, "initial": None, "final": None}
-                        for n in self.state_names + self.control_names}
+                        for n in self.state_names + self.control_names + self.algebraic_names}
+        self._implicit_fn = None
         self.periodic_names: list[str] = []
         self.steady_start = False
         self.path_constraints: list = []
@@ -209,6 +276,49 @@ class OptimalControlProblem:
     def end(self) -> float:
         """Final time [s]."""
         return self.start + self.duration
+
+    @property
+    def implicit_tendon(self) -> bool:
+        """Whether the compliant tendon is transcribed in the implicit form (algebraic fibre velocities)."""
+        return bool(self.algebraic_names)
+
+    @property
+    def implicit_dynamics(self):
+        """``(x, u, v, deck, p) -> (xdot, residual)`` of the implicit compliant tendon (SX Function).
+
+        ``v`` holds the algebraic fibre velocities (``algebraic_names`` order,
+        normalized by Vmax = ``curves.vmax`` L0). ``xdot``: joint speeds, the
+        forward dynamics under the joint torques of the model's
+        ``compliant_implicit`` Function (the tendon forces), the activation
+        dynamics (``ode_excitation``), ``dLM/dt = vM Vmax`` for the compliant
+        muscles and the rigid fibre velocity for the others (their fibre
+        length follows the rigid one, as in ``ode_excitation``).
+        ``residual``: the equilibrium of each compliant muscle, per Fiso.
+        """
+        if not self.implicit_tendon:
+            raise DataError(f"problem '{self.name}' has no implicit compliant tendon")
+        if self._implicit_fn is None:
+            import casadi as ca
+
+            from ..names import DECK
+            m = self.model
+            nx, nu, nv = len(self.state_names), len(self.control_names), len(self.algebraic_names)
+            x, u, v = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("v", nv)
+            deck, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", m.p0.size)
+            q, qd, a, LM = x[0:3], x[3:6], x[6:13], x[13:20]
+            comp = list(m.compliant_muscles)
+            vM = ca.vertcat(*[v[comp.index(mu)] if mu in comp else ca.SX(0) for mu in MUSCLES])
+            res, tau = m.function("compliant_implicit")(q, qd, a, LM, vM, p)
+            qdd = m.function("forward_dynamics")(q, qd, tau, deck, p)
+            xd = m.function("ode_excitation")(x, u, deck, p)   # activation dynamics, rigid muscles' dLM/dt
+            vmax = ca.substitute(m.P("curves.vmax"), m.p, p)
+            LMdot = [vM[i] * vmax * ca.substitute(m.P(f"{mu}.L0"), m.p, p) if mu in comp else xd[13 + i]
+                     for i, mu in enumerate(MUSCLES)]
+            xdot = ca.vertcat(qd, qdd, xd[6:13], *LMdot)
+            residual = ca.vertcat(*[res[MUSCLES.index(mu)] for mu in comp])
+            self._implicit_fn = ca.Function("ode_implicit", [x, u, v, deck, p], [xdot, residual],
+                                            ["x", "u", "v", "deck", "p"], ["xdot", "residual"])
+        return self._implicit_fn
 
     def members(self, name) -> list[str]:
         """The variable names a name or group stands for, e.g. ``members("angle")``.
@@ -256,31 +366,74 @@ class OptimalControlProblem:
         """The path bound a variable has when none is given (SI, a pair).
 
         Angles: the geometry's joint ranges (names.JOINT_RANGES_DEG); speeds
-        +/-50 rad/s; activations and excitations [0, 1]; torques +/-1000 N m;
-        fibre lengths [0.2, 1.8] L0.
+        +/-50 rad/s; activations and excitations [0, 1] ([0.01, 1] with the
+        implicit compliant tendon: the explicit form's activation floor, as
+        Moco's minimum activation, so that both forms are the same model);
+        torques +/-1000 N m; fibre lengths [0.2, 1.8] L0; normalized fibre
+        velocities [-1, 1].
         """
         if name in JOINTS:
             return tuple(np.radians(JOINT_RANGES_DEG[name]))
         if name.endswith("_vel"):
             return (-MAX_SPEED, MAX_SPEED)
         if name.startswith(("activation_", "excitation_")):
-            return (0.0, 1.0)
+            return (MIN_ACTIVATION, 1.0) if self.implicit_tendon else (0.0, 1.0)
         if name.startswith("torque_"):
             return (-MAX_TORQUE, MAX_TORQUE)
+        if name.startswith("fibre_velocity_"):
+            return (-MAX_FIBRE_VELOCITY, MAX_FIBRE_VELOCITY)
         L0 = self.model.values()[f"{name.rsplit('_', 1)[1]}.L0"]
         return (0.2 * L0, 1.8 * L0)
 
     def bounds(self, name) -> dict:
         """``{"path": (lo, hi), "initial": (lo, hi), "final": (lo, hi)}`` in force for a variable.
 
-        Initial and final bounds default to the path bound.
+        Initial and final bounds default to the path bound; with the implicit
+        compliant tendon and a fixed initial state (joint angles and speeds),
+        the initial fibre velocities default to 0 (static equilibrium) and the
+        rigid-tendon muscles' initial fibre lengths to the rigid fibre length.
         """
         b = self._bounds[self.members(name)[0]] if name in self._bounds else None
         if b is None:
             raise DataError(f"bounds() takes one variable name, got group '{name}'")
         path = b["path"] if b["path"] is not None else self.default_path_bound(name)
-        return {"path": path, "initial": b["initial"] if b["initial"] is not None else path,
+        initial = b["initial"] if b["initial"] is not None else path
+        if b["initial"] is None and self.implicit_tendon:
+            initial = self._implicit_initial_default(name, initial)
+        return {"path": path, "initial": initial,
                 "final": b["final"] if b["final"] is not None else path}
+
+    def fixed_initial_posture(self):
+        """The initial joint angles [rad] (3,) when the initial state (angles and speeds) is fixed, else None."""
+        q = []
+        for n in list(JOINTS) + [f"{j}_vel" for j in JOINTS]:
+            b = self._bounds[n]
+            path = b["path"] if b["path"] is not None else self.default_path_bound(n)
+            ini = b["initial"] if b["initial"] is not None else path
+            lo, hi = max(path[0], ini[0]), min(path[1], ini[1])
+            if hi - lo > 1e-12:
+                return None
+            q.append(0.5 * (lo + hi))
+        return np.array(q[:3])
+
+    def _implicit_initial_default(self, name, initial):
+        """Initial defaults of the implicit tendon at a fixed initial state (see :meth:`bounds`)."""
+        is_v = name.startswith("fibre_velocity_")
+        rigid_lm = name.startswith("fibre_length_") and name[len("fibre_length_"):] not in \
+            self.model.compliant_muscles
+        if not (is_v or rigid_lm):
+            return initial
+        q0 = self.fixed_initial_posture()
+        if q0 is None:
+            return initial
+        if is_v:
+            return (0.0, 0.0)
+        i = MUSCLES.index(name[len("fibre_length_"):])
+        z = np.zeros((3, 1))
+        LM = self.model.evaluate("musculotendon", p=self.parameters, q=q0.reshape(3, 1), qdot=z,
+                                 a=np.zeros((7, 1)), LM=np.zeros((7, 1)))["LM"]
+        v = float(np.asarray(LM).ravel()[i])
+        return (v, v)
 
     def initial_posture(self, posture=None, velocity=0.0):
         """Start from a posture at rest: fix the initial joint angles [rad] and speeds [rad/s].
@@ -388,7 +541,7 @@ class OptimalControlProblem:
                                 f"horizon or lengthen the deck motion")
         if not self.goals:
             raise DataError(f"problem '{self.name}' has no goals; add at least one (e.g. goals.Effort())")
-        for n in self.state_names + self.control_names:
+        for n in self.state_names + self.control_names + self.algebraic_names:
             b = self.bounds(n)
             own = self._bounds[n]["path"]
             if n in JOINTS and own is not None:

@@ -17,8 +17,10 @@ excursions, co-contraction index). It writes a folder and reads it back:
 * ``trajectories.png`` (angles, excitations and activations, muscle forces,
   joint torques, energy rate), written by :meth:`Result.plot`.
 
-Trajectory names: the problem's states and controls (``knee``,
-``knee_vel``, ``activation_VAS``, ``excitation_VAS``, ``torque_knee``), and
+Trajectory names: the problem's states, controls and algebraic variables
+(``knee``, ``knee_vel``, ``activation_VAS``, ``excitation_VAS``,
+``torque_knee``, ``fibre_velocity_SOL`` [1, per Vmax] of the implicit
+compliant tendon), and
 ``muscle_force_<M>`` (tendon force of one leg's muscle [N]),
 ``joint_torque_<joint>`` [N m], ``metabolic_power`` [W, whole body],
 ``energy_rate_<M>`` [W, one leg's muscle], ``head_x``, ``head_y`` [m] (the
@@ -48,7 +50,8 @@ from .goals import ANTAGONIST_PAIRS
 GROUPS = {"angle": ("", JOINTS), "velocity": ("_vel", JOINTS), "activation": ("activation_", MUSCLES),
           "excitation": ("excitation_", MUSCLES), "fibre_length": ("fibre_length_", MUSCLES),
           "torque": ("torque_", JOINTS), "muscle_force": ("muscle_force_", MUSCLES),
-          "joint_torque": ("joint_torque_", JOINTS), "energy_rate": ("energy_rate_", MUSCLES)}
+          "joint_torque": ("joint_torque_", JOINTS), "energy_rate": ("energy_rate_", MUSCLES),
+          "fibre_velocity": ("fibre_velocity_", MUSCLES)}
 
 
 def _group_names(group):
@@ -197,6 +200,8 @@ class Result:
         p = problem.parameters
         traj = {n: X[i] for i, n in enumerate(problem.state_names)}
         traj.update({n: U[i] for i, n in enumerate(problem.control_names)})
+        V = tr.algebraics(w) if tr.nv else np.zeros((0, tr.n_points))
+        traj.update({n: V[i] for i, n in enumerate(problem.algebraic_names)})
         q, qd = X[0:3], X[3:6]
         D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
         if problem.actuation == "muscle":
@@ -217,8 +222,8 @@ class Result:
             traj[f"joint_torque_{j}"] = np.asarray(tau)[i]
         pts = model.evaluate("points", p=p, q=q, deck=D)
         traj["head_x"], traj["head_y"] = pts["head"][0], pts["head"][1]
-        V, A = (np.array(v) for v in _head_motion(problem).map(tr.n_points)(np.vstack([X, U]), D, p))
-        traj["head_vx"], traj["head_vy"], traj["head_ax"], traj["head_ay"] = V[0], V[1], A[0], A[1]
+        Hv, Ha = (np.array(v) for v in _head_motion(problem).map(tr.n_points)(np.vstack([X, U, V]), D, p))
+        traj["head_vx"], traj["head_vy"], traj["head_ax"], traj["head_ay"] = Hv[0], Hv[1], Ha[0], Ha[1]
         for i, n in enumerate(DECK):
             traj[n] = D[i]
         summary = dict(info)
@@ -336,14 +341,17 @@ class Result:
 
 
 def _head_motion(problem):
-    """(z = [x; u], deck, p) -> head velocity [m/s], acceleration [m/s^2] (inertial, 2x1 each)."""
+    """(z = [x; u; v], deck, p) -> head velocity [m/s], acceleration [m/s^2] (inertial, 2x1 each)."""
     import casadi as ca
 
     from .goals import Sample
-    nx = len(problem.state_names)
-    z = ca.SX.sym("z", nx + len(problem.control_names))
+    nx, nu, nv = len(problem.state_names), len(problem.control_names), len(problem.algebraic_names)
+    z = ca.SX.sym("z", nx + nu + nv)
     d, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", problem.model.p0.size)
-    s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:], d, p)
+    if nv:
+        s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:nx + nu], d, p, v=z[nx + nu:])
+    else:
+        s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:], d, p)
     return ca.Function("head_motion", [z, d, p], [s.head_velocity, s.head_acceleration])
 
 
@@ -353,7 +361,8 @@ def describe_problem(problem) -> dict:
 
     from .. import __version__
     model = problem.model
-    b = {n: {k: list(v) for k, v in problem.bounds(n).items()} for n in problem.state_names + problem.control_names}
+    b = {n: {k: list(v) for k, v in problem.bounds(n).items()}
+         for n in problem.state_names + problem.control_names + problem.algebraic_names}
     return {
         "name": problem.name,
         "actuation": problem.actuation,
@@ -367,9 +376,12 @@ def describe_problem(problem) -> dict:
         "transcription": problem.transcription.describe(),
         "goals": [g.describe() for g in problem.goals],
         "periodic": list(problem.periodic_names),
-        "path_constraints": [c[0] for c in problem.path_constraints],
+        "path_constraints": [c[0] for c in problem.path_constraints]
+        + (["tendon_equilibrium"] if problem.implicit_tendon else []),
         "states": list(problem.state_names),
         "controls": list(problem.control_names),
+        "algebraics": list(problem.algebraic_names),
+        "tendon_dynamics": problem.tendon_dynamics if problem.model.compliant else None,
         "bounds": b,
         "versions": {"nmsk_ocp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
                      "python": platform.python_version()},

@@ -41,6 +41,8 @@ from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
 #: Ipopt return statuses that count as a converged solution.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: Ipopt's barrier strategy for problems with the implicit compliant tendon (the monotone one stalls).
+IMPLICIT_TENDON_MU = "adaptive"
 
 
 @dataclass
@@ -69,6 +71,9 @@ class IpoptOptions:
         same numbers, slower to build). Both are exact, no finite differences.
     extra : dict
         Further Ipopt options by their Ipopt names (e.g. ``mu_strategy``).
+        :func:`solve` adds ``mu_strategy: adaptive`` for problems with the
+        implicit compliant tendon unless ``extra`` sets ``mu_strategy``
+        (Ipopt's monotone barrier stalls on them).
 
     Example
     -------
@@ -178,7 +183,8 @@ def initial_guess(problem, guess=None) -> np.ndarray:
         ``None``/``"static"``: a static posture, the initial posture if fixed
         (otherwise the reference semi-squat clipped to the bounds), zero
         speeds, activations and excitations 0.1, the static holding torque
-        (torque-driven), the equilibrium fibre length (compliant tendon).
+        (torque-driven), the equilibrium fibre length and zero fibre
+        velocities (compliant tendon).
         A dict changes that static guess by name (``{"activation": 0.05}``,
         ``{"knee": -0.7}``; groups allowed). A :class:`Result` (a previous
         solution, of this or another mesh or horizon) is interpolated onto
@@ -196,6 +202,7 @@ def initial_guess(problem, guess=None) -> np.ndarray:
     tr = problem.transcript
     X = np.zeros((tr.nx, tr.n_points))
     Ud = np.zeros((tr.nu, tr.n_controls))
+    V = np.zeros((tr.nv, tr.n_points))
     values = _static_values(problem)
     if isinstance(guess, dict):
         for name, v in guess.items():
@@ -207,6 +214,8 @@ def initial_guess(problem, guess=None) -> np.ndarray:
         X[i] = values[n]
     for i, n in enumerate(problem.control_names):
         Ud[i] = values[n]
+    for i, n in enumerate(problem.algebraic_names):
+        V[i] = values[n]
     if hasattr(guess, "trajectories"):
         t_old = np.asarray(guess.time, float)
         for i, n in enumerate(problem.state_names):
@@ -215,7 +224,10 @@ def initial_guess(problem, guess=None) -> np.ndarray:
         for i, n in enumerate(problem.control_names):
             if n in guess.trajectories:
                 Ud[i] = np.interp(tr.control_time, t_old, guess.trajectories[n])
-    w0 = tr.pack(X, Ud)
+        for i, n in enumerate(problem.algebraic_names):
+            if n in guess.trajectories:
+                V[i] = np.interp(tr.time, t_old, guess.trajectories[n])
+    w0 = tr.pack(X, Ud, V) if tr.nv else tr.pack(X, Ud)
     return np.clip(w0, tr.lbx, tr.ubx)
 
 
@@ -246,6 +258,8 @@ def _static_values(problem) -> dict:
         LM = model.equilibrium_fibre_length(q, np.full(7, 0.1), problem.parameters)
         for m, v in zip(MUSCLES, LM):
             vals[f"fibre_length_{m}"] = float(v)
+    for n in problem.algebraic_names:            # the static posture: fibres at rest
+        vals[n] = 0.0
     return vals
 
 
@@ -311,6 +325,8 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     """
     from .result import Result
     options = options or IpoptOptions()
+    if problem.implicit_tendon and "mu_strategy" not in options.extra:
+        options = dataclasses.replace(options, extra={**options.extra, "mu_strategy": IMPLICIT_TENDON_MU})
     t_build = _time.perf_counter()
     tr = problem.transcript
     build_nlp = _time.perf_counter() - t_build
@@ -385,10 +401,20 @@ def dynamics_error(problem, w) -> dict:
     trajectory (``open_loop``). Errors by group: angles [deg], speeds
     [deg/s], activations [1], fibre lengths [mm].
 
+    With the implicit compliant tendon the integrator runs the *explicit*
+    compliant model (``ode_excitation``: the fibre velocity from the fibre
+    length by the inverted force-velocity curve), an independent check of
+    the implicit transcription; ``tendon_equilibrium`` is the largest
+    equilibrium residual (per Fiso) at the grid points and
+    ``fibre_velocity`` the largest difference between the algebraic fibre
+    velocities and the explicit ones at the grid points (per Vmax). A failed
+    integration is reported (``failed``), not raised.
+
     Returns
     -------
     dict
-        ``{"interval": {...}, "open_loop": {...}, "method": str}``.
+        ``{"interval": {...}, "open_loop": {...}, "method": str}`` (and
+        ``tendon_equilibrium``, ``fibre_velocity`` with the implicit tendon).
     """
     tr = problem.transcript
     X, U, Ud = tr.unpack(w)
@@ -403,11 +429,34 @@ def dynamics_error(problem, w) -> dict:
     prm = np.vstack([UA, UB, t_nodes[:-1][None, :], np.diff(t_nodes)[None, :],
                      np.repeat(problem.parameters[:, None], N, axis=1)])
     Xn = X[:, nodes]
-    local = np.array(F.map(N)(x0=Xn[:, :-1], p=prm)["xf"])
-    chain = np.array(F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])
-    return {"interval": _group_errors(problem, local - Xn[:, 1:]),
-            "open_loop": _group_errors(problem, chain - Xn[:, 1:]),
-            "method": f"CVODES (rtol 1e-8), controls {tr.control_interpolation} between control points"}
+    if not problem.implicit_tendon:
+        local = np.array(F.map(N)(x0=Xn[:, :-1], p=prm)["xf"])
+        chain = np.array(F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])
+        return {"interval": _group_errors(problem, local - Xn[:, 1:]),
+                "open_loop": _group_errors(problem, chain - Xn[:, 1:]),
+                "method": f"CVODES (rtol 1e-8), controls {tr.control_interpolation} between control points"}
+    out = {"method": f"CVODES (rtol 1e-8) on the explicit compliant-tendon model, controls "
+                     f"{tr.control_interpolation} between control points"}
+    for key, run in (("interval", lambda: F.map(N)(x0=Xn[:, :-1], p=prm)["xf"]),
+                     ("open_loop", lambda: F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])):
+        try:
+            out[key] = _group_errors(problem, np.array(run()) - Xn[:, 1:])
+        except RuntimeError as e:            # a stiff open-loop run may fail; say so
+            out[key] = {"failed": str(e).strip().splitlines()[-1][:200]}
+    out.update(_implicit_errors(problem, tr, X, U, tr.algebraics(w)))
+    return out
+
+
+def _implicit_errors(problem, tr, X, U, V) -> dict:
+    """The implicit tendon at the grid points: equilibrium residual, algebraic vs explicit fibre velocity."""
+    model, p = problem.model, problem.parameters
+    D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
+    F = problem.implicit_dynamics.map(tr.n_points)
+    res = np.array(F(X, U, V, D, p)[1])
+    vM = model.evaluate("musculotendon", p=p, q=X[0:3], qdot=X[3:6], a=X[6:13], LM=X[13:20])["vM"]
+    rows = [MUSCLES.index(n[len("fibre_velocity_"):]) for n in problem.algebraic_names]
+    return {"tendon_equilibrium": float(np.abs(res).max()),
+            "fibre_velocity": float(np.abs(np.asarray(vM)[rows] - V).max())}
 
 
 def _group_errors(problem, E) -> dict:

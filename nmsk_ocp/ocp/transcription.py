@@ -26,6 +26,16 @@ goals' reference data and the model parameters are NLP *parameters*, so a
 new deck motion or parameter vector reuses the same NLP. Derivatives, the
 Hessian of the Lagrangian included, are CasADi's exact ones.
 
+Algebraic variables (the implicit compliant tendon's normalized fibre
+velocities, ``problem.algebraic_names``) have a value at every grid point,
+like the states but without defects; they enter the ODE (``dLM/dt = vM
+Vmax``) and the tendon-fibre equilibrium, a path constraint at every grid
+point (``path:tendon_equilibrium``), so at each point where the dynamics are
+collocated the fibre velocity is the one the equilibrium gives. (Controls
+would not do: Hermite-Simpson's midpoint control is the mean of its nodes
+and Radau's is constant per interval, leaving the equilibrium at the inner
+points overdetermined.) The decision vector is ``[X; U_control; V]``.
+
 Example
 -------
 >>> import nmsk_ocp as nm
@@ -132,7 +142,10 @@ class Transcript:
         Bounds of the decision variables and constraints.
     blocks : dict name -> ndarray of int
         Which rows of ``g`` are what: ``dynamics`` (the collocation defects),
-        ``periodic_and_start`` (periodicity, steady start), ``path:<name>``.
+        ``periodic_and_start`` (periodicity, steady start), ``path:<name>``
+        (``path:tendon_equilibrium``: the implicit compliant tendon's).
+    nv : int
+        Number of algebraic variables per grid point (:meth:`algebraics`).
     derivatives : dict of casadi.Function
         ``grad_f``, ``jac_g``, ``hess_lag`` in the signatures Ipopt's CasADi
         interface takes as options: exact, assembled from per-point SX
@@ -188,17 +201,19 @@ class Transcript:
         nref = sum(self._ref_rows)
         nd = len(DECK)
         self.n_parameters = nd * npts + nref * npts + model.p0.size
-        nz = nx + nu
-        w = ca.MX.sym("w", nx * npts + nu * ncp)
+        nv = self.nv = len(problem.algebraic_names)
+        nz = nx + nu + nv
+        w = ca.MX.sym("w", nx * npts + nu * ncp + nv * npts)
         P = ca.MX.sym("P", self.n_parameters)
         X = ca.reshape(w[: nx * npts], nx, npts)
-        Ud = ca.reshape(w[nx * npts:], nu, ncp)
+        Ud = ca.reshape(w[nx * npts: nx * npts + nu * ncp], nu, ncp)
+        V = ca.reshape(w[nx * npts + nu * ncp:], nv, npts)
         D = ca.reshape(P[: nd * npts], nd, npts)
         R = ca.reshape(P[nd * npts: (nd + nref) * npts], nref, npts)
         p = P[(nd + nref) * npts:]
         M = ca.DM(self._control_matrix())                      # controls at points = Ud M
         U = ca.mtimes(Ud, M)
-        Z = ca.vertcat(X, U)                                   # per grid point: z = (x, u)
+        Z = ca.vertcat(X, U, V) if nv else ca.vertcat(X, U)   # per grid point: z = (x, u[, v])
         T = ca.DM(self.time).T
 
         # every nonlinear piece is a function of one grid point, built once in SX
@@ -209,7 +224,7 @@ class Transcript:
         # constant linear maps: z-stack from w, defects = Dw w + Df vec(F), periodicity
         Fs = ca.MX.sym("F", nx, npts)
         defects = self._defects(X, Fs)
-        per = self._endpoint_links(X, Ud)
+        per = self._endpoint_links(X, Ud, V)
         lin = ca.Function("lin", [w, Fs], [ca.jacobian(ca.vec(Z), w), ca.jacobian(ca.vec(defects), w),
                                            ca.jacobian(ca.vec(defects), ca.vec(Fs)), ca.jacobian(per, w)])
         A, Dw, Df, Jper = (ca.sparsify(v) for v in lin(np.zeros(w.numel()), np.zeros((nx, npts))))
@@ -221,7 +236,7 @@ class Transcript:
             self.blocks["periodic_and_start"] = n_dyn + np.arange(n_per)
         # path constraints: all of them at point 0, then at point 1, ... (vec of nc x npts)
         lo_pts, hi_pts, row = [], [], 0
-        for (name, _, lo, hi), k in zip(problem.path_constraints, self._path_rows):
+        for (name, _, lo, hi), k in zip(self.path_constraints, self._path_rows):
             lo_pts.append(np.broadcast_to(np.asarray(lo, float).reshape(-1, 1), (k, npts)))
             hi_pts.append(np.broadcast_to(np.asarray(hi, float).reshape(-1, 1), (k, npts)))
             idx = (np.arange(npts)[:, None] * nc + row + np.arange(k)[None, :]).ravel()
@@ -242,6 +257,7 @@ class Transcript:
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
         self.goal_values = ca.Function("goal_values", [w, P], [values], ["w", "P"], ["values"])
         self._unpack = ca.Function("unpack", [w], [X, U, Ud], ["w"], ["X", "U", "Ucontrol"])
+        self._unpack_v = ca.Function("unpack_v", [w], [V], ["w"], ["V"])
         self.lbx, self.ubx = self._variable_bounds()
 
         # exact derivatives assembled from the per-point derivative Functions (mapped)
@@ -295,7 +311,7 @@ class Transcript:
                 M[k, k * d + 1: k * d + d + 1] = 1.0
         return M
 
-    def _endpoint_links(self, X, Ud):
+    def _endpoint_links(self, X, Ud, V):
         """Linear equalities between the ends: periodicity, and the steady start a(t0) = u(t0)."""
         pr = self.problem
         rows = []
@@ -303,6 +319,9 @@ class Transcript:
             if k in pr.state_names:
                 i = pr.state_names.index(k)
                 rows.append(X[i, -1] - X[i, 0])
+            elif k in pr.algebraic_names:
+                i = pr.algebraic_names.index(k)
+                rows.append(V[i, -1] - V[i, 0])
             else:
                 j = pr.control_names.index(k)
                 rows.append(Ud[j, -1] - Ud[j, 0])
@@ -358,33 +377,41 @@ class Transcript:
         (the goals' endpoint terms) with its gradient and Hessian of ``c' E``.
         """
         pr = self.problem
-        nx, nu = self.nx, self.nu
+        nx, nu, nv = self.nx, self.nu, self.nv
         ng = len(pr.goals)
         nref = sum(self._ref_rows)
 
         def symbols(tag=""):
-            return (ca.SX.sym("t" + tag), ca.SX.sym("z" + tag, nx + nu), ca.SX.sym("deck" + tag, len(DECK)),
+            return (ca.SX.sym("t" + tag), ca.SX.sym("z" + tag, nx + nu + nv), ca.SX.sym("deck" + tag, len(DECK)),
                     ca.SX.sym("ref" + tag, nref))
+
+        def sample(t, z, dk, p, ref):
+            if not nv:
+                return Sample(pr, t, z[:nx], z[nx:], dk, p, ref)
+            return Sample(pr, t, z[:nx], z[nx:nx + nu], dk, p, ref, v=z[nx + nu:])
 
         def samples(t, z, dk, r, p):
             """One Sample per goal (each with its own reference rows)."""
             out, off = [], 0
             for k in self._ref_rows:
-                out.append(Sample(pr, t, z[:nx], z[nx:], dk, p, r[off: off + k] if k else None))
+                out.append(sample(t, z, dk, p, r[off: off + k] if k else None))
                 off += k
             return out
 
         t, z, dk, r = symbols()
         p = ca.SX.sym("p", pr.model.p0.size)
-        xdot = pr.model.function(pr.ode_name)(z[:nx], z[nx:], dk, p)
+        if nv:
+            xdot = pr.implicit_dynamics(z[:nx], z[nx:nx + nu], z[nx + nu:], dk, p)[0]
+        else:
+            xdot = pr.model.function(pr.ode_name)(z[:nx], z[nx:], dk, p)
         L = []
         for g, s in zip(pr.goals, samples(t, z, dk, r, p)):
             e = g.integrand(s)
             L.append(ca.SX(0) if e is None else _scalar(e, g, "integrand"))
         L = ca.vertcat(*L) if L else ca.SX(0, 1)
-        s_any = Sample(pr, t, z[:nx], z[nx:], dk, p, None)
+        s_any = sample(t, z, dk, p, None)
         C, self._path_rows = [], []
-        for name, fn, _, _ in pr.path_constraints:
+        for name, fn, _, _ in self.path_constraints:
             e = ca.SX(fn(s_any))
             if e.size2() != 1:
                 raise DataError(f"path constraint '{name}': the expression must be a column, got {e.shape}")
@@ -418,6 +445,16 @@ class Transcript:
         out["endpoint_hess"] = ca.Function("endpoint_hess", eins + [c], [ca.hessian(ca.dot(c, E), z01)[0]])
         return out
 
+    @property
+    def path_constraints(self) -> list:
+        """The path constraints transcribed: the problem's, then the implicit tendon's equilibrium."""
+        pr = self.problem
+        out = list(pr.path_constraints)
+        if pr.implicit_tendon:
+            k = len(pr.algebraic_names)
+            out.append(("tendon_equilibrium", lambda s: s.tendon_equilibrium, np.zeros(k), np.zeros(k)))
+        return out
+
     def _variable_bounds(self):
         pr = self.problem
         lx = np.zeros((self.nx, self.n_points))
@@ -434,8 +471,15 @@ class Transcript:
             lu[i], uu[i] = b["path"]
             lu[i, 0], uu[i, 0] = max(b["path"][0], b["initial"][0]), min(b["path"][1], b["initial"][1])
             lu[i, -1], uu[i, -1] = max(b["path"][0], b["final"][0]), min(b["path"][1], b["final"][1])
-        return (np.concatenate([lx.ravel(order="F"), lu.ravel(order="F")]),
-                np.concatenate([ux.ravel(order="F"), uu.ravel(order="F")]))
+        lv = np.zeros((self.nv, self.n_points))
+        uv = np.zeros((self.nv, self.n_points))
+        for i, n in enumerate(pr.algebraic_names):
+            b = pr.bounds(n)
+            lv[i], uv[i] = b["path"]
+            lv[i, 0], uv[i, 0] = max(b["path"][0], b["initial"][0]), min(b["path"][1], b["initial"][1])
+            lv[i, -1], uv[i, -1] = max(b["path"][0], b["final"][0]), min(b["path"][1], b["final"][1])
+        return (np.concatenate([lx.ravel(order="F"), lu.ravel(order="F"), lv.ravel(order="F")]),
+                np.concatenate([ux.ravel(order="F"), uu.ravel(order="F"), uv.ravel(order="F")]))
 
     # ------------------------------------------------------------------ numbers
     def parameter_values(self) -> np.ndarray:
@@ -452,11 +496,21 @@ class Transcript:
         X, U, Ud = self._unpack(w)
         return np.array(X), np.array(U), np.array(Ud)
 
-    def pack(self, X, Ud) -> np.ndarray:
-        """The decision vector from states at the grid points and controls at the control points."""
+    def algebraics(self, w) -> np.ndarray:
+        """The algebraic variables ``V (nv, n_points)`` of a decision vector (``problem.algebraic_names``)."""
+        return np.array(self._unpack_v(w)).reshape(self.nv, self.n_points)
+
+    def pack(self, X, Ud, V=None) -> np.ndarray:
+        """The decision vector from states at the grid points, controls at the control points and
+        algebraic variables at the grid points (default 0)."""
         X = np.asarray(X, float).reshape(self.nx, self.n_points)
         Ud = np.asarray(Ud, float).reshape(self.nu, self.n_controls)
-        return np.concatenate([X.ravel(order="F"), Ud.ravel(order="F")])
+        parts = [X.ravel(order="F"), Ud.ravel(order="F")]
+        if self.nv:
+            V = np.zeros((self.nv, self.n_points)) if V is None else np.asarray(V, float)
+            V = V.reshape(self.nv, self.n_points)
+            parts.append(V.ravel(order="F"))
+        return np.concatenate(parts)
 
 
 def _blockdiag(M, nz, n):
