@@ -47,7 +47,7 @@ import numpy as np
 
 import nmsk_ocp as nm
 from nmsk_ocp import codegen
-from nmsk_ocp.names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.names import JOINT_RANGES_DEG, JOINTS, REFERENCE_POSTURE_DEG
 
 RATE_HZ, DURATION_S = 100.0, 200.0
 N_SAMPLES = int(RATE_HZ * DURATION_S)

@@ -40,3 +40,30 @@ def check_keys(d: object, known: Iterable[str], where: str) -> None:
     for key in d:
         if key not in known:
             raise DataError(f"{where}: unknown key '{key}'{nearest_hint(key, known)}")
+
+
+def read_yaml(path, what: str = "config") -> dict:
+    """Read a YAML mapping from ``path``; a missing file, invalid YAML or a non-mapping is a
+    :class:`DataError` naming the file.
+
+    Examples
+    --------
+    >>> read_yaml("configs/calibrate_demo.yaml")["model"]      # doctest: +SKIP
+    'consistent'
+    """
+    import os
+
+    import yaml
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise DataError(f"{what} file '{path}' does not exist")
+    with open(path) as f:
+        try:
+            d = yaml.safe_load(f)
+        except yaml.YAMLError as e:
+            raise DataError(f"{path}: not valid YAML: {e}") from None
+    if d is None:
+        return {}
+    if not isinstance(d, Mapping):
+        raise DataError(f"{path}: expected a mapping of keys at the top, got {type(d).__name__}")
+    return dict(d)

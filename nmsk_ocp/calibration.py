@@ -27,8 +27,6 @@ Example
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -553,8 +551,6 @@ class Calibration:
         before = rmse_table(self.model, self.trials)
         solver, resid, jac, base, A = self._build()
         x0 = _initial(self.model, self.free)
-        lbx = np.array([f.lower for f in self.free])
-        ubx = np.array([f.upper for f in self.free])
         if self.progress:
             print(f"calibrating {len(self.free)} parameters on {len(self.trials)} trial(s), "
                   f"{self.n_samples} samples; Ipopt, {self.hessian} Hessian", file=self.stream)

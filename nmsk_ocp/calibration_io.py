@@ -28,10 +28,8 @@ import os
 import sys
 import time
 
-import numpy as np
-import yaml
 
-from ._keys import check_keys
+from ._keys import check_keys, read_yaml
 from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
@@ -48,13 +46,7 @@ def _resolve(path, folder):
 
 def load_config(path) -> dict:
     """Read and validate a calibration config; paths are resolved against its folder."""
-    if not os.path.exists(path):
-        raise DataError(f"calibration config {path} does not exist")
-    with open(path) as f:
-        try:
-            cfg = yaml.safe_load(f) or {}
-        except yaml.YAMLError as e:
-            raise DataError(f"{path}: not valid YAML: {e}") from None
+    cfg = read_yaml(path, "calibration config")
     return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
 
 

@@ -8,7 +8,6 @@ Commands: ``check``, ``simulate`` (and, as they land, ``synth``,
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -42,12 +41,10 @@ def cmd_check(args):
     from .check import format_ranges, operating_ranges
     from .parameters import PARAMETER_SETS
     targets = [args.model] if args.model else list(PARAMETER_SETS)
-    flagged = False
     for t in targets:
         rows = operating_ranges(t)
         print(format_ranges(rows, f"== {t}: normalized fibre length lM = LM/L0 over the joint ranges "
                                   f"(rigid tendon), and at the semi-squat (20, -40, 30) deg"))
-        flagged |= any(r["flags"] for r in rows.values())
         print()
     return 0
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from dataclasses import dataclass
 
@@ -366,7 +365,7 @@ def _greedy(P, subject, cal, val, free, muscle_model, solver_opts, criterion, ra
 
 def format_ranking(d) -> str:
     """The short ranked table printed on the terminal."""
-    lines = [f"baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
+    lines = ["baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
              + f"  (norm {d['baseline']['norm']:.2f} N m)",
              f"{'rank':>4s}  {'effect':24s} {'norm [N m]':>10s} {'improvement':>11s} {'dBIC':>8s}  significant"]
     for i, e in enumerate(d["ranking"], 1):
@@ -449,15 +448,9 @@ CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "cali
 
 def load_config(path) -> dict:
     """Read and validate a diagnosis config (paths relative to its folder)."""
-    import yaml
-    from ._keys import check_keys
-    if not os.path.exists(path):
-        raise DataError(f"diagnosis config {path} does not exist")
-    with open(path) as f:
-        cfg = yaml.safe_load(f) or {}
-    folder = os.path.dirname(os.path.abspath(path))
-    check_keys(cfg, CONFIG_KEYS, path)
-    return normalize_config(cfg, folder, path)
+    from ._keys import read_yaml
+    cfg = read_yaml(path, "diagnosis config")
+    return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
 
 
 def normalize_config(cfg, folder=".", where="diagnosis config"):

@@ -2,9 +2,7 @@
 gradients against finite differences, identifiability, config errors, outputs."""
 
 import json
-import os
 
-import casadi as ca
 import numpy as np
 import pytest
 import yaml

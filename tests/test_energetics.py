@@ -4,7 +4,6 @@ import json
 import os
 
 import casadi as ca
-import numpy as np
 import pytest
 
 from nmsk_ocp.energetics import muscle_mass, umberger_rates

@@ -1,7 +1,6 @@
 """The fast core: calibration and optimal control on generated C give the answers the virtual
 machine gives, and a second run takes its library from the cache."""
 
-import numpy as np
 import pytest
 
 import nmsk_ocp as nm

@@ -2,7 +2,6 @@
 
 import numpy as np
 
-import nmsk_ocp as nm
 from nmsk_ocp.simulate import simulate
 from nmsk_ocp.skeleton import hand_mass_matrix, segment_properties
 

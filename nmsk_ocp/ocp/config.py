@@ -50,7 +50,6 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 
 from .._keys import check_keys, nearest_hint
 from ..errors import DataError
@@ -112,14 +111,9 @@ def load_config(path) -> OCPConfig:
     >>> list(cfg.strategies)                                       # doctest: +SKIP
     ['min_effort', 'min_metabolic_energy', 'co_contraction', 'head_stability']
     """
+    from .._keys import read_yaml
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise DataError(f"config file '{path}' does not exist")
-    with open(path) as f:
-        try:
-            d = yaml.safe_load(f) or {}
-        except yaml.YAMLError as e:
-            raise DataError(f"{path}: not valid YAML: {e}") from None
+    d = read_yaml(path)
     return config_from_dict(d, base_dir=os.path.dirname(os.path.abspath(path)), source=os.path.abspath(path))
 
 
