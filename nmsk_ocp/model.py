@@ -534,7 +534,8 @@ class Model:
         q = ca.SX.sym("q", 3)
         LMT = self.geometry.length(q * DEG)
         L0, Ls, alpha0 = (self.muscle_vector(k) for k in ("L0", "Ls", "alpha0"))
-        # fibre at its optimal length when the tendon is near slack; clipped to a sensible band
+        # Newton's start for the compliant equilibrium: the rigid-tendon fibre length with the tendon
+        # stretched 2% (about its strain under load), kept within [max(h, 0.3 L0), 1.6 L0]
         LM = ca.fmax(ca.fmin(ca.sqrt(ca.fmax(LMT - Ls * 1.02, 0) ** 2 + (L0 * ca.sin(alpha0)) ** 2), 1.6 * L0),
                      L0 * ca.fmax(ca.sin(alpha0), 0.3))
         return ca.Function("rigid_guess", [q, self.p], [LM])
