@@ -1195,7 +1195,7 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     values = [_lookup(r, metric) if r["outcome"] == "done" else None for r in rows]
     if not any(v is not None for v in values):
         return None
-    from .plots import _plt
+    from .plots import pyplot as _plt
     plt = _plt()
     others = [v for v in variables if v != group]
     colour_by = others[0] if others else None

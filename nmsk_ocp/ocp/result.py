@@ -296,7 +296,7 @@ class Result:
     # ------------------------------------------------------------------ figure
     def plot(self, path, title=None):
         """Angles, excitations and activations, muscle forces, joint torques, energy rate; a PNG."""
-        from ..plots import _plt
+        from ..plots import pyplot as _plt
         plt = _plt()
         muscles = "activation_GLU" in self.trajectories
         rows = 5 if muscles else 2

@@ -177,7 +177,7 @@ def format_comparison(table) -> str:
 
 def comparison_figure(results, path):
     """Bars of energy, peak muscle forces, joint excursions, co-contraction; head and knee traces."""
-    from ..plots import _plt
+    from ..plots import pyplot as _plt
     plt = _plt()
     names = list(results)
     table = comparison(results)

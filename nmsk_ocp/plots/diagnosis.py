@@ -1,131 +1,16 @@
-"""Figures. The only module that imports matplotlib (lazily, with a file backend)."""
+"""Figures of a diagnosis: residual in time, spectrum, against state, the ranking, before/after."""
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from .names import JOINTS, MUSCLES
-
-
-def _plt():
-    import matplotlib
-    if os.environ.get("MPLBACKEND") is None:
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def simulation(result, path, title="forward simulation"):
-    """Joint angles, joint torques, activations (if any) and mechanical energy of a simulation.
-
-    Writes a PNG to ``path`` and returns it.
-    """
-    plt = _plt()
-    rows = 5 if result.a is not None else 4
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.1 * rows), sharex=True)
-    t = result.time
-    deck_axes(axes[0], t, result.deck)
-    axes[0].set_ylabel("deck")
-    ax = axes[1:]
-    for i, j in enumerate(JOINTS):
-        ax[0].plot(t, result.q_deg[i], label=j)
-        ax[1].plot(t, result.tau[i], label=j)
-    ax[0].set_ylabel("joint angle [deg]")
-    ax[1].set_ylabel("joint torque [N m]")
-    ax[0].legend(loc="upper right", ncol=3, fontsize=8)
-    k = 2
-    if result.a is not None:
-        for i, m in enumerate(MUSCLES):
-            ax[k].plot(t, result.a[i], label=m)
-        ax[k].set_ylabel("activation")
-        ax[k].legend(loc="upper right", ncol=7, fontsize=7)
-        k += 1
-    ax[k].plot(t, result.kinetic, label="kinetic")
-    ax[k].plot(t, result.potential - result.potential[0], label="potential - initial")
-    ax[k].set_ylabel("energy [J]")
-    ax[k].set_xlabel("time [s]")
-    ax[k].legend(loc="upper right", fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def deck_axes(ax, time, deck):
-    """Plot the deck's surge, heave [m] and pitch [deg] on one axis (helper for figures)."""
-    ax.plot(time, deck[0], label="surge [m]")
-    ax.plot(time, deck[1], label="heave [m]")
-    ax.plot(time, np.degrees(deck[2]) / 100, label="pitch [deg/100]")
-    ax.legend(loc="upper right", fontsize=8)
-
-
-def torque_comparison(time, target, uncalibrated, calibrated, path, title=""):
-    """Joint torques: inverse dynamics vs the muscle model before and after calibration
-    (thesis Figures 4.1, 4.4, 4.6). Arrays (3, N) [N m]."""
-    plt = _plt()
-    fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for i, j in enumerate(JOINTS):
-        ax[i].plot(time, target[i], color="k", lw=1.4, label="inverse dynamics")
-        ax[i].plot(time, uncalibrated[i], color="tab:orange", lw=1.0, label="muscle model, nominal")
-        ax[i].plot(time, calibrated[i], color="tab:blue", lw=1.0, label="muscle model, calibrated")
-        r0 = np.sqrt(np.mean((target[i] - uncalibrated[i]) ** 2))
-        r1 = np.sqrt(np.mean((target[i] - calibrated[i]) ** 2))
-        ax[i].set_ylabel(f"{j} torque [N m]")
-        ax[i].set_title(f"{j}: RMSE {r0:.1f} -> {r1:.1f} N m", fontsize=9, loc="left")
-    ax[0].legend(loc="upper right", fontsize=8, ncol=3)
-    ax[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def muscle_states(time, activation, force, path, title=""):
-    """Activations and musculotendon forces of the seven muscles (thesis Figure 4.2)."""
-    plt = _plt()
-    fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for i, m in enumerate(MUSCLES):
-        ax[0].plot(time, activation[i], lw=1.0, label=m)
-        ax[1].plot(time, force[i], lw=1.0, label=m)
-    ax[0].set_ylabel("activation")
-    ax[1].set_ylabel("musculotendon force [N]\n(one leg)")
-    ax[0].legend(loc="upper right", ncol=7, fontsize=7)
-    ax[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def energetics(time, muscle_rate, joint_power, path, respirometry=None, title=""):
-    """Energy rates [W]: the muscle model (Umberger) vs rectified joint power (4.3) vs
-    respirometry where present (thesis Figures 4.5, 4.7)."""
-    plt = _plt()
-    fig, ax = plt.subplots(1, 1, figsize=(9, 3.8))
-    ax.plot(time, muscle_rate, lw=1.0, label=f"muscle model (mean {np.mean(muscle_rate):.0f} W)")
-    ax.plot(time, joint_power, lw=1.0, label=f"joint power |T w| (mean {np.mean(joint_power):.0f} W)")
-    if respirometry is not None and np.any(np.isfinite(respirometry)):
-        ok = np.isfinite(respirometry)
-        ax.plot(time[ok], respirometry[ok], "o", ms=4, color="k",
-                label=f"respirometry (mean {np.nanmean(respirometry):.0f} W)")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("energy rate [W]")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+from ..names import JOINTS
+from .backend import pyplot
 
 
 def residual_time(res, windows, path):
     """Residual (inverse dynamics minus model) per joint over time, worst windows shaded."""
-    plt = _plt()
+    plt = pyplot()
     names = list(res)
     fig, ax = plt.subplots(3, len(names), figsize=(5 * len(names), 6.5), sharex="col", squeeze=False)
     for c, name in enumerate(names):
@@ -147,7 +32,7 @@ def residual_time(res, windows, path):
 
 def residual_spectrum(spec, path):
     """Residual power spectral density per joint, with the deck's excitation band."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 1, figsize=(8, 4))
     f = np.asarray(spec["frequency_hz"])
     for j in JOINTS:
@@ -168,8 +53,8 @@ def residual_spectrum(spec, path):
 
 def residual_state(res, regression, path):
     """Binned mean residual against each state variable, per joint (with the quadratic-fit R^2)."""
-    plt = _plt()
-    from .diagnosis import state_regressors
+    plt = pyplot()
+    from ..diagnosis import state_regressors
     keys = ["joint_angle", "angular_velocity", "time_into_trial", "activation_level", "musculotendon_velocity",
             "deck_acceleration", "RF_activation"]
     fig, ax = plt.subplots(3, len(keys), figsize=(2.6 * len(keys), 6.5), squeeze=False)
@@ -205,7 +90,7 @@ def residual_state(res, regression, path):
 
 def ranking(d, path):
     """Held-out improvement of each candidate effect (significant ones highlighted)."""
-    plt = _plt()
+    plt = pyplot()
     rows = [e for e in d["ranking"] if e.get("improvement") is not None]
     fig, ax = plt.subplots(1, 1, figsize=(8, 0.45 * len(rows) + 1.5))
     names = [e["effect"] for e in rows][::-1]
@@ -223,7 +108,7 @@ def ranking(d, path):
 
 def before_after(time, target, before, after, label, path):
     """A validation trial's torques: inverse dynamics vs the base model vs base + the verdict."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, j in enumerate(JOINTS):
         r0 = np.sqrt(np.mean((target[i] - before[i]) ** 2))
