@@ -1,11 +1,12 @@
-"""Shared test setup: strict numerics, seeds, and the path of ../shared (tests may read it)."""
+"""Shared test setup: strict numerics, seeds, and the folder of test data (tests/data)."""
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-SHARED = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "shared"))
+DATA = Path(__file__).resolve().parent / "data"
 os.environ.setdefault("MPLBACKEND", "Agg")
 # The suite runs on CasADi's virtual machine (no compile in every test); tests/test_fast_core.py
 # runs the compiled paths and checks that they give the same answers.
@@ -13,10 +14,9 @@ os.environ.setdefault("NMSK_FAST_CORE", "0")
 
 
 @pytest.fixture
-def shared():
-    if not os.path.isdir(SHARED):
-        pytest.skip("../shared is not beside this checkout")
-    return SHARED
+def reference_data():
+    """The folder of files the tests compare against (tests/data, see its README)."""
+    return DATA
 
 
 @pytest.fixture

@@ -1,7 +1,6 @@
 """Muscle curves: hand values, continuity and C1 at branch joins, OpenSim references."""
 
 import json
-import os
 
 import casadi as ca
 import numpy as np
@@ -69,20 +68,20 @@ def test_force_velocity_inverse_is_exact():
     np.testing.assert_allclose(back, v, atol=1e-12)
 
 
-def _ref(shared, name):
-    with open(os.path.join(shared, "reference", "opensim", name)) as fh:
+def _ref(reference_data, name):
+    with open(reference_data / "opensim" / name) as fh:
         return json.load(fh)
 
 
-def test_active_force_length_equals_opensim(shared):
-    d = _ref(shared, "curves.json")["active_force_length"]
+def test_active_force_length_equals_opensim(reference_data):
+    d = _ref(reference_data, "curves.json")["active_force_length"]
     ours = np.array([f(FL, v) for v in d["norm_fiber_length"]])
     np.testing.assert_allclose(ours, d["fL"], atol=1e-12)
 
 
-def test_force_velocity_equals_opensim_at_full_activation(shared):
-    """OpenSim scales velocity by (0.25 + 0.75 a): the two agree at a = 1 only (reference README)."""
-    rows = [r for r in _ref(shared, "curves.json")["force_velocity_forward"] if r["activation"] == 1.0]
+def test_force_velocity_equals_opensim_at_full_activation(reference_data):
+    """OpenSim scales velocity by (0.25 + 0.75 a): the two agree at a = 1 only (tests/data/README.md)."""
+    rows = [r for r in _ref(reference_data, "curves.json")["force_velocity_forward"] if r["activation"] == 1.0]
     assert rows
     for r in rows:
         v = np.array(r["norm_fiber_velocity"])
@@ -91,15 +90,15 @@ def test_force_velocity_equals_opensim_at_full_activation(shared):
         np.testing.assert_allclose(ours, np.array(r["fv"])[ok], atol=1e-9)
 
 
-def test_tendon_matches_opensim_within_rounding(shared):
+def test_tendon_matches_opensim_within_rounding(reference_data):
     """Spec rounds etoe/klin; OpenSim uses the exact constants: at most 6.6e-4 of Fiso apart."""
-    d = _ref(shared, "curves.json")["tendon_force_strain"]
+    d = _ref(reference_data, "curves.json")["tendon_force_strain"]
     ours = np.array([f(FT, e) for e in d["strain"]])
     assert np.max(np.abs(ours - np.array(d["fT"]))) < 7e-4
 
 
-def test_rigid_tendon_kinematics_equal_opensim(shared):
-    d = _ref(shared, "rigid_tendon_single_muscle.json")
+def test_rigid_tendon_kinematics_equal_opensim(reference_data):
+    d = _ref(reference_data, "rigid_tendon_single_muscle.json")
     L0, Ls, a0 = 0.1, 0.2, 0.3
     LMT, VMT = ca.SX.sym("LMT"), ca.SX.sym("VMT")
     LM, alpha, VM = con.rigid_tendon_kinematics(LMT, VMT, L0, Ls, a0)
@@ -125,9 +124,9 @@ def test_slack_tendon_puts_fibre_at_its_height():
     assert abs(np.cos(al) - 0.1) < 1e-9          # pennation capped at acos(0.1)
 
 
-def test_compliant_equilibrium_equals_opensim(shared):
+def test_compliant_equilibrium_equals_opensim(reference_data):
     """Static equilibrium fibre length with the compliant tendon vs OpenSim's (rounded-constant tendon)."""
-    rows = _ref(shared, "rigid_tendon_single_muscle.json")["compliant_tendon_e0T_0.033"]
+    rows = _ref(reference_data, "rigid_tendon_single_muscle.json")["compliant_tendon_e0T_0.033"]
     curves = {"kPE": 4.0, "e0": 0.6, "gammaL": 0.6, "Sf": 0.3, "Flen": 1.8, "vmax": 10.0, "e0T": 0.033}
     LM, LMT, a = ca.SX.sym("LM"), ca.SX.sym("LMT"), ca.SX.sym("a")
     res = con.compliant_equilibrium_residual(LM, LMT, a, 0.1, 0.2, 0.3, 1000.0, curves)

@@ -1,7 +1,6 @@
 """Umberger energetics: hand values, non-negative heat, the OpenSim probe where it agrees."""
 
 import json
-import os
 
 import casadi as ca
 import pytest
@@ -54,10 +53,10 @@ def test_heat_never_negative(rng):
         assert r[0] >= 0 and r[1] >= 0
 
 
-def test_against_opensim_umberger_probe(shared):
+def test_against_opensim_umberger_probe(reference_data):
     """Vmax = 25 variant with fixed fibre types and clamps off: terms equal the spec's,
-    except OpenSim caps slow-twitch shortening heat at 100 W/kg (below -10 L0/s) (README)."""
-    with open(os.path.join(shared, "reference", "opensim", "umberger_vmax25_const.json")) as f:
+    except OpenSim caps slow-twitch shortening heat at 100 W/kg (below -10 L0/s; tests/data/README.md)."""
+    with open(reference_data / "opensim" / "umberger_vmax25_const.json") as f:
         d = json.load(f)
     assert abs(muscle_mass(0.1, 1000.0) - d["muscle_mass_kg"]) < 1e-12
     n = 0

@@ -1,7 +1,5 @@
 """Geometry: Menegaldo's polynomials (Table 2.2), moment arms vs -dLMT/dtheta, signs."""
 
-import os
-
 import numpy as np
 import yaml
 
@@ -14,8 +12,8 @@ def _grid(n=15):
     return np.array(np.meshgrid(*g, indexing="ij")).reshape(3, -1)
 
 
-def test_packaged_copy_equals_shared(shared):
-    with open(os.path.join(shared, "data", "menegaldo_geometry.yaml")) as f:
+def test_packaged_copy_equals_reference(reference_data):
+    with open(reference_data / "menegaldo_geometry.yaml") as f:
         assert yaml.safe_load(f) == load_geometry_table()
 
 
