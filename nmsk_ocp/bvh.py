@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import DataError
-from ._keys import nearest_hint
+from .config.keys import nearest_hint
 
 #: Joint names of MotionBuilder-style skeletons (OptiTrack Motive exports these).
 MOTIONBUILDER_JOINTS = {"hip": "RightUpLeg", "knee": "RightLeg", "ankle": "RightFoot",

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ._keys import check_keys
+from .config.keys import check_keys
 from .errors import DataError, SolverError
 from .names import JOINTS, MUSCLES
 
@@ -163,7 +163,7 @@ def free_parameters(model, spec=None, effects_free: bool = True) -> list[FreePar
             scale = bool(e.get("scale", False))
             groups = [(par, (par,))]
         else:
-            from ._keys import nearest_hint
+            from .config.keys import nearest_hint
             raise DataError(f"{where}: unknown parameter '{par}'"
                             f"{nearest_hint(par, sorted(per_muscle_keys) + model.names)}")
         if "bounds" in e:
@@ -687,9 +687,3 @@ def calibrate(model, trials, free=None, **options) -> CalibrationResult:
     """
     prepared = [t if isinstance(t, CalibrationTrial) else load_calibration_trial(t, model) for t in trials]
     return Calibration(model, prepared, free, **options).solve()
-
-
-def add_cli(sub):
-    """``nmsk calibrate``: see :mod:`nmsk_ocp.calibration_io`."""
-    from .calibration_io import add_cli as _add
-    _add(sub)

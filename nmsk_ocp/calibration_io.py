@@ -29,7 +29,7 @@ import sys
 import time
 
 
-from ._keys import check_keys, read_yaml
+from .config import check_keys, read_yaml
 from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
@@ -258,39 +258,3 @@ def _write_report(out, s, figures):
         for t, figs in figures.items():
             for p in figs:
                 f.write(f"![{os.path.basename(p)}]({os.path.basename(p)})\n\n")
-
-
-def cmd_calibrate(args):
-    if args.config:
-        if args.trial or args.subject:
-            raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
-        cfg = load_config(args.config)
-        if args.out:
-            cfg["out"] = os.path.abspath(args.out)
-    else:
-        if not args.trial:
-            raise DataError("nmsk calibrate needs CONFIG.yaml, or --trial C.csv (with --subject S.yaml) and --out DIR")
-        cfg = {"trials": args.trial, "validation": args.validation or [], "out": args.out or "results/calibrate"}
-        if args.subject:
-            cfg["subject"] = args.subject
-        if args.model:
-            cfg["model"] = args.model
-        if args.effects:
-            cfg["effects"] = [e.strip() for e in args.effects.split(",") if e.strip()]
-        cfg = normalize_config(cfg, os.getcwd(), "command line")
-    run_calibration(cfg, progress=not args.quiet)
-    print(f"wrote {cfg['out']}/summary.json, report.md, tables, figures and .sto files")
-    return 0
-
-
-def add_cli(sub):
-    s = sub.add_parser("calibrate", help="calibrate a model to a subject's trials (Ipopt least squares)")
-    s.add_argument("config", nargs="?", default=None, help="calibration YAML (or use the flags below)")
-    s.add_argument("--subject", help="subject YAML")
-    s.add_argument("--trial", action="append", help="training trial CSV (repeat for a joint fit)")
-    s.add_argument("--validation", action="append", help="validation trial CSV (repeatable)")
-    s.add_argument("--model", help="parameter set or model YAML")
-    s.add_argument("--effects", default="", help="comma-separated effects to add and calibrate")
-    s.add_argument("--out", help="output folder")
-    s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
-    s.set_defaults(func=cmd_calibrate)

@@ -38,7 +38,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from ._keys import check_keys, nearest_hint
+from .config.keys import check_keys, nearest_hint
 from .errors import DataError
 from .names import DECK
 

@@ -448,13 +448,13 @@ CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "cali
 
 def load_config(path) -> dict:
     """Read and validate a diagnosis config (paths relative to its folder)."""
-    from ._keys import read_yaml
+    from .config import read_yaml
     cfg = read_yaml(path, "diagnosis config")
     return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
 
 
 def normalize_config(cfg, folder=".", where="diagnosis config"):
-    from ._keys import check_keys
+    from .config.keys import check_keys
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
 
@@ -491,37 +491,3 @@ def run_diagnosis(cfg: dict, progress=print) -> dict:
     return diagnose(model_spec, subject, cfg["calibration"], cfg["validation"], cfg.get("effects"),
                     cfg.get("calibrate"), crit, bool(cfg.get("greedy", False)), cfg.get("muscle_model", "thesis"),
                     cut, cfg.get("solver"), progress, cfg["out"])
-
-
-def cmd_diagnose(args):
-    if args.config:
-        cfg = load_config(args.config)
-        if args.out:
-            cfg["out"] = os.path.abspath(args.out)
-    else:
-        if not (args.calibration and args.validation):
-            raise DataError("nmsk diagnose needs CONFIG.yaml, or --calibration C.csv --validation V.csv [...] --out DIR")
-        cfg = {"calibration": args.calibration, "validation": args.validation, "out": args.out or "results/diagnose"}
-        if args.subject:
-            cfg["subject"] = args.subject
-        if args.model:
-            cfg["model"] = args.model
-        if args.greedy:
-            cfg["greedy"] = True
-        cfg = normalize_config(cfg, os.getcwd(), "command line")
-    d = run_diagnosis(cfg)
-    print(format_ranking(d))
-    print(f"wrote {cfg['out']}/diagnosis.json and report.md ({d['seconds']:.1f} s)")
-    return 0
-
-
-def add_cli(sub):
-    s = sub.add_parser("diagnose", help="rank the effects the model is missing, by held-out error")
-    s.add_argument("config", nargs="?", default=None, help="diagnosis YAML (or use the flags)")
-    s.add_argument("--subject", help="subject YAML")
-    s.add_argument("--calibration", nargs="+", help="calibration trial CSV(s)")
-    s.add_argument("--validation", nargs="+", help="validation trial CSV(s), never fitted")
-    s.add_argument("--model", help="parameter set or model YAML")
-    s.add_argument("--greedy", action="store_true", help="also run greedy forward selection")
-    s.add_argument("--out", help="output folder")
-    s.set_defaults(func=cmd_diagnose)

@@ -620,8 +620,8 @@ class Model:
 
 
 def build_model(parameters="consistent", subject=None, effects=(), *, height=None, mass=None,
-                moment_arms=None, fibre_velocity="inverse", activation_smoothing=None,
-                muscle_model="thesis") -> Model:
+                moment_arms=None, fibre_velocity=None, activation_smoothing=None,
+                muscle_model=None) -> Model:
     """Assemble a :class:`Model` from a parameter set or model YAML and a subject.
 
     Parameters
@@ -636,13 +636,16 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
         added to those the model file switches on.
     moment_arms : {"polynomial", "length_gradient"}, optional
         Overrides the model file's ``geometry.moment_arms``.
-    fibre_velocity : {"inverse", "thelen"}
-        Compliant-tendon fibre velocity (model.md section 3).
+    fibre_velocity : {"inverse", "thelen"}, optional
+        Compliant-tendon fibre velocity (model.md section 3); default the model
+        file's ``structure.fibre_velocity``, else ``inverse``.
     activation_smoothing : float, optional
-        tanh width of the activation-dynamics switch (None: unsmoothed).
-    muscle_model : {"thesis", "degroote2016"}
-        The muscle curves and activation dynamics: model.md's (default) or De
-        Groote et al. 2016's (OpenSim Moco's DeGrooteFregly2016Muscle).
+        tanh width of the activation-dynamics switch; default the model file's
+        ``structure.activation_smoothing``, else None (unsmoothed).
+    muscle_model : {"thesis", "degroote2016"}, optional
+        The muscle curves and activation dynamics: model.md's or De Groote et
+        al. 2016's (OpenSim Moco's DeGrooteFregly2016Muscle); default the model
+        file's ``structure.muscle_model``, else ``thesis``.
 
     Example
     -------
@@ -660,4 +663,9 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
     if moment_arms is not None:
         P = P.copy()
         P.options["moment_arms"] = moment_arms
+    fixed = P.structure
+    fibre_velocity = fibre_velocity or fixed.get("fibre_velocity", "inverse")
+    muscle_model = muscle_model or fixed.get("muscle_model", "thesis")
+    if activation_smoothing is None:
+        activation_smoothing = fixed.get("activation_smoothing")
     return Model(P, effects, fibre_velocity, activation_smoothing, muscle_model)

@@ -38,7 +38,7 @@ from importlib import resources
 
 import yaml
 
-from ._keys import check_keys, nearest_hint as _nearest
+from .config.keys import check_keys, nearest_hint as _nearest
 from .errors import DataError
 from .names import MUSCLES, SEGMENTS
 
@@ -108,8 +108,12 @@ ANTHROPOMETRY_KEYS = {
     "gyration": "radius of gyration about the CoM / segment length",
 }
 TOP_KEYS = ("name", "base", "legs", "gravity", "muscles", "curves", "activation",
-            "energetics", "anthropometry", "geometry", "effects", "subject")
+            "energetics", "anthropometry", "geometry", "effects", "subject", "structure")
 GEOMETRY_OPTIONS = {"moment_arms": ("polynomial", "length_gradient")}
+#: Structural choices a model file may fix, so that a model written by one command is the same
+#: model in every other: the muscle curves, the compliant fibre velocity, the activation switch.
+STRUCTURE_OPTIONS = {"muscle_model": ("thesis", "degroote2016"), "fibre_velocity": ("inverse", "thelen"),
+                     "activation_smoothing": None}
 
 
 def base_specs() -> dict[str, ParameterSpec]:
@@ -162,6 +166,8 @@ class ModelParameters:
     effects: dict = field(default_factory=dict)
     name: str = "custom"
     source: str | None = None
+    #: ``muscle_model``, ``fibre_velocity``, ``activation_smoothing`` when the file fixes them
+    structure: dict = field(default_factory=dict)
 
     def __getitem__(self, key):
         return self.values[key]
@@ -175,7 +181,7 @@ class ModelParameters:
                 raise DataError(f"unknown parameter '{k}'{_nearest(k, vals)}")
             vals[k] = specs[k].check(v, "ModelParameters.copy") if k in specs else float(v)
         return ModelParameters(vals, dict(self.options), {k: dict(v) for k, v in self.effects.items()},
-                               self.name, self.source)
+                               self.name, self.source, dict(self.structure))
 
     def with_subject(self, height: float, mass: float) -> "ModelParameters":
         """A copy for a subject of ``height`` [m] and ``mass`` [kg]."""
@@ -194,6 +200,8 @@ class ModelParameters:
         out["subject"] = {"height": v["subject.height"], "mass": v["subject.mass"]}
         if self.effects:
             out["effects"] = {k: dict(p) for k, p in self.effects.items()}
+        if self.structure:
+            out["structure"] = dict(self.structure)
         return out
 
     def save(self, path):
@@ -257,9 +265,10 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
         base_path = base if base in PARAMETER_SETS or os.path.isabs(str(base)) else os.path.join(folder, str(base))
         P = load_parameters(base_path, _seen + (base,))
         values, options, effects = dict(P.values), dict(P.options), dict(P.effects)
+        structure = dict(P.structure)
     else:
         values = {k: s.default for k, s in base_specs().items()}
-        options, effects = {"moment_arms": "polynomial"}, {}
+        options, effects, structure = {"moment_arms": "polynomial"}, {}, {}
     specs = base_specs()
     for key in ("legs", "gravity"):
         if key in d:
@@ -308,4 +317,14 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
             raise DataError(f"{where}: effects must be a list of names or a mapping name -> parameters")
         for name, pv in eff.items():
             effects[str(name)] = dict(pv or {})
-    return ModelParameters(values, options, effects, str(d.get("name", base or "custom")), None)
+    st = d.get("structure", {}) or {}
+    check_keys(st, STRUCTURE_OPTIONS, f"{where}: structure")
+    for k, val in st.items():
+        allowed = STRUCTURE_OPTIONS[k]
+        if allowed is None:
+            if val is not None and (isinstance(val, bool) or not isinstance(val, (int, float)) or val <= 0):
+                raise DataError(f"{where}: structure.{k} must be a positive number or null, got {val!r}")
+        elif val not in allowed:
+            raise DataError(f"{where}: structure.{k} = {val!r}; allowed: {', '.join(allowed)}")
+        structure[k] = val
+    return ModelParameters(values, options, effects, str(d.get("name", base or "custom")), None, structure)

@@ -126,7 +126,7 @@ from dataclasses import dataclass, field
 
 import yaml
 
-from ._keys import check_keys, nearest_hint
+from .config.keys import check_keys, nearest_hint
 from .errors import DataError
 
 STUDY_KEYS = ("command", "base", "sweep", "cases", "set", "out", "plot")
@@ -1249,42 +1249,3 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     plt.close(fig)
     os.replace(tmp, path)
     return path
-
-
-# ============================================================================ command line
-def cmd_study(args) -> int:
-    """``nmsk study CONFIG.yaml``: exit code 0 when every case is done, 1 when some failed, 130 on Ctrl-C."""
-    study = load_study(args.config)
-    try:
-        run = run_study(study, workers=args.workers, scheduler=args.scheduler, sequential=args.sequential,
-                        retry_failed=args.retry_failed)
-    except KeyboardInterrupt:
-        done = sum(1 for c in study.cases if (case_record(study, c) or {}).get("outcome") == "done")
-        print(f"\ninterrupted: {done} of {len(study.cases)} cases are done (the table in {study.out} says which); "
-              f"run the same command again to do the rest", file=sys.stderr)
-        return 130
-    return 0 if run.counts["failed"] == 0 and run.counts["pending"] == 0 else 1
-
-
-def add_cli(subparsers):
-    """Register ``nmsk study CONFIG.yaml [--workers N] [--scheduler ADDR] [--sequential] [--retry-failed]``.
-
-    Example
-    -------
-    >>> import argparse
-    >>> ap = argparse.ArgumentParser(prog="nmsk")
-    >>> add_cli(ap.add_subparsers(dest="command"))
-    >>> ap.parse_args(["study", "configs/study_demo.yaml", "--workers", "2"]).workers
-    2
-    """
-    p = subparsers.add_parser("study", help="a sweep of calibrate/diagnose/ocp cases, on Dask or sequentially",
-                              description="Run each case of a study YAML in its own folder (skipping those "
-                                          "done), then write study.csv, study.json and study.png.")
-    p.add_argument("config", help="study YAML (see nmsk_ocp.study)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes of the local Dask cluster (default: the machine's cores)")
-    p.add_argument("--scheduler", default=None,
-                   help="address of an existing Dask scheduler (tcp://host:8786) or its scheduler file")
-    p.add_argument("--sequential", action="store_true", help="run the cases one by one here, without Dask")
-    p.add_argument("--retry-failed", action="store_true", help="run again the cases that failed before")
-    p.set_defaults(func=cmd_study)

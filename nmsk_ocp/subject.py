@@ -27,7 +27,7 @@ from types import MappingProxyType
 
 import yaml
 
-from ._keys import check_keys
+from .config.keys import check_keys
 from .errors import DataError
 
 #: Keys of a subject file, in the order they are written.

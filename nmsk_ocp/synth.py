@@ -470,7 +470,7 @@ def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     """
     from .subject import save_subject
     from .trial import save_trial
-    from ._keys import check_keys
+    from .config.keys import check_keys
     check_keys(config, SYNTH_KEYS, "synth config")
     out = config.get("out", "synth_out")
     out = out if os.path.isabs(out) else os.path.join(folder, out)
@@ -523,22 +523,3 @@ def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     with open(os.path.join(out, "synth_summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     return summary
-
-
-def cmd_synth(args):
-    import yaml
-    with open(args.config) as f:
-        cfg = yaml.safe_load(f) or {}
-    if args.out:
-        cfg["out"] = args.out
-    summary = synthesize(cfg, os.path.dirname(os.path.abspath(args.config)))
-    n = sum(len(s["trials"]) for s in summary["subjects"].values())
-    print(f"wrote {n} trials for {len(summary['subjects'])} subjects to {summary['out']}")
-    return 0
-
-
-def add_cli(sub):
-    s = sub.add_parser("synth", help="generate physically consistent synthetic trials from a YAML config")
-    s.add_argument("config", help="synth YAML (subjects, truth effects, trials, noise, out)")
-    s.add_argument("--out", default=None, help="output folder (overrides the config's 'out')")
-    s.set_defaults(func=cmd_synth)

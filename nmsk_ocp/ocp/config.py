@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._keys import check_keys, nearest_hint
+from ..config.keys import check_keys, nearest_hint
 from ..errors import DataError
 from ..names import JOINTS
 from . import goals as G
@@ -111,7 +111,7 @@ def load_config(path) -> OCPConfig:
     >>> list(cfg.strategies)                                       # doctest: +SKIP
     ['min_effort', 'min_metabolic_energy', 'co_contraction', 'head_stability']
     """
-    from .._keys import read_yaml
+    from ..config import read_yaml
     path = os.fspath(path)
     d = read_yaml(path)
     return config_from_dict(d, base_dir=os.path.dirname(os.path.abspath(path)), source=os.path.abspath(path))

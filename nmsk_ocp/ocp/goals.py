@@ -39,7 +39,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from .._keys import nearest_hint
+from ..config.keys import nearest_hint
 from ..errors import DataError
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 

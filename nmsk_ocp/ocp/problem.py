@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._keys import nearest_hint
+from ..config.keys import nearest_hint
 from ..contraction import MIN_ACTIVATION
 from ..errors import DataError
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG

@@ -141,7 +141,7 @@ class Result:
             out = {m: self.trajectories[n] for m, n in _group_names(name).items() if n in self.trajectories}
             if out:
                 return out
-        from .._keys import nearest_hint
+        from ..config.keys import nearest_hint
         raise DataError(f"no trajectory '{name}' in this result{nearest_hint(name, list(self.trajectories))}")
 
     def integral(self, name) -> float:

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._keys import check_keys
+from ..config.keys import check_keys
 from ..errors import DataError, SolverError
 from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 

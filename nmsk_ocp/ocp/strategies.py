@@ -80,7 +80,7 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
     if only:
         missing = [n for n in only if n not in runs]
         if missing:
-            from .._keys import nearest_hint
+            from ..config.keys import nearest_hint
             from ..errors import DataError
             raise DataError(f"no strategy '{missing[0]}' in {cfg.source}{nearest_hint(missing[0], runs)}")
         runs = {n: runs[n] for n in only}

@@ -51,7 +51,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .._keys import nearest_hint
+from ..config.keys import nearest_hint
 from ..errors import DataError
 from ..names import DECK
 from .goals import Sample

@@ -1,7 +1,6 @@
 """Checking the keys of a user-written mapping (YAML section, config dict).
 
-Private helper shared by :mod:`nmsk_ocp.subject` and :mod:`nmsk_ocp.deck`:
-a typo in a key must fail loudly and suggest the key that was meant, because
+A typo in a key must fail loudly and suggest the key that was meant, because
 a silently ignored key is a setting the user believes is in force.
 """
 
@@ -10,7 +9,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable, Mapping
 
-from .errors import DataError
+from ..errors import DataError
 
 
 def nearest_hint(key: object, known: Iterable[str]) -> str:
@@ -40,30 +39,3 @@ def check_keys(d: object, known: Iterable[str], where: str) -> None:
     for key in d:
         if key not in known:
             raise DataError(f"{where}: unknown key '{key}'{nearest_hint(key, known)}")
-
-
-def read_yaml(path, what: str = "config") -> dict:
-    """Read a YAML mapping from ``path``; a missing file, invalid YAML or a non-mapping is a
-    :class:`DataError` naming the file.
-
-    Examples
-    --------
-    >>> read_yaml("configs/calibrate_demo.yaml")["model"]      # doctest: +SKIP
-    'consistent'
-    """
-    import os
-
-    import yaml
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise DataError(f"{what} file '{path}' does not exist")
-    with open(path) as f:
-        try:
-            d = yaml.safe_load(f)
-        except yaml.YAMLError as e:
-            raise DataError(f"{path}: not valid YAML: {e}") from None
-    if d is None:
-        return {}
-    if not isinstance(d, Mapping):
-        raise DataError(f"{path}: expected a mapping of keys at the top, got {type(d).__name__}")
-    return dict(d)

@@ -1,0 +1,49 @@
+"""The ``nmsk`` command line: a thin layer over the Python API.
+
+One module per subcommand, each with ``register(subparsers)``; the shared
+model, output and error handling live in :mod:`nmsk_ocp.cli.common`. Run
+``nmsk COMMAND --help`` for each command.
+
+Example
+-------
+>>> from nmsk_ocp.cli import build_parser
+>>> build_parser().parse_args(["check", "thesis"]).model
+'thesis'
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .common import run_command
+
+#: The subcommands' modules (in this package), in the order ``nmsk --help`` lists them.
+COMMANDS = ("check", "simulate", "synth", "import_recording", "calibrate", "diagnose", "ocp", "identify_strategy",
+            "codegen", "study", "animate", "export_opensim")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``nmsk`` argument parser with every subcommand registered."""
+    ap = argparse.ArgumentParser(prog="nmsk", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    for name in COMMANDS:
+        try:
+            mod = importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as e:
+            if e.name != f"{__name__}.{name}":     # a real missing dependency inside the module: say so
+                raise
+            continue
+        mod.register(sub)
+    return ap
+
+
+def main(argv=None) -> int:
+    """Run ``nmsk`` with ``argv`` (default: the process's arguments); returns the exit status."""
+    args = build_parser().parse_args(argv)
+    return run_command(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""What every ``nmsk`` subcommand shares: the model arguments, and one error path.
+
+A :class:`~nmsk_ocp.errors.DataError` or :class:`~nmsk_ocp.errors.SolverError`
+becomes one clear line on stderr and exit status 2. Any other exception is a
+bug in the toolkit: one line says so, and the traceback goes to a log file
+whose path that line gives.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import traceback
+
+from ..errors import DataError, SolverError
+
+
+def add_model_args(ap) -> None:
+    """Add ``--model --subject --height --mass --effects`` to a subcommand's parser."""
+    ap.add_argument("--model", default=None, help="parameter set (consistent, thesis) or model YAML")
+    ap.add_argument("--subject", default=None, help="subject YAML (height, mass, optional model)")
+    ap.add_argument("--height", type=float, default=None, help="body height [m] (without --subject)")
+    ap.add_argument("--mass", type=float, default=None, help="body mass [kg] (without --subject)")
+    ap.add_argument("--effects", default="", help="comma-separated effects to switch on")
+
+
+def split_list(text) -> list:
+    """``"a, b,,c"`` -> ``['a', 'b', 'c']`` (comma-separated flag values)."""
+    return [e.strip() for e in (text or "").split(",") if e.strip()]
+
+
+def model_config_from_args(args):
+    """The :class:`~nmsk_ocp.config.ModelConfig` of the model arguments (paths relative to the working folder)."""
+    from ..config import model_config
+    section = {"parameters": args.model, "subject": args.subject, "height": args.height, "mass": args.mass,
+               "effects": split_list(args.effects)}
+    return model_config({k: v for k, v in section.items() if v not in (None, [])}, os.getcwd(), "command line")
+
+
+def bug_log_path() -> str:
+    """Where the traceback of an unexpected exception is written."""
+    return os.path.join(tempfile.gettempdir(), f"nmsk-error-{os.getpid()}.log")
+
+
+def run_command(args) -> int:
+    """Run a parsed subcommand through the one error path; returns the exit status."""
+    try:
+        return args.func(args) or 0
+    except (DataError, SolverError) as e:
+        print(f"nmsk {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"nmsk {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:      # noqa: BLE001 - the one place that turns a bug into a clear line
+        path = bug_log_path()
+        with open(path, "w") as f:
+            traceback.print_exc(file=f)
+        print(f"nmsk {args.command}: internal error ({type(e).__name__}: {e}). This is a bug in nmsk_ocp, "
+              f"not in your input; the traceback is in {path}", file=sys.stderr)
+        return 3

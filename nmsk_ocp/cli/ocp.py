@@ -1,0 +1,50 @@
+"""``nmsk ocp CONFIG.yaml``: optimal control by direct collocation (a YAML study config)."""
+
+from __future__ import annotations
+
+
+def run(args) -> int:
+    """Solve the config's problem or strategies; exit code 0 when all converged.
+
+    Bad input raises :class:`~nmsk_ocp.errors.DataError`; a solve that does
+    not converge raises :class:`~nmsk_ocp.errors.SolverError` after the
+    results are written (both become exit code 2).
+    """
+    import dataclasses
+
+    from ..ocp import load_config, run_config
+    cfg = load_config(args.config)
+    if args.print_level is not None or args.max_iter is not None:
+        changes = {}
+        if args.print_level is not None:
+            changes["print_level"] = args.print_level
+        if args.max_iter is not None:
+            changes["max_iter"] = args.max_iter
+        cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, **changes))
+    only = [s.strip() for s in args.strategy.split(",")] if args.strategy else None
+    run_config(cfg, out_dir=args.out, plots=not args.no_plots, only=only)
+    return 0
+
+
+def register(subparsers):
+    """Add ``nmsk ocp`` to the ``nmsk`` subparsers.
+
+    Example
+    -------
+    >>> import argparse
+    >>> ap = argparse.ArgumentParser(prog="nmsk")
+    >>> parser = register(ap.add_subparsers(dest="command"))
+    >>> ap.parse_args(["ocp", "configs/ocp_hold_posture.yaml"]).config
+    'configs/ocp_hold_posture.yaml'
+    """
+    p = subparsers.add_parser("ocp", help="optimal control by direct collocation (a YAML study config)",
+                              description="Solve the optimal-control problem (or each strategy) of a YAML "
+                                          "config; write trajectories (CSV, .sto), summary.json and figures.")
+    p.add_argument("config", help="study YAML (see docs/optimal-control.md)")
+    p.add_argument("--out", default=None, help="output folder (default: the config's output.directory)")
+    p.add_argument("--strategy", default=None, help="comma-separated strategies to run (default: all)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--print-level", type=int, default=None, help="Ipopt print level (0-12)")
+    p.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit")
+    p.set_defaults(func=run)
+    return p
