@@ -15,6 +15,7 @@ from nmsk_ocp.cli import main
 from nmsk_ocp.errors import DataError
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+# Not allowed_skip: under CI a machine without a C compiler (or make, for the export) fails the run.
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 FAST = {"flags": ["-O1"]}          # small, quick compiles in tests
 

@@ -7,6 +7,7 @@ import nmsk_ocp as nm
 from nmsk_ocp import codegen
 from nmsk_ocp.calibration import Calibration, load_calibration_trial
 
+# Not allowed_skip: the compiled paths must be checked, so under CI a machine without a compiler fails.
 pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler")
 
 
