@@ -424,9 +424,10 @@ class CalibrationResult:
         return P
 
     def calibrated_model(self):
-        """A model built from the calibrated parameters (same structure and effects)."""
+        """A model built from the calibrated parameters (same structure and effects: the
+        parameters carry the muscle model, fibre velocity and activation smoothing)."""
         from .model import build_model
-        return build_model(self.calibrated_parameters(), muscle_model=self.model.muscle_model)
+        return build_model(self.calibrated_parameters())
 
 
 class Calibration:

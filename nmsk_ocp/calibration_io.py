@@ -29,19 +29,14 @@ import sys
 import time
 
 
-from .config import check_keys, read_yaml
+from .config import check_keys, flat_model_config, read_yaml, resolve_path
 from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
 
-CONFIG_KEYS = ("subject", "model", "effects", "trials", "validation", "calibrate", "kinematics", "target",
-               "solver", "out")
+CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validation", "calibrate", "kinematics",
+               "target", "solver", "out")
 SOLVER_KEYS = ("hessian", "max_iter", "tol")
-
-
-def _resolve(path, folder):
-    path = str(path)
-    return path if os.path.isabs(path) else os.path.normpath(os.path.join(folder, path))
 
 
 def load_config(path) -> dict:
@@ -58,17 +53,15 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
         raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
     for key in ("trials", "validation"):
         v = out.get(key) or []
-        out[key] = [_resolve(t, folder) for t in ([v] if isinstance(v, str) else v)]
+        out[key] = [resolve_path(t, folder) for t in ([v] if isinstance(v, str) else v)]
         for t in out[key]:
             if not os.path.exists(t):
                 raise DataError(f"{where}: {key}: file {t} does not exist")
     if out.get("subject"):
-        out["subject"] = _resolve(out["subject"], folder)
+        out["subject"] = resolve_path(out["subject"], folder)
         if not os.path.exists(out["subject"]):
             raise DataError(f"{where}: subject file {out['subject']} does not exist")
-    m = out.get("model")
-    if m and (str(m).endswith((".yaml", ".yml")) or "/" in str(m)):
-        out["model"] = _resolve(m, folder)
+    out["model_config"] = flat_model_config(out, folder, where)
     kin = out.get("kinematics") or {}
     check_keys(kin, ("cutoff_hz",), f"{where}: kinematics")
     out["kinematics"] = {"cutoff_hz": float(kin.get("cutoff_hz", 6.0))}
@@ -77,28 +70,15 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
     out["solver"] = sol
     if out.get("target", "auto") not in ("auto", "inverse_dynamics", "measured"):
         raise DataError(f"{where}: target must be auto, inverse_dynamics or measured, got {out['target']!r}")
-    out["out"] = _resolve(out.get("out", "results/calibrate"), folder)
+    out["out"] = resolve_path(out.get("out", "results/calibrate"), folder)
     return out
 
 
 def build_from_config(cfg):
     """The model and the prepared trials of a normalized config."""
-    from .model import build_model
-    from .subject import load_subject
-    subject = load_subject(cfg["subject"]) if cfg.get("subject") else None
-    model_spec = cfg.get("model") or (subject.model if subject and subject.model else "consistent")
-    effects = cfg.get("effects") or []
-    initial = {}
-    if isinstance(effects, dict):
-        initial = {k: dict(v or {}) for k, v in effects.items()}
-        effects = list(effects)
-    from .parameters import load_parameters
-    P = load_parameters(model_spec)
-    if initial:
-        P = P.copy()
-        for k, v in initial.items():
-            P.effects[k] = {**P.effects.get(k, {}), **v}
-    model = build_model(P, subject, effects)
+    mc = cfg["model_config"]
+    subject = mc.load_subject()
+    model = mc.build(subject=subject)
     target = None if cfg.get("target", "auto") == "auto" else cfg["target"]
     cut = cfg["kinematics"]["cutoff_hz"]
     train = [load_calibration_trial(t, model, cut, target) for t in cfg["trials"]]

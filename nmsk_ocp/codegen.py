@@ -1136,15 +1136,10 @@ class CodegenConfig:
     prefix: str = "nmsk"
 
     def build_model(self):
-        """The configured :class:`~nmsk_ocp.model.Model`."""
-        from .model import build_model
-        subject = None
-        if self.subject is not None:
-            from .subject import THESIS_SUBJECTS, load_subject
-            subject = THESIS_SUBJECTS[self.subject] if self.subject in THESIS_SUBJECTS \
-                else load_subject(self.subject)
-        parameters = self.parameters or (subject.model if subject is not None and subject.model else "consistent")
-        return build_model(parameters, subject, self.effects, height=self.height, mass=self.mass)
+        """The configured :class:`~nmsk_ocp.model.Model` (through :class:`~nmsk_ocp.config.ModelConfig`)."""
+        from .config import ModelConfig
+        return ModelConfig(parameters=self.parameters, subject=self.subject, height=self.height, mass=self.mass,
+                           effects=tuple(self.effects)).build()
 
 
 def load_codegen_config(path) -> CodegenConfig:
@@ -1156,15 +1151,9 @@ def load_codegen_config(path) -> CodegenConfig:
     >>> cfg.prefix                                               # doctest: +SKIP
     'nmsk_S1'
     """
-    import yaml
+    from .config import read_yaml
     where = str(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            raw = yaml.safe_load(f) or {}
-    except OSError as e:
-        raise DataError(f"{where}: cannot read the codegen config ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise DataError(f"{where}: not valid YAML: {e}") from None
+    raw = read_yaml(path, "codegen config")
     check_keys(raw, CONFIG_KEYS, where)
     mod = raw.get("model") or {}
     check_keys(mod, MODEL_KEYS, f"{where}: model")

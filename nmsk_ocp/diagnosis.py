@@ -32,6 +32,7 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -223,21 +224,20 @@ def evidence_text(effect, entry, baseline, analysis) -> str:
 # ----------------------------------------------------------------------------- the ranking
 
 
-def _calibrate(P, subject, effects, cal_trials, free_spec, muscle_model, solver_opts):
-    from .model import build_model
-    model = build_model(P, subject, effects, muscle_model=muscle_model)
+def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
+    model = base.with_effects(*effects).build(P, subject)
     free = free_parameters(model, free_spec)
     res = Calibration(model, cal_trials, free, **solver_opts).solve(check=False)
     return model, res
 
 
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
-             greedy=False, muscle_model="thesis", cutoff_hz=6.0, solver=None, progress=print, out=None) -> dict:
+             greedy=False, muscle_model=None, cutoff_hz=6.0, solver=None, progress=print, out=None) -> dict:
     """Rank the library's effects by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
     ----------
-    parameters : str, path or ModelParameters
+    parameters : str, path, ModelParameters or ModelConfig
         The base model (its own effects stay on in every fit).
     subject : Subject or None
     calibration, validation : lists of paths or CalibrationTrial
@@ -252,13 +252,19 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
     """
-    from .model import build_model
-    from .parameters import load_parameters
+    from .config import ModelConfig
     t0 = time.perf_counter()
     criterion = criterion or Criterion(cutoff_hz=cutoff_hz)
     solver_opts = {"max_iter": 200, "tol": 1e-8, **(solver or {})}
-    P = load_parameters(parameters)
-    probe = build_model(P, subject, muscle_model=muscle_model)
+    base = parameters if isinstance(parameters, ModelConfig) else ModelConfig(muscle_model=muscle_model)
+    if muscle_model is not None and base.muscle_model is None:
+        base = dataclasses.replace(base, muscle_model=muscle_model)
+    if not isinstance(parameters, ModelConfig):
+        from .parameters import load_parameters
+        P = load_parameters(parameters)
+    else:
+        P = base.load_parameters(subject)
+    probe = base.build(P, subject)
     cal = [t if isinstance(t, CalibrationTrial) else load_calibration_trial(t, probe, cutoff_hz) for t in calibration]
     val = [t if isinstance(t, CalibrationTrial) else load_calibration_trial(t, probe, cutoff_hz) for t in validation]
     if not cal or not val:
@@ -270,7 +276,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         get_effect(n)
     say = progress or (lambda *a: None)
     say(f"[diagnose] base model: calibrating on {', '.join(t.name for t in cal)}")
-    base_model, base_res = _calibrate(P, subject, [], cal, free, muscle_model, solver_opts)
+    base_model, base_res = _calibrate(base, P, subject, [], cal, free, solver_opts)
     if not base_res.success:
         raise SolverError(f"the base model's calibration failed: Ipopt status '{base_res.status}'")
     base_val = residuals(base_model, val, base_res.p)
@@ -284,7 +290,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         t1 = time.perf_counter()
         entry = {"effect": name}
         try:
-            m, r = _calibrate(P, subject, [name], cal, free, muscle_model, solver_opts)
+            m, r = _calibrate(base, P, subject, [name], cal, free, solver_opts)
             if not r.success:
                 raise SolverError(f"Ipopt status '{r.status}'")
             ev = pooled(residuals(m, val, r.p))
@@ -323,7 +329,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
               "spectrum_summary": {"deck_band_hz": analysis["spectrum"]["deck_band_hz"],
                                    "fraction_in_deck_band": analysis["spectrum"]["fraction_in_deck_band"]}}
     if greedy and verdict != "none":
-        result["greedy"] = _greedy(P, subject, cal, val, free, muscle_model, solver_opts, criterion, ranking,
+        result["greedy"] = _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking,
                                    baseline, say)
     result["seconds"] = time.perf_counter() - t0
     if out:
@@ -331,7 +337,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     return result
 
 
-def _greedy(P, subject, cal, val, free, muscle_model, solver_opts, criterion, ranking, baseline, say):
+def _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking, baseline, say):
     chosen = [ranking[0]["effect"]]
     cur_norm = ranking[0]["norm"]
     cur_bic = ranking[0]["bic"]
@@ -341,7 +347,7 @@ def _greedy(P, subject, cal, val, free, muscle_model, solver_opts, criterion, ra
         best = None
         for name in candidates:
             try:
-                m, r = _calibrate(P, subject, chosen + [name], cal, free, muscle_model, solver_opts)
+                m, r = _calibrate(base, P, subject, chosen + [name], cal, free, solver_opts)
             except (SolverError, DataError, RuntimeError):
                 continue
             if not r.success:
@@ -454,40 +460,39 @@ def load_config(path) -> dict:
 
 
 def normalize_config(cfg, folder=".", where="diagnosis config"):
-    from .config.keys import check_keys
+    """Validate keys, resolve paths, fill defaults; returns a new dict (``model_config`` added)."""
+    from .config import check_keys, flat_model_config, resolve_path
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
-
-    def res(p):
-        return p if os.path.isabs(p) else os.path.normpath(os.path.join(folder, p))
     for key in ("calibration", "validation"):
         v = out.get(key) or []
-        out[key] = [res(t) for t in ([v] if isinstance(v, str) else v)]
+        out[key] = [resolve_path(t, folder) for t in ([v] if isinstance(v, str) else v)]
         if not out[key]:
             raise DataError(f"{where}: '{key}' is missing or empty")
         for t in out[key]:
             if not os.path.exists(t):
                 raise DataError(f"{where}: {key}: file {t} does not exist")
     if out.get("subject"):
-        out["subject"] = res(out["subject"])
-    m = out.get("model")
-    if m and (str(m).endswith((".yaml", ".yml")) or "/" in str(m)):
-        out["model"] = res(m)
+        out["subject"] = resolve_path(out["subject"], folder)
+    # the candidates are not switched on in the base model: they are tried one by one
+    out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
+    effects = out.get("effects")
+    if isinstance(effects, str):
+        raise DataError(f"{where}: effects must be a list of effect names (e.g. [{effects}]), got a string")
     crit = out.get("criterion") or {}
     check_keys(crit, ("min_improvement", "bic_margin"), f"{where}: criterion")
     kin = out.get("kinematics") or {}
     check_keys(kin, ("cutoff_hz",), f"{where}: kinematics")
-    out["out"] = res(out.get("out", "results/diagnose"))
+    out["out"] = resolve_path(out.get("out", "results/diagnose"), folder)
     return out
 
 
 def run_diagnosis(cfg: dict, progress=print) -> dict:
     """Run a normalized diagnosis config; writes ``cfg['out']/diagnosis.json`` and the report."""
-    from .subject import load_subject
-    subject = load_subject(cfg["subject"]) if cfg.get("subject") else None
-    model_spec = cfg.get("model") or (subject.model if subject and subject.model else "consistent")
+    mc = cfg["model_config"]
+    subject = mc.load_subject()
     cut = float((cfg.get("kinematics") or {}).get("cutoff_hz", 6.0))
     crit = Criterion(**(cfg.get("criterion") or {}), cutoff_hz=cut)
-    return diagnose(model_spec, subject, cfg["calibration"], cfg["validation"], cfg.get("effects"),
-                    cfg.get("calibrate"), crit, bool(cfg.get("greedy", False)), cfg.get("muscle_model", "thesis"),
+    return diagnose(mc, subject, cfg["calibration"], cfg["validation"], cfg.get("effects"),
+                    cfg.get("calibrate"), crit, bool(cfg.get("greedy", False)), None,
                     cut, cfg.get("solver"), progress, cfg["out"])

@@ -179,8 +179,10 @@ class Model:
         effects = {}
         for e in self.effects:
             effects[e.name] = {s.name.split(".", 1)[1]: vals[s.name] for s in e.parameter_specs()}
+        structure = {"muscle_model": self.muscle_model, "fibre_velocity": self.fibre_velocity_form,
+                     "activation_smoothing": self.activation_smoothing}
         return ModelParameters(base, dict(self.parameters.options), effects, self.parameters.name,
-                               self.parameters.source)
+                               self.parameters.source, structure)
 
     @property
     def curves(self):

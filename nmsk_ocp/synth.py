@@ -259,11 +259,11 @@ def _compliant_activation(truth, q, qdot, FT, dt, p):
 
 
 def _rigid_twin(truth):
-    from .model import Model
+    from .model import build_model
     effects = [e for e in truth.effects if getattr(e, "tendon", None) != "compliant"]
-    P = truth.to_parameters()
+    P = truth.to_parameters()           # carries the truth's structure (muscle model, smoothing)
     P.effects = {e.name: P.effects.get(e.name, {}) for e in effects}
-    return Model(P, effects, truth.fibre_velocity_form, truth.activation_smoothing, truth.muscle_model)
+    return build_model(P, None, effects)
 
 
 #: Weight of the activation-smoothness term of the generator's static optimization: with

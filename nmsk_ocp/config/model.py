@@ -101,11 +101,14 @@ class ModelConfig:
         """The same section with more effects switched on."""
         return dataclasses.replace(self, effects=tuple(dict.fromkeys(self.effects + tuple(effects))))
 
-    def build(self, parameters=None):
-        """The :class:`~nmsk_ocp.model.Model` of this section (``parameters`` replaces the loaded
-        ModelParameters, e.g. a calibrated copy)."""
+    def build(self, parameters=None, subject=None):
+        """The :class:`~nmsk_ocp.model.Model` of this section.
+
+        ``parameters`` (ModelParameters) replaces the loaded ones, e.g. a calibrated
+        copy; ``subject`` (a Subject) replaces the one the section names.
+        """
         from ..model import build_model
-        subject = self.load_subject()
+        subject = subject if subject is not None else self.load_subject()
         P = parameters if parameters is not None else self.load_parameters(subject)
         return build_model(P, subject, self.effects, height=self.height, mass=self.mass,
                            moment_arms=self.moment_arms, fibre_velocity=self.fibre_velocity,

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config.keys import check_keys, nearest_hint
+from ..config import check_keys, model_config, nearest_hint
 from ..errors import DataError
 from ..names import JOINTS
 from . import goals as G
@@ -61,8 +61,6 @@ from .transcription import DirectCollocation
 
 TOP_KEYS = ("name", "model", "actuation", "deck", "horizon", "transcription", "goals", "bounds", "initial",
             "final", "periodic", "guess", "solver", "output", "strategies", "tendon_dynamics")
-MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects", "muscle_model", "moment_arms",
-              "activation_smoothing", "fibre_velocity")
 BOUND_KEYS = ("path", "initial", "final", "path_deg", "initial_deg", "final_deg")
 POSTURE_KEYS = ("posture_deg", "posture", "velocity", "activation")
 OUTPUT_KEYS = ("directory", "plots")
@@ -122,7 +120,7 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
     where = source or "config"
     check_keys(d, TOP_KEYS, where)
     model = dict(d.get("model") or {})
-    check_keys(model, MODEL_KEYS, f"{where}: model")
+    model_config(model, base_dir, where)     # checked now, before anything is built
     actuation = d.get("actuation", "muscle")
     deck = d.get("deck")
     if deck is not None and not isinstance(deck, dict):
@@ -252,21 +250,9 @@ def make_goal(g, base_dir=".", where="goal"):
 
 
 def build_model_from_config(cfg: OCPConfig):
-    """The Model of a config's ``model`` section."""
-    from ..model import build_model
-    m = dict(cfg.model)
-    params = m.pop("parameters", "consistent")
-    from ..parameters import PARAMETER_SETS
-    if params not in PARAMETER_SETS:
-        params = _path(cfg.base_dir, params)
-    subject = m.pop("subject", None)
-    if subject is not None:
-        from ..subject import load_subject
-        subject = load_subject(_path(cfg.base_dir, subject))
-    effects = m.pop("effects", None) or ()
-    if isinstance(effects, str):
-        effects = [effects]
-    return build_model(params, subject, effects, **m)
+    """The Model of a config's ``model`` section (through the one config layer's ModelConfig)."""
+    from ..config import model_config
+    return model_config(cfg.model, cfg.base_dir, cfg.source or "config").build()
 
 
 def build_deck(cfg: OCPConfig):

@@ -1,0 +1,110 @@
+"""The one config layer: every command's loader turns the same model section into the same
+model, and the YAML reader refuses what a user could not have meant."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from nmsk_ocp.config import flat_model_config, model_config, read_yaml
+from nmsk_ocp.errors import DataError
+
+DEMO = os.path.join(os.path.dirname(__file__), "..", "nmsk_ocp", "data", "demo", "S1")
+SECTION = {"parameters": "thesis", "subject": os.path.join(DEMO, "S1.yaml"), "effects": ["activation_dynamics"],
+           "muscle_model": "thesis"}
+
+
+def _through_each_loader(tmp_path):
+    """The model each command builds from the same section, by its own loader."""
+    from nmsk_ocp import calibration_io, diagnosis
+    from nmsk_ocp.codegen import load_codegen_config
+    from nmsk_ocp.ocp.config import build_model_from_config, config_from_dict
+    trial = os.path.join(DEMO, "S1_squat.csv.gz")
+    flat = {"model": SECTION["parameters"], "subject": SECTION["subject"], "effects": SECTION["effects"],
+            "muscle_model": SECTION["muscle_model"]}
+    models = {}
+    cal = calibration_io.normalize_config({**flat, "trials": [trial]}, str(tmp_path))
+    models["calibrate"] = calibration_io.build_from_config(cal)[0]
+    dia = diagnosis.normalize_config({**{k: v for k, v in flat.items() if k != "effects"},
+                                      "calibration": [trial], "validation": [trial]}, str(tmp_path))
+    models["diagnose"] = dia["model_config"].with_effects(*SECTION["effects"]).build()
+    ocp = config_from_dict({"model": SECTION, "horizon": 1.0, "goals": [{"type": "effort", "weight": 1.0}]},
+                           base_dir=str(tmp_path))
+    models["ocp"] = build_model_from_config(ocp)
+    path = tmp_path / "codegen.yaml"
+    path.write_text(f"model: {{parameters: thesis, subject: {SECTION['subject']}, effects: [activation_dynamics]}}\n")
+    models["codegen"] = load_codegen_config(path).build_model()
+    return models
+
+
+def test_every_command_builds_the_same_model_from_one_section(tmp_path):
+    models = _through_each_loader(tmp_path)
+    ref = model_config(SECTION).build()
+    for command, m in models.items():
+        assert m.names == ref.names, command
+        np.testing.assert_array_equal(np.asarray(m.p0), np.asarray(ref.p0), err_msg=command)
+        assert m.function_names == ref.function_names, command
+        assert [e.name for e in m.effects] == [e.name for e in ref.effects], command
+        assert m.muscle_model == ref.muscle_model and m.fibre_velocity_form == ref.fibre_velocity_form, command
+
+
+def test_a_saved_model_reloads_with_its_structure(tmp_path):
+    from nmsk_ocp.model import build_model
+    m = build_model("consistent", effects=["activation_dynamics"], activation_smoothing=0.05,
+                    muscle_model="degroote2016")
+    path = tmp_path / "m.yaml"
+    m.to_parameters().save(path)
+    again = model_config({"parameters": str(path)}).build()
+    assert again.activation_smoothing == 0.05 and again.muscle_model == "degroote2016"
+    np.testing.assert_array_equal(np.asarray(again.p0), np.asarray(m.p0))
+
+
+def test_flat_and_nested_forms_agree():
+    flat = flat_model_config({"model": "thesis", "subject": SECTION["subject"], "effects": ["activation_dynamics"],
+                              "muscle_model": "thesis"})
+    assert flat == model_config(SECTION)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("a: 1\nb: 2\na: 3\n", ["'a'", "lines 1 and 3"]),
+    ("a: [1, 2\n", ["not valid YAML"]),
+    ("- 1\n- 2\n", ["mapping"]),
+])
+def test_bad_yaml_is_refused_naming_the_file(tmp_path, text, words):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    with pytest.raises(DataError) as e:
+        read_yaml(path)
+    assert str(path) in str(e.value)
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_binary_and_non_utf8_files_are_refused_and_a_bom_is_accepted(tmp_path):
+    binary = tmp_path / "b.yaml"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\0\0\0")
+    with pytest.raises(DataError, match="binary"):
+        read_yaml(binary)
+    latin = tmp_path / "l.yaml"
+    latin.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    with pytest.raises(DataError, match="UTF-8"):
+        read_yaml(latin)
+    bom = tmp_path / "bom.yaml"
+    bom.write_bytes("\ufeffmodel: thesis\n".encode("utf-8"))
+    assert read_yaml(bom) == {"model": "thesis"}
+
+
+def test_a_string_where_a_list_of_effects_is_expected_is_an_error():
+    with pytest.raises(DataError, match="list of effect names"):
+        model_config({"effects": "tendon_compliance"})
+
+
+def test_model_section_values_are_checked_with_their_key_and_unit():
+    with pytest.raises(DataError, match=r"model\.mass .*kg"):
+        model_config({"mass": 5000})
+    with pytest.raises(DataError, match="did you mean 'degroote2016'"):
+        model_config({"muscle_model": "degrote2016"})
+    with pytest.raises(DataError, match="did you mean 'effects'"):
+        model_config({"efects": []})
