@@ -5,9 +5,6 @@ from __future__ import annotations
 import sys
 import tempfile
 
-from ..codegen import (CHECK_RTOL, MODEL_FUNCTIONS, export_c, find_compiler, format_check_table,
-                       load_codegen_config)
-from ..config import model_config
 from ..errors import DataError
 
 
@@ -30,6 +27,8 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Export the config's functions as C, or (``--check``) compare compiled code with the virtual machine."""
+    from ..codegen import MODEL_FUNCTIONS, find_compiler, load_codegen_config
+    from ..config import model_config
     if args.config is None and not args.check:
         raise DataError("give a codegen CONFIG.yaml (or --check to test the code generator)")
     if args.check and find_compiler() is None:
@@ -45,6 +44,8 @@ def run(args) -> int:
 
 
 def export_and_report(model, functions, directory, prefix, jacobians, args) -> int:
+    """Export (and with ``--check`` verify) the functions; print what was written; exit status."""
+    from ..codegen import CHECK_RTOL, export_c, format_check_table
     out = export_c(model, functions, directory, prefix, jacobians=jacobians)
     if not args.check:
         state = "unchanged (same hash), not rewritten" if out.reused else "written"

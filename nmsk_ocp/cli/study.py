@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import sys
 
-from ..study import case_record, load_study, run_study
-
 
 def run(args) -> int:
     """``nmsk study CONFIG.yaml``: exit code 0 when every case is done, 1 when some failed, 130 on Ctrl-C."""
+    from ..study import case_record, load_study, run_study
     study = load_study(args.config)
     try:
         run = run_study(study, workers=args.workers, scheduler=args.scheduler, sequential=args.sequential,
