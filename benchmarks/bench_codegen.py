@@ -125,6 +125,7 @@ def bench_calibration(repeats: int = 3) -> dict:
     minus a cached one)."""
     import time
     from importlib import resources
+
     from nmsk_ocp.calibration import Calibration, load_calibration_trial
     demo = resources.files("nmsk_ocp") / "data" / "demo" / "S1"
     model = nm.build_model("consistent", nm.load_subject(str(demo / "S1.yaml")))

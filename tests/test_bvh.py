@@ -4,8 +4,7 @@ of known poses (model.md section 0 conventions), and the trial columns."""
 import numpy as np
 import pytest
 
-from nmsk_ocp.bvh import (bvh_to_trial_columns, forward_kinematics, read_bvh, sagittal_angles,
-                          write_bvh)
+from nmsk_ocp.bvh import bvh_to_trial_columns, forward_kinematics, read_bvh, sagittal_angles, write_bvh
 from nmsk_ocp.errors import DataError
 from nmsk_ocp.trial import Trial
 

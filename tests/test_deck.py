@@ -4,7 +4,7 @@ configuration, trial tables, and the Table 3.3 platform-limit report."""
 import numpy as np
 import pytest
 
-from nmsk_ocp.deck import (PLATFORM_LIMITS, PROFILES, Chirp, DeckMotion, check_platform_limits)
+from nmsk_ocp.deck import PLATFORM_LIMITS, PROFILES, Chirp, DeckMotion, check_platform_limits
 from nmsk_ocp.errors import DataError
 from nmsk_ocp.names import DECK
 from nmsk_ocp.trial import Trial

@@ -34,6 +34,7 @@ def test_calibration_on_compiled_code_equals_vm(cache):
 
 def test_ocp_on_compiled_code_equals_vm(cache, monkeypatch, tmp_path):
     import os
+
     from nmsk_ocp.ocp.config import load_config
     from nmsk_ocp.ocp.strategies import run_config
     cfg_path = os.path.join(os.path.dirname(__file__), "..", "configs", "ocp_hold_posture.yaml")

@@ -164,6 +164,7 @@ def test_unknown_effect_is_an_error():
 
 def test_user_effect_adds_joint_torque():
     import casadi as ca
+
     from nmsk_ocp.effects import Effect, register_effect
 
     class KneeSpring(Effect):

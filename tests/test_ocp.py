@@ -16,8 +16,17 @@ from scipy.optimize import minimize
 import nmsk_ocp as nm
 from nmsk_ocp.deck import DeckMotion
 from nmsk_ocp.errors import DataError
-from nmsk_ocp.ocp import (DirectCollocation, Goal, IpoptOptions, OptimalControlProblem, Result, goals,
-                          initial_guess, load_config, solve)
+from nmsk_ocp.ocp import (
+    DirectCollocation,
+    Goal,
+    IpoptOptions,
+    OptimalControlProblem,
+    Result,
+    goals,
+    initial_guess,
+    load_config,
+    solve,
+)
 from nmsk_ocp.ocp.config import config_from_dict
 
 Q_STAR = np.radians([20.0, -40.0, 30.0])
@@ -174,8 +183,10 @@ def test_gradient_jacobian_hessian_against_finite_differences(dg_model, scheme, 
     sigma, lam = 0.7, rng.normal(0, 1, g0.numel())
     H = np.array(ca.densify(d["hess_lag"](w, P, sigma, lam)))
     H = H + np.triu(H, 1).T
-    gradL = lambda v: (sigma * np.array(d["grad_f"](v, P)[1]).ravel()
-                       + np.array(ca.densify(d["jac_g"](v, P)[1])).T @ lam)
+
+    def gradL(v):
+        return sigma * np.array(d["grad_f"](v, P)[1]).ravel() + np.array(ca.densify(d["jac_g"](v, P)[1])).T @ lam
+
     fd_H = _fd_jac(gradL, w)
     np.testing.assert_allclose(H, 0.5 * (fd_H + fd_H.T), rtol=1e-4, atol=1e-5 * max(1, np.abs(fd_H).max()))
     # and the structured assembly equals CasADi differentiating the whole NLP graph

@@ -7,8 +7,16 @@ from scipy.signal import butter, sosfreqz
 
 from nmsk_ocp.errors import DataError
 from nmsk_ocp.names import DECK, MUSCLES
-from nmsk_ocp.processing import (align_by_stomp, butter_bandpass, butter_lowpass, emg_envelope,
-                                 kinematics, mvc_peaks, resample, spline_derivatives)
+from nmsk_ocp.processing import (
+    align_by_stomp,
+    butter_bandpass,
+    butter_lowpass,
+    emg_envelope,
+    kinematics,
+    mvc_peaks,
+    resample,
+    spline_derivatives,
+)
 from nmsk_ocp.trial import Trial
 
 

@@ -3,9 +3,16 @@
 import numpy as np
 import pytest
 
-from nmsk_ocp.respirometry import (KCAL_PER_DAY_TO_W, KCAL_PER_MIN_TO_W, RER_TABLE,
-                                   energy_per_litre_o2, power_from_vo2_rer,
-                                   respiratory_exchange_ratio, weir_kcal_per_min, weir_power_w)
+from nmsk_ocp.respirometry import (
+    KCAL_PER_DAY_TO_W,
+    KCAL_PER_MIN_TO_W,
+    RER_TABLE,
+    energy_per_litre_o2,
+    power_from_vo2_rer,
+    respiratory_exchange_ratio,
+    weir_kcal_per_min,
+    weir_power_w,
+)
 
 
 def test_weir_by_hand():

@@ -28,8 +28,9 @@ def test_inverse_dynamics_of_forward_simulation_returns_torques(model, rng):
 
 def test_inverse_dynamics_along_a_simulated_trajectory(model):
     """A deck-driven, PD-controlled simulation: ID from the integrator's states returns the torques."""
-    from nmsk_ocp.simulate import PostureController
     import casadi as ca
+
+    from nmsk_ocp.simulate import PostureController
 
     class Surge:
         def symbolic(self, t):
