@@ -30,13 +30,13 @@ import time
 
 
 from .config import check_keys, flat_model_config, read_yaml, resolve_path
+from .config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field
 from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
 
 CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validation", "calibrate", "kinematics",
                "target", "solver", "out")
-SOLVER_KEYS = ("hessian", "max_iter", "tol")
 
 
 def load_config(path) -> dict:
@@ -53,7 +53,8 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
         raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
     for key in ("trials", "validation"):
         v = out.get(key) or []
-        out[key] = [resolve_path(t, folder) for t in ([v] if isinstance(v, str) else v)]
+        v = [v] if isinstance(v, str) else Field(list, items=Field(str)).check(v, key, where)
+        out[key] = [resolve_path(t, folder) for t in v]
         for t in out[key]:
             if not os.path.exists(t):
                 raise DataError(f"{where}: {key}: file {t} does not exist")
@@ -62,14 +63,10 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
         if not os.path.exists(out["subject"]):
             raise DataError(f"{where}: subject file {out['subject']} does not exist")
     out["model_config"] = flat_model_config(out, folder, where)
-    kin = out.get("kinematics") or {}
-    check_keys(kin, ("cutoff_hz",), f"{where}: kinematics")
-    out["kinematics"] = {"cutoff_hz": float(kin.get("cutoff_hz", 6.0))}
-    sol = out.get("solver") or {}
-    check_keys(sol, SOLVER_KEYS, f"{where}: solver")
-    out["solver"] = sol
-    if out.get("target", "auto") not in ("auto", "inverse_dynamics", "measured"):
-        raise DataError(f"{where}: target must be auto, inverse_dynamics or measured, got {out['target']!r}")
+    out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
+    out["solver"] = LEAST_SQUARES_SOLVER.check(out.get("solver"), where, "solver.")
+    out["target"] = Field(str, "auto", choices=("auto", "inverse_dynamics", "measured")).check(
+        out.get("target", "auto"), "target", where)
     out["out"] = resolve_path(out.get("out", "results/calibrate"), folder)
     return out
 

@@ -452,6 +452,14 @@ CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "cali
                "kinematics", "solver", "muscle_model", "out")
 
 
+def _schemas():
+    from .config.schema import LEAST_SQUARES_SOLVER, Field, Section
+    criterion = Section({"min_improvement": Field(float, 0.03, lo=0.0, hi=1.0, hi_open=True, unit="(fraction)"),
+                         "bic_margin": Field(float, 10.0, lo=0.0, unit="(BIC units)")})
+    solver = Section({**LEAST_SQUARES_SOLVER.fields, "max_iter": Field(int, 200, lo=1, hi=100000)})
+    return criterion, solver
+
+
 def load_config(path) -> dict:
     """Read and validate a diagnosis config (paths relative to its folder)."""
     from .config import read_yaml
@@ -462,6 +470,7 @@ def load_config(path) -> dict:
 def normalize_config(cfg, folder=".", where="diagnosis config"):
     """Validate keys, resolve paths, fill defaults; returns a new dict (``model_config`` added)."""
     from .config import check_keys, flat_model_config, resolve_path
+    from .config.schema import KINEMATICS, Field
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
     for key in ("calibration", "validation"):
@@ -479,10 +488,11 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     effects = out.get("effects")
     if isinstance(effects, str):
         raise DataError(f"{where}: effects must be a list of effect names (e.g. [{effects}]), got a string")
-    crit = out.get("criterion") or {}
-    check_keys(crit, ("min_improvement", "bic_margin"), f"{where}: criterion")
-    kin = out.get("kinematics") or {}
-    check_keys(kin, ("cutoff_hz",), f"{where}: kinematics")
+    CRITERION, SOLVER = _schemas()
+    out["criterion"] = CRITERION.check(out.get("criterion"), where, "criterion.")
+    out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
+    out["solver"] = SOLVER.check(out.get("solver"), where, "solver.")
+    out["greedy"] = Field(bool, False).check(out.get("greedy", False), "greedy", where)
     out["out"] = resolve_path(out.get("out", "results/diagnose"), folder)
     return out
 

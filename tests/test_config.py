@@ -108,3 +108,39 @@ def test_model_section_values_are_checked_with_their_key_and_unit():
         model_config({"muscle_model": "degrote2016"})
     with pytest.raises(DataError, match="did you mean 'effects'"):
         model_config({"efects": []})
+
+
+def _calibrate_cfg(**changes):
+    trial = os.path.join(DEMO, "S1_squat.csv.gz")
+    return {"subject": os.path.join(DEMO, "S1.yaml"), "trials": [trial], **changes}
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"kinematics": {"cutoff_hz": "six"}}, ["kinematics.cutoff_hz", "not a number", "Hz"]),
+    ({"kinematics": {"cutoff_hz": 0}}, ["kinematics.cutoff_hz", "out of range", "Hz"]),
+    ({"kinematics": {"cutoff_hz": 80}}, ["kinematics.cutoff_hz", "[0.1, 40] Hz"]),
+    ({"solver": {"max_iter": -1}}, ["solver.max_iter", "out of range"]),
+    ({"solver": {"hesian": "exact"}}, ["solver.hesian", "did you mean 'hessian'"]),
+    ({"target": "measurd"}, ["target", "did you mean 'measured'"]),
+])
+def test_calibration_config_values_are_checked_before_any_work(changes, words):
+    from nmsk_ocp.calibration_io import normalize_config
+    with pytest.raises(DataError) as e:
+        normalize_config(_calibrate_cfg(**changes), ".", "cal.yaml")
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"criterion": {"min_improvement": "big"}}, ["criterion.min_improvement", "not a number"]),
+    ({"criterion": {"min_improvement": -1}}, ["criterion.min_improvement", "out of range"]),
+    ({"greedy": "yes"}, ["greedy", "true or false"]),
+    ({"effects": "tendon_compliance"}, ["effects", "list"]),
+])
+def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
+    from nmsk_ocp.diagnosis import normalize_config
+    trial = os.path.join(DEMO, "S1_squat.csv.gz")
+    with pytest.raises(DataError) as e:
+        normalize_config({"calibration": [trial], "validation": [trial], **changes}, ".", "dia.yaml")
+    for w in words:
+        assert w in str(e.value), str(e.value)

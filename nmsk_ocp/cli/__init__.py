@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import sys
 
 from .common import run_command
 
@@ -44,6 +43,3 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     return run_command(args)
 
-
-if __name__ == "__main__":
-    sys.exit(main())
