@@ -18,7 +18,8 @@ def run(args) -> int:
             cfg["greedy"] = True
     else:
         if not (args.calibration and args.validation):
-            raise DataError("nmsk diagnose needs CONFIG.yaml, or --calibration C.csv --validation V.csv [...] --out DIR")
+            raise DataError("nmsk diagnose needs CONFIG.yaml, or --calibration C.csv --validation V.csv [...] "
+                            "--out DIR")
         cfg = {"calibration": args.calibration, "validation": args.validation, "out": args.out or "results/diagnose"}
         if args.subject:
             cfg["subject"] = args.subject
