@@ -144,3 +144,43 @@ def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
         normalize_config({"calibration": [trial], "validation": [trial], **changes}, ".", "dia.yaml")
     for w in words:
         assert w in str(e.value), str(e.value)
+
+
+def _ocp_yaml(tmp_path, text):
+    path = tmp_path / "ocp.yaml"
+    path.write_text("model: {parameters: consistent}\nhorizon: 1.0\n" + text)
+    return path
+
+
+@pytest.mark.parametrize("text, words", [
+    ("goals: [{type: effort, weight: -1}]\n", ["goals[0]", "weight", "out of range"]),
+    ("goals: [{type: effort}]\nsolver: {max_iter: -1}\n", ["solver.max_iter", "out of range"]),
+    ("goals: [{type: effort}]\ntranscription: {n_intervals: 0}\n", ["transcription.n_intervals"]),
+    ("goals: [{type: effort}]\ntranscription: {scheme: hermit-simpson}\n", ["did you mean 'hermite-simpson'"]),
+])
+def test_ocp_config_values_are_checked_before_any_work(tmp_path, text, words):
+    from nmsk_ocp.ocp.config import load_config
+    with pytest.raises(DataError) as e:
+        load_config(_ocp_yaml(tmp_path, text))
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_a_huge_ocp_is_refused_with_its_estimate_and_the_flag_that_lifts_it(tmp_path):
+    from nmsk_ocp.cli import main
+    path = _ocp_yaml(tmp_path, "goals: [{type: effort}]\ntranscription: {n_intervals: 10000000}\n")
+    from nmsk_ocp.ocp.config import check_size, load_config
+    with pytest.raises(DataError, match="--allow-large") as e:
+        check_size(load_config(path))
+    assert "NLP variables" in str(e.value) and "MB" in str(e.value)
+    assert main(["ocp", str(path)]) == 2
+
+
+
+@pytest.mark.parametrize("name", ["ocp_hold_posture", "ocp_compliant"])
+def test_the_size_estimate_bounds_what_the_transcription_builds(name):
+    from nmsk_ocp.ocp.config import build_problem, estimate_size, load_config
+    cfg = load_config(os.path.join(os.path.dirname(__file__), "..", "configs", f"{name}.yaml"))
+    nlp = build_problem(cfg).transcript.nlp
+    est = estimate_size(cfg)
+    assert nlp["x"].numel() <= est["variables"] <= 1.5 * nlp["x"].numel()

@@ -13,7 +13,9 @@ def run(args) -> int:
     import dataclasses
 
     from ..ocp import load_config, run_config
+    from ..ocp.config import check_size
     cfg = load_config(args.config)
+    check_size(cfg, allow_large=args.allow_large)
     if args.print_level is not None or args.max_iter is not None:
         changes = {}
         if args.print_level is not None:
@@ -46,5 +48,7 @@ def register(subparsers):
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--print-level", type=int, default=None, help="Ipopt print level (0-12)")
     p.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit")
+    p.add_argument("--allow-large", action="store_true",
+                   help="build problems above the size cap (see the estimate in the refusal)")
     p.set_defaults(func=run)
     return p

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import check_keys, model_config, nearest_hint
+from ..config.schema import Field, Section
 from ..errors import DataError
 from ..names import JOINTS
 from . import goals as G
@@ -65,6 +66,16 @@ BOUND_KEYS = ("path", "initial", "final", "path_deg", "initial_deg", "final_deg"
 POSTURE_KEYS = ("posture_deg", "posture", "velocity", "activation")
 OUTPUT_KEYS = ("directory", "plots")
 STRATEGY_KEYS = ("goals", "description")
+TRANSCRIPTION = Section({"scheme": Field(str, "hermite-simpson", choices=("trapezoidal", "hermite-simpson", "radau")),
+                         "n_intervals": Field(int, 50, lo=1, hi=10**9),
+                         "degree": Field(int, 3, lo=1, hi=9)})
+#: Ipopt settings checked here for type and range (the names are IpoptOptions' attributes)
+SOLVER = Section({"max_iter": Field(int, 1000, lo=0, hi=10**7), "tol": Field(float, 1e-6, lo=0, lo_open=True),
+                  "constr_viol_tol": Field(float, 1e-6, lo=0, lo_open=True), "print_level": Field(int, 0, lo=0, hi=12),
+                  "expand": Field(bool, False)},
+                 open_keys=("linear_solver", "hessian", "derivatives", "extra"))
+#: Problems larger than this many NLP variables are refused unless allowed (``--allow-large``)
+MAX_VARIABLES = 400_000
 
 
 @dataclass(frozen=True)
@@ -143,8 +154,10 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
         start = None if start is None else float(start)
     except (TypeError, ValueError):
         raise DataError(f"{where}: horizon duration/start must be numbers (s), got {hz!r}") from None
-    tr = dict(d.get("transcription") or {})
-    check_keys(tr, ("scheme", "n_intervals", "degree"), f"{where}: transcription")
+    if not duration > 0 or not np.isfinite(duration):
+        raise DataError(f"{where}: horizon duration must be a positive number of seconds, got {duration!r}")
+    tr = {k: v for k, v in TRANSCRIPTION.check(d.get("transcription"), where, "transcription.").items()
+          if k in (d.get("transcription") or {})}
     goal_list = d.get("goals") or []
     strategies = d.get("strategies") or {}
     if not isinstance(strategies, dict):
@@ -170,6 +183,7 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
             check_keys(v, POSTURE_KEYS, f"{where}: {key}")
     output = dict(d.get("output") or {})
     check_keys(output, OUTPUT_KEYS, f"{where}: output")
+    SOLVER.check(d.get("solver"), where, "solver.")
     solver = IpoptOptions.from_config(d.get("solver"))
     tendon_dynamics = d.get("tendon_dynamics", "implicit")
     if tendon_dynamics not in TENDON_DYNAMICS:
@@ -207,6 +221,9 @@ def _goal_keys(cls):
 def _check_goal(g, where):
     cls = _goal_class(g, where)
     check_keys(g, _goal_keys(cls), where)
+    if "weight" in g:
+        # a negative weight rewards the goal's opposite: Ipopt then runs to its iteration limit
+        Field(float, lo=0.0, unit="(goal weight)").check(g["weight"], "weight", where)
 
 
 def _degrees_posture(v, where):
@@ -314,6 +331,44 @@ def build_problem(cfg: OCPConfig, goals=None, model=None, deck=None, name=None) 
     if cfg.periodic:
         ocp.set_periodic(None if cfg.periodic is True else cfg.periodic)
     return ocp
+
+
+def estimate_size(cfg: OCPConfig, model=None) -> dict:
+    """The NLP's size before it is built: variables, constraint Jacobian non-zeros, memory [MB]
+    and generated-code size [MB], from the transcription and the model's state count.
+
+    The counts are upper estimates: states, controls and algebraics at every point of the
+    grid (the transcription keeps controls at the nodes only, so it builds somewhat fewer);
+    each point's dynamics couple its states with two points' states and its controls.
+
+    Example
+    -------
+    >>> estimate_size(load_config("configs/ocp_hold_posture.yaml"))["variables"]   # doctest: +SKIP
+    """
+    tr = {"scheme": "hermite-simpson", "n_intervals": 50, "degree": 3, **cfg.transcription}
+    compliant = "tendon_compliance" in tuple((cfg.model or {}).get("effects") or ())
+    n_x = (6 + 7 + (7 if compliant else 0)) if cfg.actuation == "muscle" else 6
+    n_u = 7 if cfg.actuation == "muscle" else 3
+    points = {"trapezoidal": 1, "hermite-simpson": 2, "radau": int(tr["degree"])}[tr["scheme"]]
+    n_z = 7 if compliant and cfg.actuation == "muscle" else 0       # fibre velocities (implicit tendon)
+    n = int(tr["n_intervals"])
+    grid = n * points + 1
+    variables = grid * (n_x + n_u + n_z)
+    nonzeros = grid * (n_x + n_z) * (2 * n_x + n_u + n_z)
+    return {"variables": variables, "nonzeros": nonzeros, "memory_mb": (nonzeros * 3 * 8 + variables * 200) / 1e6,
+            "code_mb": 0.0005 * n * points + 1.0}
+
+
+def check_size(cfg: OCPConfig, allow_large: bool = False) -> dict:
+    """Refuse a problem above :data:`MAX_VARIABLES` before anything is built (unless ``allow_large``);
+    returns the estimate."""
+    est = estimate_size(cfg)
+    if est["variables"] > MAX_VARIABLES and not allow_large:
+        raise DataError(f"{cfg.source or 'config'}: transcription.n_intervals = {cfg.transcription.get('n_intervals')} "
+                        f"makes about {est['variables']:,} NLP variables, {est['nonzeros']:,} Jacobian non-zeros and "
+                        f"{est['memory_mb']:,.0f} MB (the cap is {MAX_VARIABLES:,} variables); lower n_intervals, or "
+                        f"pass --allow-large to build it anyway")
+    return est
 
 
 def resolve_guess(cfg: OCPConfig):
