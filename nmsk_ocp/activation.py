@@ -1,4 +1,4 @@
-"""EMG to activation (model.md section 1; thesis eqs 2.2-2.5).
+"""EMG to activation (docs/model.md section 1; thesis eqs 2.2-2.5).
 
 The chain on sampled data is: the envelope ``e`` delayed by the
 electromechanical delay, the recursive twitch filter (2.2) giving the neural
@@ -65,7 +65,7 @@ def activation_time_constant(a, u, tau_act=0.010, tau_deact=0.040):
 def activation_time_constant_smooth(a, u, tau_act=0.010, tau_deact=0.040, width=0.01):
     """tau [s] with the branch switch blended by ``0.5 (1 + tanh((u - a)/width))``.
 
-    model.md section 1 Decision: a smoothed switch for gradient-based
+    docs/model.md section 1 Decision: a smoothed switch for gradient-based
     optimization; ``width`` (excitation units) is the blend's half-width.
     """
     s = 0.5 * (1 + ca.tanh((u - a) / width))
@@ -82,7 +82,7 @@ def activation_derivative(a, u, tau_act=0.010, tau_deact=0.040, smooth_width=Non
 
 
 def activation_exact_step(a_prev, u, dt, tau_act=0.010, tau_deact=0.040):
-    """Activation after one sample step ``dt`` [s], model.md section 1 Decision.
+    """Activation after one sample step ``dt`` [s], docs/model.md section 1 Decision.
 
     The exact exponential step with the new input held over the step and tau
     (branch and value) taken at the step's start:

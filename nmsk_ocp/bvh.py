@@ -4,7 +4,7 @@ and the sagittal-plane joint angles of thesis section 3.4.1 (eqs 3.5-3.10).
 The thesis exported OptiTrack Arena recordings to BVH, took the right hip,
 knee, ankle, toe and neck joint centres, projected them on the sagittal plane
 and computed segment angles. This module does that directly in the model's
-conventions (spec model.md section 0), so the BVH-convention angles of
+conventions (docs/model.md section 0), so the BVH-convention angles of
 eqs 3.5-3.10 are never needed:
 
 * segment angles from the vertical, forward tilt (toward +surge) positive:
@@ -382,7 +382,7 @@ def sagittal_angles(bvh: BVH, joints: dict | None = None, forward_axis: str = "z
         angles from the vertical, forward tilt positive), ``foot`` (ankle->toe
         from the horizontal, toe-down positive), ``deck_pitch`` (``foot`` minus
         the offset), and ``ankle = shank - deck_pitch``, ``knee = thigh -
-        shank``, ``hip = hat - thigh`` (model.md section 0).
+        shank``, ``hip = hat - thigh`` (docs/model.md section 0).
 
     Examples
     --------

@@ -1,4 +1,4 @@
-"""Calibration: bounded nonlinear least squares on model parameters (model.md section 8).
+"""Calibration: bounded nonlinear least squares on model parameters (docs/model.md section 8, docs/calibration.md).
 
 The thesis's setup is the default: one scale per muscle on ``Fiso`` in
 [0.5, 1.5], minimizing ``sqrt(JA^2 + JK^2 + JH^2)`` of the per-joint torque
@@ -69,7 +69,7 @@ class CalibrationTrial:
 
 
 def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None = None) -> CalibrationTrial:
-    """Kinematics by the spline pipeline (model.md section 7) and the fitting target of a Trial.
+    """Kinematics by the spline pipeline (docs/model.md section 7) and the fitting target of a Trial.
 
     ``target`` defaults to the measured torques when the trial has them,
     else inverse dynamics. Angles outside the geometry's range are an error
@@ -81,7 +81,7 @@ def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None 
     bad = out_of_range(np.degrees(kin.q))
     if bad:
         raise DataError(f"{trial.source or trial.name}: after filtering, " + "; ".join(bad)
-                        + ". The geometry polynomials are not valid there (model.md section 5)")
+                        + ". The geometry polynomials are not valid there (docs/model.md section 5)")
     if target is None:
         target = "measured" if trial.torque is not None else "inverse_dynamics"
     if target == "measured" and trial.torque is None:

@@ -1,10 +1,10 @@
 """Parameter checks: fibre-length operating ranges and inconsistent parameters (``nmsk check``).
 
-Also derives the shipped ``consistent`` parameter set (model.md section 9), so
+Also derives the shipped ``consistent`` parameter set (docs/model.md section 9), so
 that its numbers are reproducible: Table 2.1 with every tendon slack length
 re-set so that the fibre sits at its optimal length (``lM = 1``) in the
 thesis's semi-squat ``q* = (20, -40, 30) deg``, ``Ls = LMT(q*) - L0 cos(alpha0)``
-(the construction of spec/benchmarks.md, whose numbers it reproduces);
+(the construction of the benchmark model, docs/benchmarks.md section 1, whose numbers it reproduces);
 ``L0``, ``Fiso``, ``alpha0`` and ``fFT`` are Table 2.1's. Alternatives that
 were measured (README, "Parameter sets"): optimal at the middle of each LMT
 range leaves SOL at lM = 1.48 in the semi-squat (2.3 kN of passive force per

@@ -1,4 +1,4 @@
-"""Muscle contraction: Hill-type curves, rigid and compliant tendon (model.md sections 2-3).
+"""Muscle contraction: Hill-type curves, rigid and compliant tendon (docs/model.md sections 2-3).
 
 Every function builds a CasADi expression (SX or MX) from its arguments;
 numbers come from calling the Functions the model builds from these same
@@ -21,7 +21,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-#: Pennation is capped so that cos(alpha) >= 0.1 (OpenSim's cap; model.md section 2).
+#: Pennation is capped so that cos(alpha) >= 0.1 (OpenSim's cap; docs/model.md section 2).
 MIN_COS_PENNATION = 0.1
 #: Activation floor of the compliant tendon's inverted force-velocity (OpenSim's).
 MIN_ACTIVATION = 0.01
@@ -65,7 +65,7 @@ def force_velocity(v, Sf=0.3, Flen=1.8):
 def force_velocity_inverse(f, Sf=0.3, Flen=1.8):
     """The exact inverse of :func:`force_velocity`: the normalized velocity giving ``f``.
 
-    Branch by branch (model.md section 3 Decision: the compliant tendon's
+    Branch by branch (docs/model.md section 3 Decision: the compliant tendon's
     fibre velocity inverts 2.35 exactly, so it reduces to the rigid model).
     """
     c, _ = _fv_constants(Sf, Flen)
@@ -79,7 +79,7 @@ def force_velocity_inverse(f, Sf=0.3, Flen=1.8):
 def tendon_force_strain(eps, e0T=0.033):
     """f_T, eqs (2.21-2.28): zero when slack, exponential toe, then linear; 1 (per Fiso).
 
-    Constants as model.md section 3 rounds them: ``etoe = 0.609 e0T``,
+    Constants as docs/model.md section 3 rounds them: ``etoe = 0.609 e0T``,
     ``klin = 1.712 / e0T``, ``ktoe = 3``, ``Ftoe = 0.33``.
     """
     ktoe, Ftoe = 3.0, 0.33
@@ -104,7 +104,7 @@ def rigid_tendon_kinematics(LMT, VMT, L0, Ls, alpha0):
 
     ``w = LMT - Ls`` is the fibre's projection on the tendon line; when
     ``w <= 0`` the tendon slack length exceeds the musculotendon length and the
-    fibre sits at its shortest, ``LM = h`` (model.md section 2 Decision).
+    fibre sits at its shortest, ``LM = h`` (docs/model.md section 2 Decision).
     """
     h = L0 * ca.sin(alpha0)
     w = ca.fmax(LMT - Ls, 0)
@@ -142,7 +142,7 @@ def compliant_tendon_state(LM, LMT, L0, Ls, alpha0, Fiso, e0T):
 
 
 def compliant_fibre_velocity(LM, LMT, a, L0, Ls, alpha0, Fiso, curves, form="inverse"):
-    """Fibre velocity [m/s] of the compliant tendon (model.md section 3): dLM/dt.
+    """Fibre velocity [m/s] of the compliant tendon (docs/model.md section 3): dLM/dt.
 
     From the equilibrium ``Fiso fT = FM cos(alpha)`` the active fibre force is
     ``fA = fT / cos(alpha) - fPE``. ``form="inverse"`` (the default decision)
@@ -169,7 +169,7 @@ def compliant_fibre_velocity(LM, LMT, a, L0, Ls, alpha0, Fiso, curves, form="inv
 def compliant_equilibrium_residual(LM, LMT, a, L0, Ls, alpha0, Fiso, curves):
     """Static equilibrium residual [N] at zero fibre velocity: tendon force minus fibre force along it.
 
-    Its root in ``LM`` is the initial fibre length (model.md section 3).
+    Its root in ``LM`` is the initial fibre length (docs/model.md section 3).
     """
     _, _, alpha, FT = compliant_tendon_state(LM, LMT, L0, Ls, alpha0, Fiso, curves["e0T"])
     lM = LM / L0

@@ -12,7 +12,7 @@ OpenSim Moco makes in ``DeGrooteFregly2016Muscle`` (OpenSim 4.x,
   (the supplement's denominator is squared, as Moco notes);
 * passive force-length: Thelen's exponential shifted to zero at ``lM = 0.2``
   and scaled to 1 at ``lM = 1 + e0`` (so ``fPE(1) = 0.0182`` at kPE = 4,
-  e0 = 0.6, spec/benchmarks.md);
+  e0 = 0.6, docs/benchmarks.md section 1);
 * force-velocity: ``d1 log(d2 v + d3 + sqrt((d2 v + d3)^2 + 1)) + d4`` with
   ``d1``, ``d4`` re-solved so the curve passes through (-1, 0) and (0, 1);
   its inverse is ``(sinh((f - d4)/d1) - d3)/d2`` (the supplement omits the

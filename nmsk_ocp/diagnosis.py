@@ -243,7 +243,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     calibration, validation : lists of paths or CalibrationTrial
         Trials fitted, and trials the fits never see.
     effects : list of names, optional
-        Candidates (default: the whole library, in the issue's order).
+        Candidates (default: the whole library, in the order of docs/effects.md section 2).
     free : list, optional
         The base free parameters (``calibrate`` config list; default 7 Fiso scales).
     criterion : Criterion, optional

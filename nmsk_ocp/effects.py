@@ -4,7 +4,7 @@ An effect is a small class with a ``name``, its ``parameters`` (each with a
 default and bounds) and the symbolic change it makes to the model, through
 one or more of these hooks (all optional):
 
-* ``tendon = "compliant"``: the fibre lengths become states (model.md section 3);
+* ``tendon = "compliant"``: the fibre lengths become states (docs/model.md section 3);
 * ``activation_dynamics = True``: the first-order activation dynamics sit
   between the twitch filter and Lloyd's nonlinearity;
 * ``overrides(model) -> {name: SX}``: re-expresses base parameters (e.g. one
@@ -121,11 +121,11 @@ class ActivationDynamics(Effect):
 
 
 class TendonCompliance(Effect):
-    """The compliant tendon of model.md section 3 instead of the rigid one (fibre lengths become
+    """The compliant tendon of docs/model.md section 3 instead of the rigid one (fibre lengths become
     states), with a calibrated tendon strain at Fiso."""
 
     name = "tendon_compliance"
-    description = "compliant tendon (fibre lengths become states), model.md section 3"
+    description = "compliant tendon (fibre lengths become states), docs/model.md section 3"
     tendon = "compliant"
     parameters = (("e0T", 0.033, 0.01, 0.1, "1", "tendon strain at Fiso"),)
     truth_range = {"e0T": (0.06, 0.08)}
@@ -325,7 +325,7 @@ def resolve_effects(effects, from_file=None) -> list[Effect]:
     return out
 
 
-#: The library of effects, in the order of the diagnosis issue's table (names are an interface).
+#: The effects library, in the order of its table (docs/effects.md section 2); names are an interface.
 LIBRARY = (ElectromechanicalDelay, ActivationNonlinearity, ActivationDynamics, TendonCompliance, Fatigue,
            PassiveJointMoment, JointDamping, SegmentInertia, MuscleGeometry, UnmodelledMuscle)
 

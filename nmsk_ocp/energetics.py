@@ -1,4 +1,4 @@
-"""Muscle energetics: Umberger's model as model.md section 4 states it (thesis 2.36-2.48).
+"""Muscle energetics: Umberger's model as docs/model.md section 4 states it (thesis 2.36-2.48).
 
 Per muscle, in watts: activation-maintenance heat ``hAM``, shortening /
 lengthening heat ``hSL``, contractile work rate ``Wdot`` and their sum
@@ -28,7 +28,7 @@ def muscle_mass(L0, Fiso, rho=RHO, sigma=SIGMA):
 
 
 def umberger_rates(u, a, lM, VM, fL, fV, L0, Fiso, fFT, zeta=1.5):
-    """Umberger heat and work rates [W] of one muscle (model.md section 4).
+    """Umberger heat and work rates [W] of one muscle (docs/model.md section 4).
 
     Parameters: excitation ``u`` and activation ``a`` [1], normalized fibre
     length ``lM``, fibre velocity ``VM`` [m/s] (negative shortening), the curve

@@ -1,7 +1,7 @@
 """Musculotendon geometry: Menegaldo's polynomials (thesis Table 2.2, eqs 2.49-2.54).
 
 The polynomials take relative joint angles in DEGREES (the only place degrees
-enter the model, model.md section 5); everything returned is SI. The package
+enter the model, docs/model.md section 5); everything returned is SI. The package
 carries its own copy of the decoded coefficients (``data/menegaldo_geometry.yaml``).
 
 Example
@@ -60,7 +60,7 @@ class Geometry:
         ``polynomial`` uses the separately fitted moment-arm polynomials of
         Table 2.2 (the thesis, eq 2.54); ``length_gradient`` uses
         ``r = -dLMT/dtheta`` of the length polynomial (theta in rad), which
-        makes muscle power equal joint power exactly (spec/benchmarks.md).
+        makes muscle power equal joint power exactly (docs/benchmarks.md section 1).
     """
 
     def __init__(self, moment_arms: str = "polynomial"):
@@ -87,7 +87,7 @@ class Geometry:
     def moment_arm(self, q_deg):
         """Moment arms r [m] (7x3, MUSCLES x JOINTS) at ``q_deg`` [deg].
 
-        Sign (model.md section 0): positive turns the joint toward its positive angle.
+        Sign (docs/model.md section 0): positive turns the joint toward its positive angle.
         """
         if self.moment_arms == "length_gradient":
             return -self.length_gradient(q_deg)

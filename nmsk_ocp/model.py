@@ -88,7 +88,7 @@ class Model:
         self.fibre_velocity_form = fibre_velocity
         if muscle_model not in MUSCLE_MODELS:
             raise DataError(f"muscle_model must be one of {', '.join(MUSCLE_MODELS)}, got {muscle_model!r}")
-        #: "thesis" (model.md curves) or "degroote2016" (De Groote et al. 2016, Moco's muscle)
+        #: "thesis" (the curves of docs/model.md sections 2-3) or "degroote2016" (De Groote et al. 2016, Moco's muscle)
         self.muscle_model = muscle_model
         self.activation_smoothing = activation_smoothing
         specs = dict(base_specs())
@@ -216,7 +216,7 @@ class Model:
             LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
         else:
             if self.muscle_model == "degroote2016":
-                # the compliant fibre velocity and equilibrium are written with model.md's curves
+                # the compliant fibre velocity and equilibrium use the thesis's curves (docs/model.md section 3)
                 raise DataError("muscle_model 'degroote2016' is available with the rigid tendon only; "
                                 "remove the tendon_compliance effect or use muscle_model 'thesis'")
             LMv, alpha, VM, FTc = [], [], [], []
@@ -484,7 +484,7 @@ class Model:
                            ["q", "a", "LM_guess", "p"], ["LM"])
 
     def _build_compliant_implicit(self):
-        """The implicit compliant tendon at one sample (optimal control, model.md section 3).
+        """The implicit compliant tendon at one sample (optimal control, docs/model.md section 3).
 
         ``(q, qdot, a, LM, vM, p) -> (residual, tau)``. ``vM`` (7,) is the
         normalized fibre velocity ``VM / Vmax`` of every muscle, an input instead
@@ -522,7 +522,7 @@ class Model:
     def equilibrium_fibre_length(self, q, a, p=None):
         """Static-equilibrium fibre lengths [m] (7,) at joint angles q [rad] and activations a.
 
-        Start of a compliant-tendon simulation (model.md section 3). The guess is
+        Start of a compliant-tendon simulation (docs/model.md section 3). The guess is
         the rigid-tendon fibre length.
         """
         p = self.p0 if p is None else p
@@ -572,7 +572,7 @@ class Model:
         muscle's ``delay`` (linear interpolation between samples), the twitch
         filter (2.2) giving the neural excitation ``U``, Lloyd's nonlinearity
         (2.5) giving ``A``; with ``activation_dynamics`` the exact exponential
-        step of (2.3-2.4) between them (model.md section 1).
+        step of (2.3-2.4) between them (docs/model.md section 1).
         """
         key = ("activation_series", int(n), round(float(dt), 12))
         if key in self._fcache:
@@ -629,7 +629,7 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
     Parameters
     ----------
     parameters : str, path or ModelParameters
-        ``"consistent"`` (the default set, model.md section 9), ``"thesis"``
+        ``"consistent"`` (the default set, docs/model.md section 9), ``"thesis"``
         (Table 2.1 verbatim) or a model YAML file.
     subject : Subject, optional
         Supplies height [m] and mass [kg] (or give ``height``/``mass``).
@@ -639,13 +639,13 @@ def build_model(parameters="consistent", subject=None, effects=(), *, height=Non
     moment_arms : {"polynomial", "length_gradient"}, optional
         Overrides the model file's ``geometry.moment_arms``.
     fibre_velocity : {"inverse", "thelen"}, optional
-        Compliant-tendon fibre velocity (model.md section 3); default the model
+        Compliant-tendon fibre velocity (docs/model.md section 3); default the model
         file's ``structure.fibre_velocity``, else ``inverse``.
     activation_smoothing : float, optional
         tanh width of the activation-dynamics switch; default the model file's
         ``structure.activation_smoothing``, else None (unsmoothed).
     muscle_model : {"thesis", "degroote2016"}, optional
-        The muscle curves and activation dynamics: model.md's or De Groote et
+        The muscle curves and activation dynamics: the thesis's or De Groote et
         al. 2016's (OpenSim Moco's DeGrooteFregly2016Muscle); default the model
         file's ``structure.muscle_model``, else ``thesis``.
 

@@ -1,10 +1,10 @@
 """The only place where the orderings and ranges of the model's named things live.
 
 Everything else in the package indexes muscles, joints and segments through
-these tuples, never by bare positions (spec model.md section 0).
+these tuples, never by bare positions (docs/model.md section 0).
 """
 
-#: Muscles, in the order of every 7-vector in the package (model.md section 0).
+#: Muscles, in the order of every 7-vector in the package (docs/model.md section 0).
 MUSCLES = ("GLU", "RF", "VAS", "BF", "TA", "GAS", "SOL")
 
 #: Joints, in the order of every 3-vector of relative joint angles/torques.
@@ -23,7 +23,7 @@ DECK = ("platform_x", "platform_y", "platform_pitch",
         "platform_x_vel", "platform_y_vel", "platform_pitch_vel",
         "platform_x_acc", "platform_y_acc", "platform_pitch_acc")
 
-#: The reference semi-squat posture of the thesis and of spec/benchmarks.md, degrees.
+#: The reference semi-squat posture of the thesis and of the benchmarks (docs/benchmarks.md section 1), degrees.
 REFERENCE_POSTURE_DEG = {"ankle": 20.0, "knee": -40.0, "hip": 30.0}
 
 N_MUSCLES = len(MUSCLES)

@@ -1,7 +1,7 @@
 """Model parameters: the named parameter sets, the model YAML file, validation.
 
 A model's numbers live in one flat, named vector ``p`` that every CasADi
-Function of the model takes as its last input (design-notes 2.2: parameters
+Function of the model takes as its last input (docs/model.md section 11: parameters
 are inputs, so calibration changes ``p`` without rebuilding anything). The
 names are dotted paths:
 
@@ -17,7 +17,7 @@ names are dotted paths:
   ``subject.height`` [m], ``subject.mass`` [kg];
 * effect parameters, added by the effects a model switches on.
 
-The YAML form is the one of ``spec/data-format.md`` (sections ``base``,
+The YAML form is the one of docs/data-formats.md section 4 (sections ``base``,
 ``legs``, ``muscles``, ``curves``, ``activation``, ``energetics``,
 ``anthropometry``), plus ``geometry: {moment_arms: polynomial|length_gradient}``
 and ``effects`` (a list of names, or a mapping name -> parameter values).
@@ -69,7 +69,7 @@ class ParameterSpec:
 # Per-muscle keys (model file section `muscles`), allowed ranges and units.
 MUSCLE_KEYS = {
     "L0": (0.001, 1.0, "m", "optimal fibre length"),
-    # Negative Ls is allowed (spec/benchmarks.md: with a rigid tendon only
+    # Negative Ls is allowed (docs/benchmarks.md section 1: with a rigid tendon only
     # LMT - Ls matters, so a negative value is a shift of the length polynomial);
     # the compliant tendon refuses it (model.py).
     "Ls": (-0.5, 1.0, "m", "tendon slack length"),
@@ -207,7 +207,7 @@ class ModelParameters:
     def save(self, path):
         """Write the model YAML (loadable by :func:`load_parameters`)."""
         with open(path, "w") as f:
-            f.write(f"# nmsk_ocp model file ({self.name}); units: m, N, rad, s; see spec/data-format.md\n")
+            f.write(f"# nmsk_ocp model file ({self.name}); units: m, N, rad, s; see docs/data-formats.md section 4\n")
             yaml.safe_dump(_plain(self.to_dict()), f, sort_keys=False, default_flow_style=None)
 
 

@@ -1,4 +1,4 @@
-"""Signal processing of thesis chapter 3 (spec model.md section 7).
+"""Signal processing of thesis chapter 3 (docs/model.md section 7).
 
 * Zero-lag Butterworth filters: the thesis's "fourth-order zero-lag" filter
   is a 2nd-order Butterworth run forward and backward (``butter(2, ...)`` +
@@ -365,7 +365,7 @@ class Kinematics:
         s.
     q, qdot, qddot : ndarray (3, N)
         Relative joint angles (names.JOINTS order, geometry convention of
-        model.md section 0), rad, rad/s, rad/s^2.
+        docs/model.md section 0), rad, rad/s, rad/s^2.
     deck : ndarray (9, N)
         names.DECK order: x, y [m], pitch [rad], their velocities and
         accelerations.
@@ -411,7 +411,7 @@ def kinematics(trial, cutoff_hz: float = 6.0, deck_cutoff_hz: float | None = Non
 
     Each angle and deck displacement is low-pass filtered (zero-lag, 2nd
     order forward-backward) and then interpolated by a quintic spline that
-    is differentiated analytically (model.md section 7). Where the trial
+    is differentiated analytically (docs/model.md section 7). Where the trial
     gives derivative columns (``ankle_vel`` [deg/s], ``ankle_acc``
     [deg/s^2], ``platform_x_vel`` [m/s], ...), those are used instead and
     the signal is not filtered (see ``sources`` of the result).

@@ -1,4 +1,4 @@
-"""The skeleton: a 3-link pendulum on a moving deck, from its Lagrangian (model.md section 6).
+"""The skeleton: a 3-link pendulum on a moving deck, from its Lagrangian (docs/model.md section 6).
 
 Links (bilaterally lumped, ``legs`` = 2): 1 both shanks, 2 both thighs, 3 HAT.
 Generalized coordinates are the absolute segment angles ``th`` (rad from the

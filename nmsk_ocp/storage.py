@@ -38,7 +38,7 @@ from .names import JOINTS
 _SIMM_KEYS = {"datacolumns": "nColumns", "datarows": "nRows"}
 
 #: OpenSim coordinate names of the right leg (gait2392 / Rajagopal models),
-#: with the sign that turns each into the geometry convention of model.md 0.
+#: with the sign that turns each into the geometry convention of docs/model.md section 0.
 #: OpenSim's knee_angle_r is positive in flexion; ours is negative in flexion.
 OPENSIM_COORDINATES = {"ankle": ("ankle_angle", 1.0), "knee": ("knee_angle", -1.0),
                        "hip": ("hip_flexion", 1.0)}
@@ -205,7 +205,7 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
     """Time and the three relative joint angles (degrees, geometry convention).
 
     Columns are found, per joint, first by our own names ``ankle``, ``knee``,
-    ``hip`` (taken as already in the geometry convention of model.md
+    ``hip`` (taken as already in the geometry convention of docs/model.md
     section 0), then by the OpenSim coordinate names ``ankle_angle_r``,
     ``knee_angle_r``, ``hip_flexion_r`` (or ``_l`` with ``side='l'``, or
     the OpenSim 4 path form ``/jointset/.../knee_angle_r/value``).

@@ -1,4 +1,4 @@
-"""Subjects: who is standing on the deck (spec data-format.md, "Subject: YAML").
+"""Subjects: who is standing on the deck (docs/data-formats.md section 2).
 
 A subject is the body height and mass that scale the skeleton (Table 2.3
 fractions) plus, optionally, the parameter set of its muscle model. The YAML

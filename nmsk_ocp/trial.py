@@ -1,4 +1,4 @@
-"""Trials: one recording of a subject on the moving deck (spec data-format.md).
+"""Trials: one recording of a subject on the moving deck (docs/data-formats.md section 3).
 
 A trial CSV has one header row and one row per sample, uniformly sampled:
 
@@ -8,7 +8,7 @@ column                                    unit   meaning
 ``time``                                  s      strictly increasing, uniform
 ``platform_x``, ``platform_y``            m      deck surge, heave (ankle point)
 ``platform_pitch``                        rad    deck pitch
-``ankle``, ``knee``, ``hip``              deg    relative joint angles (model.md 0)
+``ankle``, ``knee``, ``hip``              deg    relative joint angles (docs/model.md section 0)
 ``emg_GLU`` ... ``emg_SOL``               1      MVC-normalized EMG envelope e(t)
 ``torque_ankle|knee|hip`` (optional)      N m    measured joint torques
 ``metabolic_power`` (optional)            W      respirometry, may have empty cells
@@ -60,7 +60,7 @@ EMG_RANGE = (0.0, 1.5)
 #: Relative tolerance on the sampling interval (fraction of dt).
 TIME_RTOL = 1e-6
 
-_ANGLE_HINT = ("joint angles are in degrees, geometry convention (model.md section 0: "
+_ANGLE_HINT = ("joint angles are in degrees, geometry convention (docs/model.md section 0: "
                "ankle + dorsiflexion, knee 0 at full extension and negative in flexion, "
                "hip + flexion)")
 _EMG_HINT = ("expected the processed, MVC-normalized EMG envelope e(t) (0 at rest, 1 at the "
@@ -275,7 +275,7 @@ class Trial:
 
 
 def _validate(trial: Trial, where: str) -> None:
-    """The checks of data-format.md, in the order a user would fix them."""
+    """The checks of docs/data-formats.md section 3, in the order a user would fix them."""
     t = trial.time
     must_be_finite = [("time", t)]
     must_be_finite += list(zip(PLATFORM_COLUMNS, trial.platform))
@@ -356,7 +356,7 @@ def _parse_numbers(cells, col, where, time, allow_empty):
             out[i] = float(s)
         except ValueError:
             raise DataError(f"{where}: column '{col}', {_row_ref(time, i)}: {s!r} is not a "
-                            "number; write plain decimal numbers (units: see data-format.md)"
+                            "number; write plain decimal numbers (units: see docs/data-formats.md section 3)"
                             ) from None
     return out
 
@@ -412,7 +412,7 @@ def load_trial(path: str | os.PathLike) -> Trial:
     missing = [c for c in REQUIRED_COLUMNS if c not in seen]
     if missing:
         raise DataError(f"{where}: missing required column(s) {', '.join(missing)}; "
-                        f"a trial needs {', '.join(REQUIRED_COLUMNS)} (data-format.md)")
+                        f"a trial needs {', '.join(REQUIRED_COLUMNS)} (docs/data-formats.md section 3)")
     torque_given = [c for c in TORQUE_COLUMNS if c in seen]
     if torque_given and len(torque_given) != len(TORQUE_COLUMNS):
         absent = [c for c in TORQUE_COLUMNS if c not in seen]

@@ -1,9 +1,9 @@
-# The default parameter set (model.md section 9): Table 2.1's L0, Fiso,
+# The default parameter set (docs/model.md section 9): Table 2.1's L0, Fiso,
 # alpha0 and fFT, with every tendon slack length re-set so that the fibre is
 # at its optimal length (lM = 1) in the thesis's semi-squat posture
 # q* = (ankle 20, knee -40, hip 30) deg:
 #   Ls = LMT(q*) - L0 cos(alpha0)
-# the construction (and the numbers) of spec/benchmarks.md. Recomputed by
+# the construction (and the numbers) of docs/benchmarks.md section 1. Recomputed by
 # nmsk_ocp.check.derive_consistent_set(); a test checks these numbers.
 # VAS's slack length is negative because Menegaldo's VAS path is short: with a
 # rigid tendon only LMT - Ls matters (a shift of the length polynomial); the

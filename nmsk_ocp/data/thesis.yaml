@@ -1,6 +1,6 @@
 # The thesis's parameter set, verbatim: Table 2.1 (musculotendon parameters,
 # Delp; fibre composition Umberger) and Table 2.3 (Winter's anthropometric
-# fractions, per leg). Known inconsistency (model.md section 9): with the
+# fractions, per leg). Known inconsistency (docs/model.md section 9): with the
 # Table 2.2 geometry, SOL's tendon slack length exceeds its musculotendon
 # length over the whole joint range; `nmsk check thesis` reports it.
 name: thesis

@@ -13,7 +13,7 @@ The catalogue (``type`` in a YAML config in brackets):
   activations or joint torques, p = 3 by default (thesis eq 1.5), w_i
   optionally the PCSA weighting;
 * :class:`MetabolicEnergy` [metabolic_energy]: Umberger's whole-body rate [W]
-  from the model's ``energetics`` (model.md section 4);
+  from the model's ``energetics`` (docs/model.md section 4);
 * :class:`PostureTracking` [posture_tracking], :class:`KinematicsTracking`
   [kinematics_tracking], :class:`EMGTracking` [emg_tracking];
 * :class:`HeadStability` [head_stability]: inertial velocity or acceleration
@@ -353,7 +353,7 @@ class Effort(Goal):
 
 
 class MetabolicEnergy(Goal):
-    """Metabolic energy: the integral of Umberger's whole-body muscle energy rate [W] (model.md 4).
+    """Metabolic energy: the integral of Umberger's whole-body muscle energy rate [W] (docs/model.md section 4).
 
     ``legs * sum_i (hAM + hSL + Wdot)_i`` from the model's ``energetics``
     Function (so the integral is in J). ``per_mass=True`` divides by the body
@@ -488,7 +488,7 @@ class KinematicsTracking(_SampledReference):
 
     @classmethod
     def from_trial(cls, trial, weight=1.0, joints=None, cutoff_hz=6.0):
-        """From a :class:`~nmsk_ocp.trial.Trial`: its angles filtered as model.md section 7 says."""
+        """From a :class:`~nmsk_ocp.trial.Trial`: its angles filtered as docs/model.md section 7 says."""
         from ..processing import kinematics
         k = kinematics(trial, cutoff_hz=cutoff_hz)
         return cls(k.time, k.q, weight, joints)

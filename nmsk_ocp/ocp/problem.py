@@ -27,7 +27,7 @@ name                   meaning                                     group
 =====================  ==========================================  =========
 
 The compliant tendon (``tendon_compliance``) is transcribed in the implicit
-form of model.md section 3 by default (``tendon_dynamics="implicit"``): for
+form of docs/model.md section 3 by default (``tendon_dynamics="implicit"``): for
 each compliant muscle (``model.compliant_muscles``) the normalized fibre
 velocity ``vM`` is an algebraic variable at every grid point (path bound
 [-1, 1]), the fibre-length state obeys ``dLM/dt = vM Vmax``, and the
@@ -67,11 +67,11 @@ from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
 #: Actuation kinds: muscles driven by excitations, or ideal joint torques.
 ACTUATIONS = ("muscle", "torque")
-#: Default joint-speed bound [rad/s] (spec/benchmarks.md).
+#: Default joint-speed bound [rad/s] (docs/benchmarks.md section 1).
 MAX_SPEED = 50.0
 #: Default joint-torque bound [N m] of torque-driven problems.
 MAX_TORQUE = 1000.0
-#: Compliant-tendon transcriptions (model.md section 3).
+#: Compliant-tendon transcriptions (docs/model.md section 3).
 TENDON_DYNAMICS = ("implicit", "explicit")
 #: Default bound of the normalized fibre velocity VM / Vmax of the implicit form.
 MAX_FIBRE_VELOCITY = 1.0
@@ -199,7 +199,7 @@ class OptimalControlProblem:
     Notes
     -----
     With the ``tendon_compliance`` effect the fibre lengths are states
-    (model.md section 3). The implicit form avoids the division by the
+    (docs/model.md section 3). The implicit form avoids the division by the
     activation and the inverted force-velocity curve: the constraint is
     ``fT(eps) - (a fL(lM) fV(vM) + fPE(lM)) cos(alpha) = 0`` (the model's
     ``compliant_implicit``, whose fV has its kink at vM = 0 rounded over

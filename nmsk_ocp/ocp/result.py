@@ -8,7 +8,7 @@ metrics (:meth:`Result.metrics`: energy expended, peak muscle forces, joint
 excursions, co-contraction index). It writes a folder and reads it back:
 
 * ``trajectories.csv``: one row per grid point, ``time`` first; joint angles
-  in deg and speeds in deg/s (the trial format's units, spec/data-format.md),
+  in deg and speeds in deg/s (the trial format's units, docs/data-formats.md section 3),
   everything else SI; ``quadrature_weight`` [s] integrates a column exactly as
   the solver did;
 * ``states.sto``, ``controls.sto`` (OpenSim Storage, angles in degrees) and

@@ -1,4 +1,4 @@
-# nmsk_ocp model file (consistent); units: m, N, rad, s; see spec/data-format.md
+# nmsk_ocp model file (consistent); units: m, N, rad, s; see docs/data-formats.md section 4
 name: consistent
 legs: 2
 gravity: 9.81
