@@ -19,7 +19,7 @@ What is timed (best of several calls for evaluations; one solve each for NLPs):
   S1's 10 s squat, build + solve) with ``fast_core=False`` (VM) and
   ``fast_core=True`` (per-sample residual and Jacobian compiled, from the
   cache); the compile time apart.
-* ``ocp_P1_*``: spec/benchmarks.md P1 (hold the semi-squat on a still deck
+* ``ocp_P1_*``: P1 of docs/benchmarks.md section 2 (hold the semi-squat on a still deck
   for 1 s, minimize the integral of squared excitations, Hermite-Simpson with
   50 intervals, De Groote 2016 muscles) built by ``nmsk_ocp.ocp``; when that
   module is absent or its API differs, the same problem transcribed in this
@@ -147,7 +147,7 @@ def bench_calibration(repeats: int = 3) -> dict:
 
 
 def ocp_p1_module():
-    """spec/benchmarks.md P1 from nmsk_ocp.ocp (Moco's physics: benchmark_moco.yaml, De Groote 2016 muscles)."""
+    """docs/benchmarks.md P1 from nmsk_ocp.ocp (Moco's physics: benchmark_moco.yaml, De Groote 2016 muscles)."""
     from nmsk_ocp.ocp import DirectCollocation, IpoptOptions, OptimalControlProblem, goals, initial_guess
     here = os.path.dirname(os.path.abspath(__file__))
     model = nm.build_model(os.path.join(here, "..", "configs", "models", "benchmark_moco.yaml"),

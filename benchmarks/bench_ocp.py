@@ -1,11 +1,11 @@
-"""Problems P1 and P2 of spec/benchmarks.md, beside OpenSim Moco's numbers.
+"""Problems P1 and P2 of docs/benchmarks.md sections 2-3, beside OpenSim Moco's numbers.
 
 Each problem is solved with both muscle models:
 
 * ``degroote``: De Groote 2016 curves and activation dynamics (Moco's
   DeGrooteFregly2016Muscle) on the benchmark model, i.e. Moco's physics;
   its objective is comparable with Moco's;
-* ``thesis``: the thesis's curves (model.md) and activation dynamics
+* ``thesis``: the thesis's curves (docs/model.md section 2) and activation dynamics
   (10/40 ms, the switch smoothed by tanh of width 0.1, see below), the
   toolkit's own variant; a different model, so a different objective.
 
@@ -37,9 +37,9 @@ from nmsk_ocp.ocp import DirectCollocation, IpoptOptions, OptimalControlProblem,
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 MODELS = os.path.join(HERE, "..", "configs", "models")
-#: OpenSim Moco 4.6 (spec/benchmarks.md): wall time [s], iterations, objective.
+#: OpenSim Moco 4.6 (docs/benchmarks.md section 4): wall time [s], iterations, objective.
 MOCO = {"P1": (79.9, 106, 0.01491558), "P2": (148.4, 84, 0.09999152)}
-#: tanh width of the thesis's activation switch in these solves (model.md section 1 Decision).
+#: tanh width of the thesis's activation switch in these solves (docs/model.md section 1 Decision).
 THESIS_SMOOTHING = 0.2
 Q_STAR = np.radians([20.0, -40.0, 30.0])
 
@@ -57,7 +57,7 @@ def build_models():
 
 
 def problem(name, model):
-    """P1 or P2 exactly as spec/benchmarks.md states them."""
+    """P1 or P2 exactly as docs/benchmarks.md sections 2-3 state them."""
     if name == "P1":
         ocp = OptimalControlProblem(model, duration=1.0, goals=[goals.Effort(weight=1.0, exponent=2)],
                                     transcription=DirectCollocation("hermite-simpson", 50), name="P1")
@@ -108,7 +108,7 @@ def main(argv=None):
                   f"{mt / t:8.1f}x  {r.status}  [{gv}; ipopt {r.wall_time['ipopt_s']:.3f} s]")
             out[name][key] = {"time_s": round(t, 4), "iterations": r.iterations,
                               "objective": r.objective, "status": r.status}
-    print("\nthesis: a different muscle model (model.md curves, 10/40 ms activation, switch smoothed by "
+    print("\nthesis: a different muscle model (docs/model.md curves, 10/40 ms activation, switch smoothed by "
           f"tanh width {THESIS_SMOOTHING}); its objective is not comparable with Moco's.")
     print(json.dumps(out))
 

@@ -1,7 +1,7 @@
 # Hold the thesis's semi-squat (ankle 20, knee -40, hip 30 deg) for 2 s on a
 # still deck with the least muscle effort, as configs/ocp_hold_posture.yaml,
-# but with compliant tendons (the tendon_compliance effect, model.md section
-# 3): the fibre lengths are states and, in the implicit form used here, the
+# but with compliant tendons (the tendon_compliance effect, docs/model.md
+# section 3): the fibre lengths are states and, in the implicit form used here, the
 # normalized fibre velocities of the compliant muscles are algebraic
 # variables with the tendon-fibre equilibrium a path constraint. The fibres
 # start in static equilibrium at the initial posture and activations;

@@ -9,11 +9,11 @@
 # re-simulation error) and trajectories.png.
 name: ocp_hold_posture
 model:
-  parameters: consistent          # model.md section 9's default set
+  parameters: consistent          # the default set, docs/model.md section 9
   height: 1.75
   mass: 75.0
   muscle_model: thesis
-  # tanh width of the activation/deactivation switch (model.md section 1
+  # tanh width of the activation/deactivation switch (docs/model.md section 1
   # Decision): the unsmoothed switch lets the optimizer chatter the excitation
   activation_smoothing: 0.2
 deck: {profile: still, duration: 2.0}

@@ -1,4 +1,4 @@
-# The model of spec/benchmarks.md (problems P1 and P2, solved by OpenSim Moco):
+# The model of docs/benchmarks.md section 1 (problems P1 and P2, solved by OpenSim Moco):
 # Table 2.1's L0, Fiso, alpha0 with legs = 2, tendon slack lengths set so every
 # fibre is at its optimal length in the semi-squat q* = (20, -40, 30) deg,
 #   Ls = LMT(q*) - L0 cos(alpha0),
