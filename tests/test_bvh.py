@@ -1,5 +1,5 @@
 """BVH: parsing, forward kinematics with declared channel orders, sagittal angles
-of known poses (model.md section 0 conventions), and the trial columns."""
+of known poses (docs/model.md section 0 conventions), and the trial columns."""
 
 import numpy as np
 import pytest

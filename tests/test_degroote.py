@@ -39,7 +39,7 @@ def test_active_force_length_by_hand_and_peak():
 
 def test_passive_force_length_offset_and_scale():
     fPE = _f(dg.passive_force_length)
-    assert float(fPE(1.0)) == pytest.approx(0.0182, abs=5e-5)         # spec/benchmarks.md
+    assert float(fPE(1.0)) == pytest.approx(0.0182, abs=5e-5)         # docs/benchmarks.md section 1
     assert float(fPE(1.0)) == pytest.approx((1 - np.exp(-16 / 3)) / (np.exp(4) - np.exp(-16 / 3)), rel=1e-14)
     assert abs(float(fPE(0.2))) < 1e-15 and float(fPE(1.6)) == pytest.approx(1.0, rel=1e-14)
     assert np.all(np.diff(_np(fPE, np.linspace(0.2, 1.8, 200))) > 0)
@@ -129,5 +129,5 @@ def test_degroote_with_compliant_tendon_is_refused():
 def test_benchmark_model_fibres_optimal_at_the_semi_squat():
     model = nm.build_model("configs/models/benchmark_moco.yaml", muscle_model="degroote2016")
     mt = model.evaluate("musculotendon", q=np.radians([20.0, -40.0, 30.0]), qdot=np.zeros(3), a=np.full(7, 0.1))
-    np.testing.assert_allclose(mt["lM"], 1.0, atol=1e-3)      # benchmarks.md: Ls = LMT(q*) - L0 cos(alpha0)
+    np.testing.assert_allclose(mt["lM"], 1.0, atol=1e-3)      # docs/benchmarks.md: Ls = LMT(q*) - L0 cos(alpha0)
     assert model.values()["activation.tau_act"] == 0.015

@@ -36,7 +36,7 @@ def test_moment_arms_match_length_gradient_within_11mm():
 
 
 def test_moment_arm_signs_follow_anatomy():
-    """Extensors have negative-angle-direction arms per model.md section 0."""
+    """Extensors have negative-angle-direction arms per docs/model.md section 0."""
     geo = Geometry()
     r = np.array(geo.functions["r"]([20, -40, 30]))
     i = {m: k for k, m in enumerate(MUSCLES)}

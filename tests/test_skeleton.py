@@ -77,7 +77,7 @@ def test_static_torques_by_hand(model):
 
 
 def test_benchmark_segment_numbers():
-    """spec/benchmarks.md's skeleton numbers (1.75 m, 75 kg, legs = 2)."""
+    """The skeleton numbers of docs/benchmarks.md section 1 (1.75 m, 75 kg, legs = 2)."""
     seg = segment_properties(1.75, 75.0)
     np.testing.assert_allclose(seg["mass"], [6.975, 15.0, 50.85], rtol=1e-12)
     np.testing.assert_allclose(seg["length"], [0.43050, 0.42875, 0.50400], rtol=1e-12)

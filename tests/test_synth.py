@@ -38,7 +38,7 @@ def test_added_noise_is_what_separates_model_and_data():
     e_clean = rmse_table(truth, [prepare_trial(clean, truth)])["sw"]
     e_noisy = rmse_table(truth, [prepare_trial(noisy, truth)])["sw"]
     # the truth model fits clean data almost exactly; noise raises the error, by an amount
-    # of the size inverse dynamics amplifies 0.02 deg of angle noise to (model.md section 7)
+    # of the size inverse dynamics amplifies 0.02 deg of angle noise to (docs/model.md section 7)
     for j in e_clean:
         assert e_clean[j] < 1.0
         assert e_noisy[j] > 2 * e_clean[j]
