@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from nmsk_ocp.errors import DataError
-from nmsk_ocp.study import _command_module, load_study, run_study, study_from_dict
+from nmsk_ocp.study import command_module, load_study, run_study, study_from_dict
 
 DEMO = str(resources.files("nmsk_ocp") / "data" / "demo")
 SAMPLES = 300       # 3 s at 100 Hz
@@ -131,7 +131,7 @@ def test_demo_study_has_21_cases():
 
 def test_a_command_that_is_not_installed_fails_cleanly():
     with pytest.raises(DataError, match="'diagnose' command is not available"):
-        _command_module("diagnose", "nmsk_ocp.no_such_module")
+        command_module("diagnose", "nmsk_ocp.no_such_module")
 
 
 # --------------------------------------------------------------------------- running

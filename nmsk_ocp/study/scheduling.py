@@ -1,0 +1,276 @@
+"""Running a study: the cases not done yet, sequentially or on Dask, with one progress line per
+finished case, then the study table (see :mod:`nmsk_ocp.study` for the options and SLURM).
+
+Example
+-------
+>>> _hms(3725.4)
+'1:02:05'
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+import uuid
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+from ..errors import DataError
+from ..jsonio import jsonable
+from .caseio import (
+    case_record,
+    clean_leftovers,
+    error_record,
+    execute_case,
+    reason_line,
+    record_failure,
+    settle_record,
+    study_lock,
+)
+from .config import Study
+from .runners import RUNNERS
+from .table import table_rows, write_table
+
+
+@dataclass
+class StudyRun:
+    """What one :func:`run_study` call did.
+
+    Attributes
+    ----------
+    rows : list of dict
+        The study table, one row per case (see :func:`table_rows`).
+    ran, skipped, failed : list of str
+        Case ids run in this call, skipped (already done, or failed without
+        ``retry_failed``), and failed in this call.
+    wall_time_s : float
+        Wall time of the call [s], the cluster's start included.
+    workers : int
+        Workers (threads) used: 1 when sequential.
+    files : list of str
+        The table and figure written.
+    """
+
+    rows: list
+    ran: list
+    skipped: list
+    failed: list
+    wall_time_s: float
+    workers: int
+    files: list = field(default_factory=list)
+
+    @property
+    def counts(self) -> dict:
+        out = {"done": 0, "failed": 0, "pending": 0}
+        for r in self.rows:
+            out[r["outcome"]] = out.get(r["outcome"], 0) + 1
+        return out
+
+
+def run_study(study: Study, *, workers: int | None = None, scheduler: str | None = None, client=None,
+              sequential: bool = False, retry_failed: bool = False, echo=print,
+              on_case_done: Callable[[dict], None] | None = None) -> StudyRun:
+    """Run the cases not done yet, then write the study table and figure.
+
+    Parameters
+    ----------
+    study : Study
+    workers : int, optional
+        Worker processes of the local Dask cluster (default: the machine's
+        cores), one thread each.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``) or the path
+        of its scheduler file.
+    client : distributed.Client, optional
+        A client to use as is (e.g. of a ``dask_jobqueue.SLURMCluster``); not closed.
+    sequential : bool
+        Run the cases one by one in this process, without Dask.
+    retry_failed : bool
+        Run again the cases whose last run failed (default: skip them).
+    echo : callable or None
+        Where progress lines go (``None``: silent).
+    on_case_done : callable, optional
+        Called with each finished case's record (an exception it raises stops
+        the study; finished cases stay done).
+
+    Returns
+    -------
+    StudyRun
+
+    Raises
+    ------
+    DataError
+        Conflicting options, an unreachable scheduler, another run holding the study folder.
+
+    Example
+    -------
+    >>> run = run_study(load_study("configs/study_demo.yaml"), sequential=True)    # doctest: +SKIP
+    >>> run.counts                                                                  # doctest: +SKIP
+    {'done': 21, 'failed': 0, 'pending': 0}
+    """
+    if sequential and (workers or scheduler or client is not None):
+        raise DataError("--sequential runs in this process: it takes no --workers, --scheduler or client")
+    if sum(x is not None for x in (workers, scheduler, client)) > 1:
+        raise DataError("give one of --workers (a local cluster), --scheduler (an existing one) or a client")
+    if workers is not None and workers < 1:
+        raise DataError(f"--workers must be at least 1, got {workers}")
+    echo = echo or (lambda *a, **k: None)
+    t0 = time.perf_counter()
+    os.makedirs(study.cases_dir, exist_ok=True)
+    with study_lock(study.out):
+        clean_leftovers(study.cases_dir)
+        todo, skipped = [], []
+        for case in study.cases:
+            rec = case_record(study, case)
+            if rec is not None and (rec.get("outcome") == "done" or not retry_failed):
+                skipped.append(case.id)
+                if rec.get("config") != jsonable(case.config) or rec.get("command") != study.command:
+                    echo(f"warning: case {case.id} was run with another config than the study's now; "
+                         f"delete {os.path.join(study.cases_dir, case.id)} to run it again")
+            else:
+                todo.append(case)
+        n_done = sum(1 for c in study.cases if (case_record(study, c) or {}).get("outcome") == "done")
+        runner = RUNNERS[study.command]
+        tasks = [{"runner": runner, "command": study.command, "case": c.id, "variables": c.variables,
+                  "config": c.config, "config_dir": study.config_dir, "cases_dir": study.cases_dir}
+                 for c in todo]
+        header = (f"study {study.source or study.out}: {len(study.cases)} {study.command} cases, "
+                  f"{n_done} done, {len(skipped) - n_done} failed before (skipped), {len(todo)} to run")
+        ran, failed, reasons = [], [], {}
+        n_workers = 1
+        progress = _Progress(len(study.cases), len(todo), len(study.cases) - len(todo), echo)
+
+        def finished(rec):
+            ran.append(rec["case"])
+            if rec["outcome"] != "done":
+                failed.append(rec["case"])
+                reasons[rec["case"]] = reason_line(rec.get("error") or {})
+            progress.case_done(rec)
+            if on_case_done is not None:
+                on_case_done(rec)
+
+        try:
+            if not todo:
+                echo(header + ": nothing to run")
+            elif sequential:
+                echo(header + " sequentially in this process")
+                for task in tasks:
+                    progress.running = 1
+                    finished(settle_record(execute_case(task), task))
+            else:
+                with _dask_client(workers, scheduler, client) as (cl, desc):
+                    echo(header + f" on {desc}")
+                    n_workers = _run_on_dask(cl, tasks, finished, progress)
+        finally:
+            rows = table_rows(study)
+            files = write_table(study, rows)
+        wall = time.perf_counter() - t0
+        run = StudyRun(rows, ran, skipped, failed, wall, n_workers, files)
+        c = run.counts
+        echo(f"study finished in {_hms(wall)}: {c['done']} done, {c['failed']} failed, {c['pending']} pending; "
+             f"wrote {', '.join(os.path.basename(f) for f in files)} in {study.out}")
+        for cid in failed:
+            echo(f"  failed: {cid}: {reasons[cid]} (see {os.path.join(study.cases_dir, cid, 'failed.json')})")
+        return run
+
+
+@contextmanager
+def _dask_client(workers, scheduler, client):
+    """(client, description): the given client, one connected to ``scheduler``, or a new LocalCluster's."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as e:
+        raise DataError(f"Dask is not installed ({e}): pip install 'dask[distributed]', or run --sequential") \
+            from None
+    if client is not None:
+        yield client, f"the Dask cluster at {client.scheduler.address}"
+        return
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                cl = Client(scheduler_file=scheduler) if os.path.isfile(scheduler) else Client(scheduler)
+            except (OSError, TimeoutError) as e:
+                raise DataError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
+            desc = f"the Dask cluster at {cl.scheduler.address}"
+        else:
+            n = workers or os.cpu_count() or 1
+            # processes, one thread each: CasADi and Ipopt hold the GIL, and a crash stays in its worker
+            # silence_logs: the workers' warnings on a cancelled study are noise to the user
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            cl = Client(cluster)
+            desc = f"a local Dask cluster of {n} worker process{'es' if n > 1 else ''} (1 thread each)"
+        try:
+            yield cl, desc
+        finally:
+            cl.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_on_dask(client, tasks, finished, progress) -> int:
+    from distributed import as_completed
+    futures = {}
+    for task in tasks:
+        # pure=False: a retried case must run again, never reuse a cached result
+        f = client.submit(execute_case, task, key=f"nmsk-case-{task['case']}-{uuid.uuid4().hex[:8]}", pure=False)
+        futures[f] = task
+    threads = 1
+    try:
+        pending = len(futures)
+        for f in as_completed(futures):
+            task = futures[f]
+            try:
+                rec = settle_record(f.result(), task)
+            except Exception as e:      # the worker died (KilledWorker), was cancelled, or lost the task
+                why = ("every worker that ran this case died (a crash in compiled code, or out of memory)"
+                       if type(e).__name__ == "KilledWorker" else "the Dask task of this case failed")
+                rec = record_failure(task, error_record(e, why))
+            pending -= 1
+            threads = max(threads, sum(client.nthreads().values()))
+            progress.running, progress.threads = min(pending, threads), threads
+            finished(rec)
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+    return threads
+
+
+class _Progress:
+    """One line per finished case: counts, and the time left from the mean case time and the workers.
+
+    ``running`` and ``threads`` are set by the executor: cases in flight (at
+    most one per worker thread) and worker threads.
+    """
+
+    def __init__(self, total, to_run, already, echo):
+        self.total, self.to_run, self.echo = total, to_run, echo
+        self.done_before = already
+        self.ok = self.bad = 0
+        self.running = 0
+        self.threads = 1
+        self.seconds = 0.0
+
+    def case_done(self, rec):
+        if rec["outcome"] == "done":
+            self.ok += 1
+        else:
+            self.bad += 1
+        n = self.ok + self.bad
+        left = self.to_run - n
+        self.seconds += rec.get("wall_time_s") or 0.0
+        eta = self.seconds / n * left / max(1, min(self.threads, left or 1))
+        running = min(self.running, left)
+        what = f"done in {rec.get('wall_time_s') or 0.0:.1f} s" if rec["outcome"] == "done" else \
+            f"FAILED ({reason_line(rec.get('error') or {}, 160)})"
+        self.echo(f"[{self.done_before + n:{len(str(self.total))}d}/{self.total}] {rec['case']} {what} | "
+                  f"this run: {self.ok} done, {running} running, {self.bad} failed, {left - running} queued "
+                  f"| ~{_hms(eta)} left")
+
+
+def _hms(s):
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
