@@ -33,13 +33,13 @@ def cache(tmp_path, monkeypatch):
 def compiles(monkeypatch):
     """Counts compiler runs (a cache hit runs none)."""
     calls = []
-    real = codegen._run_compiler
+    real = codegen.toolchain.run_compiler
 
     def counting(argv, cwd):
         calls.append(argv)
         return real(argv, cwd)
 
-    monkeypatch.setattr(codegen, "_run_compiler", counting)
+    monkeypatch.setattr(codegen.toolchain, "run_compiler", counting)
     return calls
 
 
@@ -185,7 +185,7 @@ def _damage_key(entry, man):
 def _damage_unloadable(entry, man):
     lib = entry / man["library"]
     lib.write_bytes(b"not a shared library")
-    man["library_sha256"] = codegen._sha256_file(lib)     # checksum matches: only loading can tell
+    man["library_sha256"] = codegen.sha256_file(lib)     # checksum matches: only loading can tell
     (entry / "manifest.json").write_text(json.dumps(man))
 
 
@@ -205,7 +205,7 @@ def test_damaged_cache_entry_is_rebuilt(cache, compiles, damage):
     x, p = [0.4, -0.2, 1.3], [1.5, -0.5]
     assert np.allclose(np.array(rebuilt(x, p)[0]), np.array(f(x, p)[0]), rtol=1e-15)
     entry2, man2 = entry_of(cache, "small")
-    assert man2["key"] != "0" * 64 and codegen._sha256_file(entry2 / man2["library"]) == man2["library_sha256"]
+    assert man2["key"] != "0" * 64 and codegen.sha256_file(entry2 / man2["library"]) == man2["library_sha256"]
 
 
 # ---------------------------------------------------------------------------- NLPs
@@ -262,7 +262,7 @@ def test_compiled_nlpsol_default_derivatives_with_constraints():
 # ---------------------------------------------------------------------------- no compiler
 def test_no_compiler_falls_back_with_one_notice(model, monkeypatch, capsys, tmp_path):
     monkeypatch.setenv(codegen.NO_COMPILER_ENV, "1")
-    monkeypatch.setattr(codegen, "_notice_shown", False)
+    monkeypatch.setattr(codegen.toolchain, "_notice_shown", False)
     f = model.function("muscle_torques")
     assert codegen.find_compiler() is None
     assert codegen.compiled(f) is f
@@ -279,10 +279,10 @@ def test_no_compiler_falls_back_with_one_notice(model, monkeypatch, capsys, tmp_
 
 
 def test_compiler_lookup_honours_cc_and_path(monkeypatch):
-    monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
+    monkeypatch.setattr(shutil, "which", lambda name: None)
     monkeypatch.delenv("CC", raising=False)
     assert codegen.find_compiler() is None
-    monkeypatch.setattr(codegen.shutil, "which", lambda name: f"/opt/bin/{name}")
+    monkeypatch.setattr(shutil, "which", lambda name: f"/opt/bin/{name}")
     monkeypatch.setenv("CC", "gcc -m64")
     assert codegen.find_compiler() == ["/opt/bin/gcc", "-m64"]
     monkeypatch.setenv(codegen.NO_COMPILER_ENV, "1")
@@ -317,7 +317,7 @@ def test_cli_export_and_check(tmp_path, capsys, monkeypatch):
     assert main(["codegen", "--check", "--samples", "10", str(cfg)]) == 0
     text = capsys.readouterr().out
     assert re.search(r"^muscle_torques\s+\S+\s+\S+\s+yes$", text, re.M) and "all 1 functions agree" in text
-    monkeypatch.setattr(codegen, "compare_functions",
+    monkeypatch.setattr(codegen.verify, "compare_functions",
                         lambda *a, **k: {"function": k.get("label", "f"), "max_abs": 1.0, "max_rel": 1e-9})
     assert main(["codegen", "--check", "--samples", "10", str(cfg)]) == 1
     assert "FAILED" in capsys.readouterr().out
