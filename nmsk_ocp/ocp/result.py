@@ -295,45 +295,10 @@ class Result:
 
     # ------------------------------------------------------------------ figure
     def plot(self, path, title=None):
-        """Angles, excitations and activations, muscle forces, joint torques, energy rate; a PNG."""
-        from ..plots import pyplot as _plt
-        plt = _plt()
-        muscles = "activation_GLU" in self.trajectories
-        rows = 5 if muscles else 2
-        fig, ax = plt.subplots(rows, 1, figsize=(8.5, 2.2 * rows), sharex=True)
-        t = self.time
-        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-        for i, j in enumerate(JOINTS):
-            ax[0].plot(t, np.degrees(self.trajectories[j]), label=j)
-        ax[0].set_ylabel("joint angle [deg]")
-        ax[0].legend(loc="upper right", ncol=3, fontsize=7)
-        k = 1
-        if muscles:
-            for i, m in enumerate(MUSCLES):
-                c = colors[i % len(colors)]
-                ax[k].plot(t, self.trajectories[f"excitation_{m}"], "--", color=c, lw=0.8)
-                ax[k].plot(t, self.trajectories[f"activation_{m}"], color=c, label=m)
-            ax[k].set_ylabel("excitation (--),\nactivation")
-            ax[k].legend(loc="upper right", ncol=7, fontsize=6)
-            for i, m in enumerate(MUSCLES):
-                ax[k + 1].plot(t, self.trajectories[f"muscle_force_{m}"], color=colors[i % len(colors)], label=m)
-            ax[k + 1].set_ylabel("muscle force\n(one leg) [N]")
-            k += 2
-        for i, j in enumerate(JOINTS):
-            ax[k].plot(t, self.trajectories[f"joint_torque_{j}"], label=j)
-        ax[k].set_ylabel("joint torque [N m]")
-        ax[k].legend(loc="upper right", ncol=3, fontsize=7)
-        if muscles:
-            ax[k + 1].plot(t, self.trajectories["metabolic_power"], color="k")
-            ax[k + 1].set_ylabel("metabolic\npower [W]")
-        ax[-1].set_xlabel("time [s]")
-        s = self.summary
-        fig.suptitle(title or f"{s.get('problem', {}).get('name', 'ocp')}: {self.status}, "
-                              f"objective {s.get('objective', float('nan')):.6g}", fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        return path
+        """Angles, excitations and activations, muscle forces, joint torques, energy rate; a PNG
+        (drawn by :func:`nmsk_ocp.plots.ocp.trajectories`)."""
+        from ..plots.ocp import trajectories
+        return trajectories(self, path, title)
 
     def __repr__(self):
         return (f"<Result {self.summary.get('problem', {}).get('name', '')}: {self.status}, "

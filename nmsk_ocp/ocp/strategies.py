@@ -25,9 +25,9 @@ import time
 import numpy as np
 
 from ..errors import SolverError
-from ..names import JOINTS, MUSCLES
+from ..jsonio import jsonable
+from ..names import JOINTS
 from .config import build_deck, build_model_from_config, build_problem, resolve_guess
-from .result import _jsonable
 from .solve import solve
 
 
@@ -105,7 +105,7 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
         table = comparison(results)
         os.makedirs(out_dir, exist_ok=True)
         with open(os.path.join(out_dir, "comparison.json"), "w") as f:
-            json.dump(_jsonable(table), f, indent=2)
+            json.dump(jsonable(table, infinity=1e308), f, indent=2)
         write_comparison_csv(table, os.path.join(out_dir, "comparison.csv"))
         echo(format_comparison(table))
         if plots:
@@ -176,48 +176,7 @@ def format_comparison(table) -> str:
 
 
 def comparison_figure(results, path):
-    """Bars of energy, peak muscle forces, joint excursions, co-contraction; head and knee traces."""
-    from ..plots import pyplot as _plt
-    plt = _plt()
-    names = list(results)
-    table = comparison(results)
-    fig, ax = plt.subplots(2, 3, figsize=(13, 7))
-    ax = ax.ravel()
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    x = np.arange(len(names))
-    ax[0].bar(x, [table[n].get("energy_J", np.nan) for n in names], color=colors[:len(names)])
-    ax[0].set_xticks(x, names, rotation=20, fontsize=8)
-    ax[0].set_ylabel("metabolic energy [J]")
-    width = 0.8 / max(len(names), 1)
-    for k, n in enumerate(names):
-        pk = table[n].get("peak_muscle_force_N", {})
-        ax[1].bar(np.arange(len(MUSCLES)) + k * width, [pk.get(m, np.nan) for m in MUSCLES], width,
-                  label=n, color=colors[k % len(colors)])
-        ex = table[n].get("joint_excursion_deg", {})
-        ax[2].bar(np.arange(3) + k * width, [ex.get(j, np.nan) for j in JOINTS], width, color=colors[k % len(colors)])
-        cc = table[n].get("co_contraction_index", {})
-        ax[3].bar(np.arange(3) + k * width, [cc.get(j, np.nan) for j in JOINTS], width, color=colors[k % len(colors)])
-    ax[1].set_xticks(np.arange(len(MUSCLES)) + 0.4 - width / 2, MUSCLES, fontsize=8)
-    ax[1].set_ylabel("peak muscle force, one leg [N]")
-    ax[1].legend(fontsize=7)
-    for a, lab in ((ax[2], "joint excursion [deg]"), (ax[3], "co-contraction index")):
-        a.set_xticks(np.arange(3) + 0.4 - width / 2, JOINTS)
-        a.set_ylabel(lab)
-    for k, n in enumerate(names):
-        r = results[n]
-        c = colors[k % len(colors)]
-        ax[4].plot(r.time, 1e3 * (r.trajectories["head_x"] - r.trajectories["head_x"][0]), color=c, label=n)
-        ax[5].plot(r.time, np.degrees(r.trajectories["knee"]), color=c, label=n)
-    r0 = results[names[0]]
-    ax[4].plot(r0.time, 1e3 * (r0.trajectories["platform_x"] - r0.trajectories["platform_x"][0]), "k:", lw=0.8,
-               label="deck")
-    ax[4].set_ylabel("head surge from start [mm]")
-    ax[4].legend(fontsize=7)
-    ax[5].set_ylabel("knee angle [deg]")
-    for a in ax[4:]:
-        a.set_xlabel("time [s]")
-    fig.suptitle("bracing strategies compared")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    """Bars of energy, peak muscle forces, joint excursions, co-contraction; head and knee traces
+    (drawn by :func:`nmsk_ocp.plots.bracing.comparison`)."""
+    from ..plots.bracing import comparison as draw
+    return draw(results, comparison(results), path)
