@@ -30,13 +30,18 @@ import time
 
 
 from .config import check_keys, flat_model_config, read_yaml, resolve_path
-from .config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field
+from .config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
 from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
 
 CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validation", "calibrate", "kinematics",
                "target", "solver", "out")
+
+
+#: One entry of the ``calibrate`` list (names are checked against the model by free_parameters).
+FREE_ENTRY = Section({"parameter": Field(str, None), "muscles": Field(object, None), "per_muscle": Field(bool, None),
+                      "scale": Field(bool, None), "bounds": Field(list, None), "initial": Field(float, None)})
 
 
 def load_config(path) -> dict:
@@ -54,20 +59,31 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
     for key in ("trials", "validation"):
         v = out.get(key) or []
         v = [v] if isinstance(v, str) else Field(list, items=Field(str)).check(v, key, where)
-        out[key] = [resolve_path(t, folder) for t in v]
+        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
         for t in out[key]:
             if not os.path.exists(t):
                 raise DataError(f"{where}: {key}: file {t} does not exist")
     if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder)
+        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
         if not os.path.exists(out["subject"]):
             raise DataError(f"{where}: subject file {out['subject']} does not exist")
     out["model_config"] = flat_model_config(out, folder, where)
+    free = out.get("calibrate")
+    if free is not None:
+        out["calibrate"] = [FREE_ENTRY.check(e, where, f"calibrate[{i}].")
+                            for i, e in enumerate(Field(list, min_items=1).check(free, "calibrate", where))]
+        for i, e in enumerate(out["calibrate"]):
+            if e.get("bounds") is not None:
+                check_range_pair(e["bounds"], f"calibrate[{i}].bounds", where)
+            m = e.get("muscles")
+            if m is not None and m != "all":
+                Field(list, items=Field(str, choices=MUSCLES), min_items=1).check(m, f"calibrate[{i}].muscles", where)
+            out["calibrate"][i] = {k: v for k, v in e.items() if v is not None}
     out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
     out["solver"] = LEAST_SQUARES_SOLVER.check(out.get("solver"), where, "solver.")
     out["target"] = Field(str, "auto", choices=("auto", "inverse_dynamics", "measured")).check(
         out.get("target", "auto"), "target", where)
-    out["out"] = resolve_path(out.get("out", "results/calibrate"), folder)
+    out["out"] = resolve_path(out.get("out", "results/calibrate"), folder, "out", where)
     return out
 
 

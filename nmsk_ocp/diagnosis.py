@@ -475,14 +475,15 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out = dict(cfg)
     for key in ("calibration", "validation"):
         v = out.get(key) or []
-        out[key] = [resolve_path(t, folder) for t in ([v] if isinstance(v, str) else v)]
+        v = [v] if isinstance(v, str) else Field(list).check(v, key, where)
+        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
         if not out[key]:
             raise DataError(f"{where}: '{key}' is missing or empty")
         for t in out[key]:
             if not os.path.exists(t):
                 raise DataError(f"{where}: {key}: file {t} does not exist")
     if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder)
+        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
     # the candidates are not switched on in the base model: they are tried one by one
     out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
     effects = out.get("effects")
@@ -493,7 +494,7 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
     out["solver"] = SOLVER.check(out.get("solver"), where, "solver.")
     out["greedy"] = Field(bool, False).check(out.get("greedy", False), "greedy", where)
-    out["out"] = resolve_path(out.get("out", "results/diagnose"), folder)
+    out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
     return out
 
 

@@ -38,7 +38,8 @@ from importlib import resources
 
 import yaml
 
-from .config.keys import check_keys, nearest_hint as _nearest
+from .config.keys import check_keys
+from .config.keys import nearest_hint as _nearest
 from .errors import DataError
 from .names import MUSCLES, SEGMENTS
 
@@ -245,11 +246,8 @@ def load_parameters(spec="consistent", _seen=()) -> ModelParameters:
     if not os.path.exists(spec):
         raise DataError(f"model '{spec}' is neither a parameter set ({', '.join(PARAMETER_SETS)}) "
                         f"nor an existing YAML file")
-    with open(spec) as f:
-        try:
-            d = yaml.safe_load(f) or {}
-        except yaml.YAMLError as e:
-            raise DataError(f"{spec}: not valid YAML: {e}") from None
+    from .config.files import parse_yaml, read_text
+    d = parse_yaml(read_text(spec, "model"), spec) or {}
     P = parameters_from_dict(d, spec, _seen, folder=os.path.dirname(os.path.abspath(spec)))
     P.source = os.path.abspath(spec)
     return P
@@ -262,8 +260,14 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
     if base is not None:
         if base in _seen:
             raise DataError(f"{where}: 'base: {base}' refers back to itself")
+        if not isinstance(base, str) or not base.strip():
+            raise DataError(f"{where}: base must name a parameter set ({', '.join(PARAMETER_SETS)}) or a model "
+                            f"YAML, got {base!r}")
         base_path = base if base in PARAMETER_SETS or os.path.isabs(str(base)) else os.path.join(folder, str(base))
-        P = load_parameters(base_path, _seen + (base,))
+        try:
+            P = load_parameters(base_path, _seen + (base,))
+        except DataError as e:
+            raise DataError(f"{where}: base: {e}") from None
         values, options, effects = dict(P.values), dict(P.options), dict(P.effects)
         structure = dict(P.structure)
     else:

@@ -74,11 +74,12 @@ def butter_lowpass(x, fs: float, cutoff: float, order: int = 2, axis: int = -1) 
     """
     x = _check_signal(x)
     if not 0.0 < cutoff < fs / 2.0:
-        raise ValueError(f"cutoff {cutoff} Hz must lie in (0, fs/2 = {fs / 2} Hz)")
+        raise DataError(f"low-pass cut-off {cutoff:g} Hz must lie in (0, fs/2 = {fs / 2:g} Hz) for a signal "
+                        f"sampled at {fs:g} Hz")
     # Second-order sections: the same response as (b, a) + filtfilt, but
     # numerically safe for band-pass filters at kHz rates.
     sos = butter(order, cutoff, btype="low", fs=fs, output="sos")
-    return sosfiltfilt(sos, x, axis=axis)
+    return sosfiltfilt(sos, _long_enough(x, sos, axis, fs), axis=axis)
 
 
 def butter_bandpass(x, fs: float, low: float, high: float, order: int = 2,
@@ -106,9 +107,23 @@ def butter_bandpass(x, fs: float, low: float, high: float, order: int = 2,
     """
     x = _check_signal(x)
     if not 0.0 < low < high < fs / 2.0:
-        raise ValueError(f"band ({low}, {high}) Hz must satisfy 0 < low < high < fs/2 = {fs / 2} Hz")
+        raise DataError(f"band ({low:g}, {high:g}) Hz must satisfy 0 < low < high < fs/2 = {fs / 2:g} Hz "
+                        f"(signal sampled at {fs:g} Hz)")
     sos = butter(order, [low, high], btype="band", fs=fs, output="sos")
-    return sosfiltfilt(sos, x, axis=axis)
+    return sosfiltfilt(sos, _long_enough(x, sos, axis, fs), axis=axis)
+
+
+def filter_min_samples(sos) -> int:
+    """The fewest samples the zero-lag filter ``sos`` can run on (scipy's default padding + 1)."""
+    return 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))) + 1
+
+
+def _long_enough(x, sos, axis, fs):
+    need = filter_min_samples(sos)
+    if x.shape[axis] < need:
+        raise DataError(f"the signal has {x.shape[axis]} samples ({x.shape[axis] / fs:.3g} s at {fs:g} Hz); the "
+                        f"zero-lag filter needs at least {need}: record a longer trial")
+    return x
 
 
 # ---------------------------------------------------------------------------

@@ -163,13 +163,11 @@ def load_subject(path: str | os.PathLike) -> Subject:
     """
     path = os.fspath(path)
     where = str(path)
+    from .config.files import parse_yaml, read_text
     try:
-        with open(path, encoding="utf-8") as f:
-            raw = yaml.safe_load(f)
+        raw = parse_yaml(read_text(path, "subject"), where)
     except OSError as e:
         raise DataError(f"{where}: cannot read the subject file ({e.strerror})") from None
-    except yaml.YAMLError as e:
-        raise DataError(f"{where}: not valid YAML: {e}") from None
     if raw is None:
         raw = {}
     check_keys(raw, SUBJECT_KEYS, where)

@@ -38,6 +38,7 @@ import gzip
 import io
 import math
 import os
+import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -336,9 +337,25 @@ def _validate(trial: Trial, where: str) -> None:
 
 # -- files -------------------------------------------------------------------
 def _open_text(path: str, mode: str):
+    # reading accepts a UTF-8 byte-order mark (spreadsheet programs write one)
+    encoding = "utf-8-sig" if mode == "r" else "utf-8"
     if path.endswith(".gz"):
-        return io.TextIOWrapper(gzip.open(path, mode + "b"), encoding="utf-8", newline="")
-    return open(path, mode, encoding="utf-8", newline="")
+        return io.TextIOWrapper(gzip.open(path, mode + "b"), encoding=encoding, newline="")
+    return open(path, mode, encoding=encoding, newline="")
+
+
+#: The fewest rows a trial may have: the zero-lag band-pass needs 16 samples, the low-pass 10.
+MIN_SAMPLES = 16
+#: Above this sampling rate a time column is taken to be in the wrong unit.
+MAX_RATE_HZ = 10_000.0
+
+
+def _check_time_unit(time, where):
+    """Refuse a time column in milliseconds (or samples): seconds are required."""
+    step = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    if step > 0 and (1.0 / step > MAX_RATE_HZ or (step >= 1.0 and float(step).is_integer())):
+        raise DataError(f"{where}: column 'time' steps by {step:g} per row ({1 / step:g} Hz if seconds); it looks "
+                        f"like milliseconds or sample numbers. Give time in seconds (divide by 1000 for ms)")
 
 
 def _parse_numbers(cells, col, where, time, allow_empty):
@@ -393,6 +410,8 @@ def load_trial(path: str | os.PathLike) -> Trial:
     try:
         with _open_text(path, "r") as f:
             rows = list(csv.reader(f))
+    except (EOFError, zlib.error, gzip.BadGzipFile) as e:
+        raise DataError(f"{where}: the gzip file is truncated or corrupted ({e}); copy or export it again") from None
     except OSError as e:
         raise DataError(f"{where}: cannot read the trial file ({e})") from None
     except (UnicodeDecodeError, csv.Error) as e:
@@ -423,8 +442,12 @@ def load_trial(path: str | os.PathLike) -> Trial:
         if len(r) != len(header):
             raise DataError(f"{where}: data row {i + 1} (line {i + 2} of the file) has "
                             f"{len(r)} cells, the header has {len(header)} columns")
+    if len(data) < MIN_SAMPLES:
+        raise DataError(f"{where}: {len(data)} data rows; a trial needs at least {MIN_SAMPLES} samples for the "
+                        f"zero-lag filters and splines (0.16 s at 100 Hz)")
     cells = {c: [r[j].strip() for r in data] for j, c in enumerate(header)}
     time = _parse_numbers(cells["time"], "time", where, None, allow_empty=False)
+    _check_time_unit(time, where)
 
     def num(col, allow_empty=False):
         return _parse_numbers(cells[col], col, where, time, allow_empty)

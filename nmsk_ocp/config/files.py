@@ -63,7 +63,10 @@ def read_text(path, what: str = "config") -> str:
 
 def parse_yaml(text: str, where: str):
     """Parse YAML ``text`` refusing duplicate keys; errors name ``where`` and the line."""
-    loader = _UniqueKeyLoader(text)
+    try:
+        loader = _UniqueKeyLoader(text)
+    except yaml.YAMLError as e:
+        raise DataError(f"{where}: not valid YAML: {e}") from None
     loader.name = where
     try:
         return loader.get_single_data()
@@ -90,14 +93,17 @@ def read_yaml(path, what: str = "config") -> dict:
     return dict(d)
 
 
-def resolve_path(path, folder) -> str:
+def resolve_path(path, folder, key: str = "path", where: str = "config") -> str:
     """``path`` relative to ``folder`` (the config file's folder) unless absolute; ``~`` expanded.
+    Anything but a text is a :class:`DataError` naming ``where`` and ``key``.
 
     Examples
     --------
     >>> resolve_path("S1.yaml", "/data/configs")
     '/data/configs/S1.yaml'
     """
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise DataError(f"{where}: {key} must be a file path, got {path!r}")
     path = os.path.expanduser(os.fspath(path))
     return path if os.path.isabs(path) else os.path.normpath(os.path.join(folder, path))
 

@@ -149,14 +149,16 @@ def model_config(section, folder: str = ".", where: str = "config", prefix: str 
         if not isinstance(params, str):
             raise DataError(f"{where}: {prefix}parameters must be a parameter set name or a model YAML path, "
                             f"got {params!r}")
-        kw["parameters"] = resolve_path(params, folder) if looks_like_path(params) else params
+        kw["parameters"] = resolve_path(params, folder, f"{prefix}parameters", where) if looks_like_path(params) \
+            else params
     subj = section.get("subject")
     if subj is not None:
         if not isinstance(subj, str):
             raise DataError(f"{where}: {prefix}subject must be a subject YAML path or a thesis subject name, "
                             f"got {subj!r}")
         from ..subject import THESIS_SUBJECTS
-        kw["subject"] = subj if subj in THESIS_SUBJECTS and not looks_like_path(subj) else resolve_path(subj, folder)
+        kw["subject"] = subj if subj in THESIS_SUBJECTS and not looks_like_path(subj) \
+            else resolve_path(subj, folder, f"{prefix}subject", where)
     if section.get("height") is not None:
         kw["height"] = _number(section["height"], where, f"{prefix}height", 0.5, 2.5, "m")
     if section.get("mass") is not None:

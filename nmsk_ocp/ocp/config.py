@@ -130,9 +130,11 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
     """Check a config mapping (the YAML form) and return an :class:`OCPConfig`."""
     where = source or "config"
     check_keys(d, TOP_KEYS, where)
-    model = dict(d.get("model") or {})
+    model = Field(dict, {}).check(d.get("model") or {}, "model", where)
     model_config(model, base_dir, where)     # checked now, before anything is built
-    actuation = d.get("actuation", "muscle")
+    actuation = Field(str, "muscle", choices=("muscle", "torque")).check(d.get("actuation", "muscle"),
+                                                                          "actuation", where)
+    Field(str, "ocp").check(d.get("name", "ocp"), "name", where)
     deck = d.get("deck")
     if deck is not None and not isinstance(deck, dict):
         if deck == "still":
@@ -158,7 +160,7 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
         raise DataError(f"{where}: horizon duration must be a positive number of seconds, got {duration!r}")
     tr = {k: v for k, v in TRANSCRIPTION.check(d.get("transcription"), where, "transcription.").items()
           if k in (d.get("transcription") or {})}
-    goal_list = d.get("goals") or []
+    goal_list = Field(list).check(d.get("goals") or [], "goals", where)
     strategies = d.get("strategies") or {}
     if not isinstance(strategies, dict):
         raise DataError(f"{where}: strategies must be a mapping name -> {{goals: [...]}}")
@@ -166,6 +168,7 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
         check_keys(s, STRATEGY_KEYS, f"{where}: strategies.{name}")
         if not s.get("goals"):
             raise DataError(f"{where}: strategies.{name} needs a list of goals")
+        Field(list).check(s["goals"], f"strategies.{name}.goals", where)
         for i, g in enumerate(s["goals"]):
             _check_goal(g, f"{where}: strategies.{name}.goals[{i}]")
     if not goal_list and not strategies:
@@ -177,14 +180,32 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
         raise DataError(f"{where}: bounds must be a mapping variable -> {{path, initial, final}}")
     for k, b in bounds.items():
         check_keys(b, BOUND_KEYS, f"{where}: bounds.{k}")
+        for key, v in b.items():
+            if v is not None and not isinstance(v, (list, tuple)):
+                raise DataError(f"{where}: bounds.{k}.{key} must be [lower, upper], got {v!r}")
     for key in ("initial", "final"):
         v = d.get(key)
         if v is not None and v != "static":
             check_keys(v, POSTURE_KEYS, f"{where}: {key}")
-    output = dict(d.get("output") or {})
+            if "velocity" in v:
+                Field(float).check(v["velocity"], f"{key}.velocity", where)
+            for pk in ("posture_deg", "posture"):
+                if pk in v and not isinstance(v[pk], (dict, list, tuple)):
+                    raise DataError(f"{where}: {key}.{pk} is {{ankle, knee, hip}} or a list of 3 angles, "
+                                    f"got {v[pk]!r}")
+    periodic = d.get("periodic")
+    if periodic is not None and not isinstance(periodic, (bool, list)):
+        raise DataError(f"{where}: periodic must be true or a list of state names/groups, got {periodic!r}")
+    guess = d.get("guess", "static")
+    if guess is not None and not isinstance(guess, (str, dict)):
+        raise DataError(f"{where}: guess must be 'static', a mapping of values or a result folder, got {guess!r}")
+    output = Field(dict, {}).check(d.get("output") or {}, "output", where)
     check_keys(output, OUTPUT_KEYS, f"{where}: output")
     SOLVER.check(d.get("solver"), where, "solver.")
-    solver = IpoptOptions.from_config(d.get("solver"))
+    try:
+        solver = IpoptOptions.from_config(d.get("solver"))
+    except (TypeError, ValueError) as e:
+        raise DataError(f"{where}: solver: {e}") from None
     tendon_dynamics = d.get("tendon_dynamics", "implicit")
     if tendon_dynamics not in TENDON_DYNAMICS:
         raise DataError(f"{where}: tendon_dynamics must be one of {', '.join(TENDON_DYNAMICS)}, got "
