@@ -2,7 +2,8 @@
 
 :func:`jsonable` turns nested mappings, sequences, numpy arrays and scalars into
 what :func:`json.dump` writes as standard JSON (no ``NaN`` or ``Infinity``
-tokens, which strict readers refuse).
+tokens, which strict readers refuse); :func:`write_json` writes such a file
+atomically.
 
 Example
 -------
@@ -13,7 +14,10 @@ Example
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import uuid
 from collections.abc import Mapping
 
 
@@ -51,3 +55,27 @@ def jsonable(obj, infinity: float | None = None):
     if obj is None or isinstance(obj, (str, int, float, bool)):
         return obj
     return str(obj)
+
+
+def write_json(path, obj, indent: int | None = 1, infinity: float | None = None) -> str:
+    """Write ``jsonable(obj, infinity)`` to ``path`` atomically; returns ``path``.
+
+    The text goes to a temporary file beside ``path`` that is renamed over it
+    (``os.replace``): a reader, or a run killed meanwhile, never sees half a file.
+
+    Example
+    -------
+    >>> write_json("/tmp/nmsk_jsonio_example.json", {"x": float("nan")})
+    '/tmp/nmsk_jsonio_example.json'
+    >>> open("/tmp/nmsk_jsonio_example.json").read()
+    '{\\n "x": null\\n}'
+    """
+    tmp = f"{path}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        with open(tmp, "w") as f:
+            json.dump(jsonable(obj, infinity), f, indent=indent)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path

@@ -23,10 +23,9 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     ...            "study.png")                                           # doctest: +SKIP
     'study.png'
     """
-    # imported here: the study package draws through this module
+    # imported here, not at the top: nmsk_ocp.study imports this module while it initialises
     from ..study.config import value_label
-    from ..study.runners import METRIC_UNITS
-    from ..study.table import metric_value
+    from ..study.values import METRIC_UNITS, metric_value
     values = [metric_value(r, metric) if r["outcome"] == "done" else None for r in rows]
     if not any(v is not None for v in values):
         return None

@@ -93,7 +93,8 @@ in one batch job and run ``nmsk study CONFIG.yaml --scheduler sched.json``.
 Modules: :mod:`.config` (the YAML, the cases, templating), :mod:`.runners`
 (one case per command, :func:`register_runner`), :mod:`.caseio` (case folders
 and records, the study lock), :mod:`.scheduling` (:func:`run_study`, Dask,
-progress), :mod:`.table` (the study table); the figure is drawn by
+progress), :mod:`.table` (the study table), :mod:`.values` (reading result figures
+from table rows); the figure is drawn by
 :mod:`nmsk_ocp.plots.study`.
 
 Example
@@ -108,11 +109,10 @@ Example
 """
 
 from ..plots.study import plot_study
-from .caseio import case_record, error_record, execute_case, reason_line, write_json
+from .caseio import case_record, error_record, execute_case, reason_line
 from .config import CASE_RESERVED, PLOT_KEYS, STUDY_KEYS, Case, Study, load_study, study_from_dict, value_label
 from .runners import (
     DEFAULT_METRIC,
-    METRIC_UNITS,
     RUNNERS,
     command_module,
     register_runner,
@@ -121,10 +121,11 @@ from .runners import (
     run_ocp_case,
 )
 from .scheduling import StudyRun, run_study
-from .table import ROW_TRAILING, metric_value, table_rows, write_table
+from .table import ROW_TRAILING, table_rows, write_table
+from .values import METRIC_UNITS, metric_value
 
 __all__ = ["Study", "Case", "StudyRun", "load_study", "study_from_dict", "run_study", "register_runner",
            "run_calibrate_case", "run_diagnose_case", "run_ocp_case", "command_module", "execute_case",
            "case_record", "table_rows", "write_table", "plot_study", "RUNNERS", "DEFAULT_METRIC", "METRIC_UNITS",
            "STUDY_KEYS", "PLOT_KEYS", "CASE_RESERVED", "ROW_TRAILING", "value_label", "metric_value",
-           "error_record", "reason_line", "write_json"]
+           "error_record", "reason_line"]

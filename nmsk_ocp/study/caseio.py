@@ -27,7 +27,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
 from ..errors import DataError
-from ..jsonio import jsonable
+from ..jsonio import jsonable, write_json
 
 if TYPE_CHECKING:
     from .config import Case, Study
@@ -132,14 +132,6 @@ def _install(tmp, final):
     os.replace(tmp, final)
     if trash:
         shutil.rmtree(trash, ignore_errors=True)
-
-
-def write_json(path, obj):
-    """Write ``jsonable(obj)`` to ``path`` atomically (a temporary file beside it, then ``os.replace``)."""
-    tmp = f"{path}.{uuid.uuid4().hex[:8]}.tmp"
-    with open(tmp, "w") as f:
-        json.dump(jsonable(obj), f, indent=1)
-    os.replace(tmp, path)
 
 
 def case_record(study: Study, case: Case) -> dict | None:

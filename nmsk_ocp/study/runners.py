@@ -20,7 +20,7 @@ import socket
 from collections.abc import Callable
 
 from ..errors import DataError
-from .caseio import write_json
+from ..jsonio import write_json
 
 
 def run_calibrate_case(case_config: dict, out_dir: str, config_dir: str = ".") -> dict:
@@ -149,9 +149,7 @@ RUNNERS: dict[str, Callable[..., dict]] = {"calibrate": run_calibrate_case, "dia
                                            "ocp": run_ocp_case}
 #: Command name -> the result figure study.png shows by default (a dotted path into the figures).
 DEFAULT_METRIC = {"calibrate": "rmse_training_norm", "diagnose": "baseline.norm", "ocp": "objective"}
-#: Units of result figures, for the axis of study.png (the last part of the dotted path).
-METRIC_UNITS = {"rmse_training_norm": "N m", "norm": "N m", "solve_time_s": "s", "total_time_s": "s",
-                "solve_s": "s", "energy_J": "J", "mean_metabolic_power_W": "W", "wall_time_s": "s"}
+
 
 
 def register_runner(command: str, runner: Callable[..., dict], metric: str | None = None) -> None:

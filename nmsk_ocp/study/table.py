@@ -15,8 +15,9 @@ import os
 import uuid
 from collections.abc import Mapping
 
+from ..jsonio import write_json
 from ..plots.study import plot_study
-from .caseio import case_record, write_json
+from .caseio import case_record
 from .config import Study, value_label
 from .runners import DEFAULT_METRIC
 
@@ -121,25 +122,3 @@ def _flatten(row, prefix=""):
         else:
             out[key] = v
     return out
-
-
-def metric_value(row: dict, dotted: str) -> float | None:
-    """The number at the dotted path ``dotted`` of a table row (a figure shadowed by a variable is
-    found as ``result.<name>``), or None when it is missing or not a number.
-
-    Examples
-    --------
-    >>> metric_value({"case": "a", "baseline": {"norm": 2}}, "baseline.norm")
-    2.0
-    >>> metric_value({"case": "a", "status": "ok"}, "status") is None
-    True
-    """
-    node = row
-    for part in dotted.split("."):
-        if isinstance(node, Mapping) and part in node:
-            node = node[part]
-        elif isinstance(node, Mapping) and f"result.{part}" in node and node is row:
-            node = node[f"result.{part}"]
-        else:
-            return None
-    return float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else None
