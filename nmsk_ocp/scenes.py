@@ -1,0 +1,384 @@
+"""What an animation shows, sampled at its frame times (no drawing here: see nmsk_ocp.plots.animation).
+
+A :class:`Motion` is one body's movement on the deck (joint angles, deck pose,
+activations) on its own time grid; :func:`load_input` reads one from a trial
+file, a calibration output folder or an optimal-control result folder, and
+one per strategy from a bracing-study folder. :func:`build_scene` samples a
+motion at the frame times and places every drawn point in the world frame:
+
+* the ankle at the deck's point, the knee, hip and head from the model's
+  CasADi ``points`` Function (forward kinematics is never re-written here);
+* the foot under the ankle along the deck (Winter's foot), the deck slab
+  under the foot, in the deck's pose;
+* each muscle's origin and insertion placed on those segments by the table
+  ``data/muscle_attachments.yaml`` (the drawn line is a picture: its length
+  is not Menegaldo's LMT).
+
+Example
+-------
+>>> import numpy as np, nmsk_ocp as nm
+>>> from nmsk_ocp.scenes import Motion, build_scene
+>>> model = nm.build_model("consistent", height=1.75, mass=75.0)
+>>> t = np.linspace(0.0, 1.0, 11)
+>>> m = Motion("still", t, np.radians([[20.0], [-40.0], [30.0]]) + 0 * t, np.zeros((3, 11)), None)
+>>> s = build_scene(model, m, t[:3])
+>>> s.points["head"].shape
+(2, 3)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+
+import numpy as np
+import yaml
+
+from .errors import DataError
+from .names import DECK, JOINTS, MUSCLES
+
+SEGMENT_ENDS = {"shank": ("ankle", "knee"), "thigh": ("knee", "hip"), "hat": ("hip", "head"),
+                "foot": ("heel", "toe")}
+#: Thickness [m] and reach behind the heel / beyond the toe [m] of the drawn deck slab.
+DECK_THICKNESS, DECK_BEHIND, DECK_AHEAD = 0.03, 0.25, 0.25
+#: Largest distance [m] between a result's own head trajectory and the model's head before
+#: the model is refused as not the result's.
+HEAD_TOLERANCE = 0.005
+
+
+@dataclass
+class Motion:
+    """A movement to draw: ``time`` (N,) [s], joint angles ``q`` (3, N) [rad], deck pose
+    ``deck`` (3, N) (surge x, heave y [m], pitch [rad]), ``activation`` (7, N) or None.
+
+    ``sampled`` is True for a recording (each sample stands for one interval, so the
+    motion lasts ``N dt``), False for a trajectory on ``[time[0], time[-1]]``.
+    """
+
+    name: str
+    time: np.ndarray
+    q: np.ndarray
+    deck: np.ndarray
+    activation: np.ndarray | None = None
+    sampled: bool = False
+
+    def __post_init__(self):
+        self.time = np.asarray(self.time, float).ravel()
+        self.q = np.asarray(self.q, float).reshape(3, -1)
+        self.deck = np.asarray(self.deck, float).reshape(3, -1)
+        if self.activation is not None:
+            self.activation = np.asarray(self.activation, float).reshape(len(MUSCLES), -1)
+        keep = np.concatenate([[True], np.diff(self.time) > 1e-12])    # repeated times (mesh joins) once
+        if not keep.all():
+            self.time, self.q, self.deck = self.time[keep], self.q[:, keep], self.deck[:, keep]
+            if self.activation is not None:
+                self.activation = self.activation[:, keep]
+        n = self.time.size
+        if n < 2 or self.q.shape[1] != n or self.deck.shape[1] != n:
+            raise DataError(f"motion '{self.name}': time, q and deck must have the same samples (at least 2)")
+
+    @property
+    def duration(self) -> float:
+        """What the animation spans [s]: ``N dt`` for a recording, ``t[-1] - t[0]`` otherwise."""
+        span = float(self.time[-1] - self.time[0])
+        return span + (span / (self.time.size - 1) if self.sampled else 0.0)
+
+    def at(self, times):
+        """``q``, ``deck`` and activations linearly interpolated at ``times`` (held at the ends)."""
+        def interp(X):
+            return None if X is None else np.array([np.interp(times, self.time, x) for x in X])
+        return interp(self.q), interp(self.deck), interp(self.activation)
+
+
+@dataclass
+class Scene:
+    """One panel's drawing, sampled at ``time`` (F,): every point (2, F) in the world frame [m].
+
+    ``points``: ankle, knee, hip, head, heel, toe; ``muscles``: per muscle an
+    (origin, insertion) pair of (2, F) arrays; ``deck_outline``: (4, 2, F) corners
+    of the deck slab; ``activation``: (7, F) or None; ``deck``: the deck pose
+    (3, F); ``series_time``, ``series``: the deck pose at the motion's own samples.
+    """
+
+    name: str
+    time: np.ndarray
+    points: dict
+    muscles: dict
+    deck_outline: np.ndarray
+    activation: np.ndarray | None
+    deck: np.ndarray
+    series_time: np.ndarray
+    series: np.ndarray
+    extent: tuple = field(default=(0.0, 1.0, 0.0, 1.0))
+
+
+def load_attachments(path=None) -> dict:
+    """The muscle attachments table (``data/muscle_attachments.yaml`` or ``path``), checked."""
+    if path is None:
+        with (resources.files("nmsk_ocp") / "data" / "muscle_attachments.yaml").open() as f:
+            table = yaml.safe_load(f)
+    else:
+        with open(path) as f:
+            table = yaml.safe_load(f)
+    where = path or "muscle_attachments.yaml"
+    for m in MUSCLES:
+        entry = table.get("muscles", {}).get(m)
+        if entry is None:
+            raise DataError(f"{where}: no attachments for muscle {m}")
+        for end in ("origin", "insertion"):
+            seg = entry.get(end, {}).get("segment")
+            if seg not in SEGMENT_ENDS:
+                raise DataError(f"{where}: {m}.{end}.segment must be one of {', '.join(SEGMENT_ENDS)}, got {seg!r}")
+    return table
+
+
+def frame_times(duration: float, start: float = 0.0, fps: float = 30.0, speed: float = 1.0) -> np.ndarray:
+    """``round(duration fps / speed)`` frame times from ``start``, ``speed / fps`` seconds apart.
+
+    >>> frame_times(2.0, fps=30).size
+    60
+    """
+    if fps <= 0 or speed <= 0:
+        raise DataError(f"fps and speed must be positive, got fps={fps}, speed={speed}")
+    n = max(1, int(round(duration * fps / speed)))
+    return start + np.arange(n) * speed / fps
+
+
+def _on_segment(points, seg, spec):
+    a, b = (points[k] for k in SEGMENT_ENDS[seg])
+    d = b - a
+    length = np.hypot(d[0], d[1])
+    e = d / np.where(length > 0, length, 1.0)
+    normal = np.array([-e[1], e[0]]) if seg == "foot" else np.array([e[1], -e[0]])   # up / forward
+    return a + float(spec.get("along", 0.0)) * d + float(spec.get("offset", 0.0)) * length * normal
+
+
+def build_scene(model, motion: Motion, times, attachments=None, p=None) -> Scene:
+    """Sample ``motion`` at ``times`` and place every drawn point (see the module docstring)."""
+    table = attachments or load_attachments()
+    times = np.asarray(times, float)
+    q, deck3, act = motion.at(times)
+    n = times.size
+    D = np.zeros((len(DECK), n))
+    D[:3] = deck3
+    out = model.evaluate("points", p=p, q=q, deck=D)
+    pts = {"ankle": deck3[:2].copy()}
+    for k in ("knee", "hip", "head"):
+        pts[k] = np.asarray(out[k], float).reshape(2, n)
+    H = model.values(p)["subject.height"]
+    foot = table["foot"]
+    fl, fh, heel = foot["length"] * H, foot["height"] * H, foot["heel"]
+    pitch = deck3[2]
+    u = np.array([np.cos(pitch), -np.sin(pitch)])       # along the deck, forward
+    nrm = np.array([np.sin(pitch), np.cos(pitch)])      # the deck's normal, up
+    sole = pts["ankle"] - fh * nrm
+    pts["heel"] = sole - heel * fl * u
+    pts["toe"] = sole + (1.0 - heel) * fl * u
+    muscles = {m: (_on_segment(pts, table["muscles"][m]["origin"]["segment"], table["muscles"][m]["origin"]),
+                   _on_segment(pts, table["muscles"][m]["insertion"]["segment"], table["muscles"][m]["insertion"]))
+               for m in MUSCLES}
+    top_back, top_front = pts["heel"] - DECK_BEHIND * u, pts["toe"] + DECK_AHEAD * u
+    outline = np.array([top_back, top_front, top_front - DECK_THICKNESS * nrm, top_back - DECK_THICKNESS * nrm])
+    every = np.hstack([v for v in pts.values()] + [o for pair in muscles.values() for o in pair]
+                      + [outline[i] for i in range(4)])
+    extent = (float(every[0].min()), float(every[0].max()), float(every[1].min()), float(every[1].max()))
+    return Scene(motion.name, times, pts, muscles, outline, act, deck3, motion.time.copy(), motion.deck.copy(),
+                 extent)
+
+
+# ----------------------------------------------------------------------------- inputs
+
+def motion_from_trial(model, trial, activations=None, name=None) -> Motion:
+    """A recorded trial as drawn: its angles and deck as recorded, the activations the model
+    computes from its EMG (or ``activations`` (7, N) when given)."""
+    A = model.activations(trial.emg, trial.dt) if activations is None else activations
+    return Motion(name or trial.name, trial.time, np.radians(trial.angles_deg), trial.platform, A, sampled=True)
+
+
+def motion_from_result(result, name=None) -> Motion:
+    """An optimal-control result (its whole grid; activations when it has muscles)."""
+    tr = result.trajectories
+    missing = [c for c in JOINTS + DECK[:3] if c not in tr]
+    if missing:
+        raise DataError(f"the result has no trajectory {', '.join(missing)}")
+    act = np.array([tr[f"activation_{m}"] for m in MUSCLES]) if f"activation_{MUSCLES[0]}" in tr else None
+    nm = name or result.summary.get("problem", {}).get("name", "result")
+    return Motion(nm, result.time, np.array([tr[j] for j in JOINTS]), np.array([tr[c] for c in DECK[:3]]), act)
+
+
+@dataclass
+class Loaded:
+    """What :func:`load_input` found: the kind of input, the model, the motions (one per panel)."""
+
+    kind: str
+    model: object
+    motions: list
+    title: str
+    notes: list = field(default_factory=list)
+
+
+def input_kind(path) -> str:
+    """``trial``, ``calibration``, ``result`` or ``study``, from what the path holds."""
+    path = os.fspath(path)
+    if os.path.isfile(path):
+        if path.endswith((".csv", ".csv.gz")):
+            return "trial"
+        raise DataError(f"{path}: not a trial file (.csv or .csv.gz); give a trial, a calibration output folder, "
+                        "an optimal-control result folder or a bracing-study folder")
+    if not os.path.isdir(path):
+        raise DataError(f"{path}: no such file or folder")
+    if os.path.exists(os.path.join(path, "trajectories.csv")):
+        return "result"
+    if os.path.exists(os.path.join(path, "model_calibrated.yaml")):
+        return "calibration"
+    if _study_strategies(path):
+        return "study"
+    raise DataError(f"{path}: neither a result folder (trajectories.csv), a calibration folder "
+                    "(model_calibrated.yaml) nor a study folder (comparison.json and one result folder per strategy)")
+
+
+def _study_strategies(folder) -> list:
+    names = []
+    cmp_path = os.path.join(folder, "comparison.json")
+    if os.path.exists(cmp_path):
+        with open(cmp_path) as f:
+            names = list(json.load(f))
+    else:
+        names = sorted(d for d in os.listdir(folder) if os.path.exists(os.path.join(folder, d, "trajectories.csv")))
+    return [n for n in names if os.path.exists(os.path.join(folder, n, "trajectories.csv"))]
+
+
+def subject_beside(trial_path):
+    """A subject YAML next to a trial, named by the trial's prefix (``S1.yaml`` for
+    ``S1_squat.csv.gz``), as the demo data are laid out; None if there is none."""
+    folder = os.path.dirname(os.path.abspath(trial_path))
+    stem = os.path.basename(trial_path).split(".")[0]
+    for cand in (stem.split("_")[0], os.path.basename(folder)):
+        p = os.path.join(folder, f"{cand}.yaml")
+        if os.path.exists(p):
+            return p
+    return None
+
+
+def _find_trial(name, folders):
+    for d in folders:
+        for ext in (".csv.gz", ".csv"):
+            p = os.path.join(d, name + ext)
+            if os.path.exists(p):
+                return p
+    return None
+
+
+def _demo_folders():
+    root = resources.files("nmsk_ocp") / "data" / "demo"
+    return [str(root / d.name) for d in root.iterdir() if d.is_dir()] if root.is_dir() else []
+
+
+def model_for_result(folder, summary):
+    """The model a result was solved with, rebuilt from the config its summary names (None if
+    that config is gone)."""
+    cfg_path = summary.get("config")
+    if not cfg_path or not os.path.exists(cfg_path):
+        return None
+    from .ocp.config import build_model_from_config, load_config
+    return build_model_from_config(load_config(cfg_path))
+
+
+def _check_head(model, result, name):
+    tr = result.trajectories
+    if "head_x" not in tr:
+        return
+    m = motion_from_result(result)
+    D = np.zeros((len(DECK), m.time.size))
+    D[:3] = m.deck
+    head = np.asarray(model.evaluate("points", q=m.q, deck=D)["head"]).reshape(2, -1)
+    keep = np.concatenate([[True], np.diff(np.asarray(result.time)) > 1e-12])
+    err = float(np.max(np.hypot(head[0] - tr["head_x"][keep], head[1] - tr["head_y"][keep])))
+    if err > HEAD_TOLERANCE:
+        raise DataError(f"{name}: the model's head is {1e3 * err:.0f} mm from the result's own head trajectory: "
+                        "not the model the result was solved with; give it with --model/--subject/--height/--mass")
+
+
+def load_input(path, model=None, trial=None) -> Loaded:
+    """Read what ``nmsk animate INPUT`` draws.
+
+    Parameters
+    ----------
+    path : str
+        A trial file, a calibration output folder, an optimal-control result folder or a
+        bracing-study folder (``comparison.json`` and one result folder per strategy).
+    model : Model, optional
+        The body to draw. Default: a trial's subject YAML beside it (``S1.yaml`` for
+        ``S1_squat.csv.gz``) else the default 1.75 m, 75 kg body; a calibration's
+        ``model_calibrated.yaml``; a result's model rebuilt from the config its
+        summary names (checked against the result's own head trajectory).
+    trial : str, optional
+        For a calibration folder: which trial (a path, or a trial name it fitted or
+        validated on; default its first training trial, looked for beside the folder and
+        in the packaged demo data).
+    """
+    from .model import build_model
+    from .trial import load_trial
+    path = os.fspath(path)
+    kind = input_kind(path)
+    notes = []
+    if kind == "trial":
+        if model is None:
+            sub = subject_beside(path)
+            if sub:
+                from .config import model_config
+                model = model_config({"subject": sub}, os.getcwd(), "animate").build()
+                notes.append(f"body: subject {sub}")
+            else:
+                model = build_model("consistent")
+                notes.append("body: the default 1.75 m, 75 kg subject (no subject YAML beside the trial; "
+                             "give --subject)")
+        tr = load_trial(path)
+        return Loaded(kind, model, [motion_from_trial(model, tr)], tr.name, notes)
+    if kind == "calibration":
+        if model is None:
+            model = build_model(os.path.join(path, "model_calibrated.yaml"))
+        summary = {}
+        if os.path.exists(os.path.join(path, "summary.json")):
+            with open(os.path.join(path, "summary.json")) as f:
+                summary = json.load(f)
+        names = list(summary.get("training", [])) + list(summary.get("validation", []))
+        if trial is not None and os.path.isfile(trial):
+            trial_path = trial
+        else:
+            name = trial or (names[0] if names else None)
+            if name is None:
+                raise DataError(f"{path}: summary.json names no trial; give the trial file with --trial")
+            folders = [path, os.path.dirname(os.path.abspath(path)), os.getcwd()] + _demo_folders()
+            trial_path = _find_trial(name, folders)
+            if trial_path is None:
+                raise DataError(f"{path}: cannot find the trial file of '{name}' (looked beside the folder and in "
+                                "the packaged demo data); give it with --trial")
+        tr = load_trial(trial_path)
+        sto = os.path.join(path, f"{tr.name}_activations.sto")
+        A = None
+        if os.path.exists(sto):
+            from .storage import read_storage
+            _, labels, data = read_storage(sto)
+            if all(m in labels for m in MUSCLES) and data.shape[0] == tr.n_samples:
+                A = np.array([data[:, labels.index(m)] for m in MUSCLES])
+        notes.append(f"trial: {trial_path}; activations of the calibrated model")
+        return Loaded(kind, model, [motion_from_trial(model, tr, A)], f"{tr.name} (calibrated)", notes)
+    from .ocp.result import Result
+    if kind == "result":
+        res = Result.load(path)
+        if model is None:
+            model = model_for_result(path, res.summary) or build_model("consistent")
+        _check_head(model, res, path)
+        return Loaded(kind, model, [motion_from_result(res)], motion_from_result(res).name, notes)
+    names = _study_strategies(path)
+    results = [Result.load(os.path.join(path, n)) for n in names]
+    if model is None:
+        model = model_for_result(path, results[0].summary) or build_model("consistent")
+    for n, r in zip(names, results):
+        _check_head(model, r, os.path.join(path, n))
+    motions = [motion_from_result(r, n) for n, r in zip(names, results)]
+    return Loaded(kind, model, motions, os.path.basename(os.path.normpath(path)), notes)
+
