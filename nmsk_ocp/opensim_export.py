@@ -489,3 +489,26 @@ def export(model, out_dir, trial=None, result=None, muscle_model: str = "thelen2
         json.dump(info, f, indent=2)
     paths["manifest"] = os.path.join(out_dir, "export.json")
     return paths
+
+
+def moment_arm_difference(n: int = 41) -> dict:
+    """Largest |fitted moment arm - (-dLMT/dq)| [m] per muscle and joint over an ``n``-point grid of
+    each joint range, and over all (``"max"``), with the RMS over the arms that are not zero.
+
+    OpenSim's moment arms of the exported model are ``-dL/dq`` of the length polynomials (this
+    project's ``length_gradient`` arms); this is how far they are from the default fitted ones.
+
+    >>> round(moment_arm_difference(9)["max"] * 1e3, 1) > 5.0
+    True
+    """
+    from .geometry import Geometry
+    g = Geometry()
+    grids = [np.linspace(*JOINT_RANGES_DEG[j], n) for j in JOINTS]
+    Q = np.array(np.meshgrid(*grids, indexing="ij")).reshape(3, -1)
+    N = Q.shape[1]
+    fitted = np.array(g.functions["r"].map(N)(Q)).reshape(len(MUSCLES), N, len(JOINTS))
+    gradient = np.array(g.functions["r_gradient"].map(N)(Q)).reshape(len(MUSCLES), N, len(JOINTS))
+    d = np.abs(fitted - gradient)
+    acting = (np.abs(fitted) + np.abs(gradient)) > 0
+    per = {m: {j: float(d[i, :, k].max()) for k, j in enumerate(JOINTS)} for i, m in enumerate(MUSCLES)}
+    return {"per_muscle": per, "max": float(d.max()), "rms": float(np.sqrt(np.mean(d[acting] ** 2)))}
