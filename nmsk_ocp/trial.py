@@ -274,6 +274,19 @@ class Trial:
             derivatives={k: v[keep] for k, v in self.derivatives.items()},
             extra={k: v[keep] for k, v in self.extra.items()}, source=self.source)
 
+    def animate(self, model, path, **options) -> str:
+        """Animate the trial (the body of ``model`` on the deck, muscles coloured by the
+        activations ``model`` computes from the EMG) to ``path`` (.gif, .mp4 or .png); options
+        as :func:`nmsk_ocp.plots.animation.animate` (``fps``, ``speed``, ``trail``, ...).
+
+        Examples
+        --------
+        >>> tr.animate(model, "trial.gif", fps=30)       # doctest: +SKIP
+        """
+        from .plots.animation import animate
+        from .scenes import motion_from_trial
+        return animate(model, [motion_from_trial(model, self)], path, **options)
+
 
 def _validate(trial: Trial, where: str) -> None:
     """The checks of docs/data-formats.md section 3, in the order a user would fix them."""

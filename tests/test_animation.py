@@ -151,3 +151,18 @@ def test_mp4_without_the_extra_says_how_to_get_it(model, tmp_path, monkeypatch):
     monkeypatch.setattr(builtins, "__import__", no_ffmpeg)
     with pytest.raises(nm.DataError, match=r"nmsk_ocp\[video\]"):
         animate(model, [still_motion((20, -40, 30), (0, 0, 0))], tmp_path / "s.mp4", fps=10, dpi=40)
+
+
+def test_trial_and_result_animate(model, tmp_path):
+    t = np.arange(50) * 0.02
+    trial = nm.Trial.from_arrays(t, np.zeros((3, 50)), np.tile([[20.0], [-40.0], [30.0]], 50),
+                                 np.full((7, 50), 0.1), name="short")
+    path = trial.animate(model, tmp_path / "trial.png", dpi=40)
+    assert Image.open(path).size[0] > 100
+    from nmsk_ocp.ocp.result import Result
+    _fake_result(model, tmp_path / "r", -40.0, 0.02)
+    res = Result.load(str(tmp_path / "r"))
+    with pytest.raises(nm.DataError, match="model="):
+        res.animate(tmp_path / "r.png")                 # no config to rebuild the model from
+    with Image.open(res.animate(tmp_path / "r.gif", model=model, fps=10, dpi=40)) as im:
+        assert im.n_frames == 10

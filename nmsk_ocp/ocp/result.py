@@ -300,6 +300,17 @@ class Result:
         from ..plots.ocp import trajectories
         return trajectories(self, path, title)
 
+    def animate(self, path, model=None, **options):
+        """Animate the solution to ``path`` (.gif, .mp4 or .png): the body on the deck, muscles
+        coloured by activation. ``model`` defaults to the one rebuilt from the config the summary
+        names; options as :func:`nmsk_ocp.plots.animation.animate` (``fps``, ``speed``, ...)."""
+        from ..plots.animation import animate
+        from ..scenes import model_for_result, motion_from_result
+        model = model if model is not None else model_for_result(None, self.summary)
+        if model is None:
+            raise DataError("this result's summary names no config to rebuild its model from; pass model=")
+        return animate(model, [motion_from_result(self)], path, **options)
+
     def __repr__(self):
         return (f"<Result {self.summary.get('problem', {}).get('name', '')}: {self.status}, "
                 f"{self.iterations} iterations, objective {self.objective}>")
