@@ -45,6 +45,15 @@ def twitch_step(e, u1, u2, g1, g2):
     return alpha * e - beta1 * u1 - beta2 * u2
 
 
+def twitch_step_inverse(u, u1, u2, g1, g2):
+    """The inverse of :func:`twitch_step`: the delayed envelope sample giving ``u[k] = u``.
+
+    ``e = (u + beta1 u1 + beta2 u2) / alpha`` (closed form; ``u1 = u[k-1]``, ``u2 = u[k-2]``).
+    """
+    alpha, beta1, beta2 = twitch_coefficients(g1, g2)
+    return (u + beta1 * u1 + beta2 * u2) / alpha
+
+
 def lloyd_nonlinearity(u, G):
     """Activation from excitation, eq (2.5): ``(exp(G u) - 1) / (exp(G) - 1)``; ``a = u`` at G = 0.
 
@@ -55,6 +64,18 @@ def lloyd_nonlinearity(u, G):
     # (e^{Gu}-1)/(e^G-1) = u (1 + G(u-1)/2 + G^2 (u-1)(2u-1)/12 + O(G^3))
     series = u * (1 + G * (u - 1) / 2 + G**2 * (u - 1) * (2 * u - 1) / 12)
     return ca.if_else(ca.fabs(G) < _G_SMALL, series, exact)
+
+
+def lloyd_inverse(a, G):
+    """The inverse of :func:`lloyd_nonlinearity`: ``u = log(1 + a (exp(G) - 1)) / G``; ``u = a`` at G = 0.
+
+    Near G = 0 (``|G| < _G_SMALL``, as the forward form) the second-order
+    inverse series ``u = a (1 - G (a - 1)/2 + G^2 (a - 1)(2a - 1)/6)``.
+    """
+    small = ca.fabs(G) < _G_SMALL
+    exact = ca.log1p(a * ca.expm1(G)) / (G + ca.if_else(small, 1, 0))
+    series = a * (1 - G * (a - 1) / 2 + G**2 * (a - 1) * (2 * a - 1) / 6)
+    return ca.if_else(small, series, exact)
 
 
 def activation_time_constant(a, u, tau_act=0.010, tau_deact=0.040):
@@ -90,6 +111,17 @@ def activation_exact_step(a_prev, u, dt, tau_act=0.010, tau_deact=0.040):
     """
     tau = activation_time_constant(a_prev, u, tau_act, tau_deact)
     return u + (a_prev - u) * ca.exp(-dt / tau)
+
+
+def activation_exact_step_inverse(a_prev, a, dt, tau_act=0.010, tau_deact=0.040):
+    """The inverse of :func:`activation_exact_step`: the excitation taking ``a_prev`` to ``a`` in ``dt``.
+
+    ``u = (a - a_prev E) / (1 - E)``, ``E = exp(-dt / tau)``. The branch of tau
+    is the forward step's: ``u > a_prev`` exactly when ``a > a_prev`` (``a``
+    lies between ``a_prev`` and ``u``), so tau is taken at ``(a_prev, a)``.
+    """
+    E = ca.exp(-dt / activation_time_constant(a_prev, a, tau_act, tau_deact))
+    return (a - a_prev * E) / (1 - E)
 
 
 def delay_weights(delay, dt, n_taps):
