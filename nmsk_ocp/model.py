@@ -24,13 +24,19 @@ name                    inputs                                      outputs
 ``energy``              q, qdot, deck, p                            kinetic, potential
 ``mass_matrix``         q, deck, p                                  M (absolute coordinates)
 ``points``              q, deck, p                                  knee, hip, head, com (2x1..)
+``joint_power``         tau, qdot, p                                power (rectified, W)
+``rigid_fibre_length``  q, p                                        LM (rigid tendon)
+``fibre_length_guess``  q, p                                        LM (Newton's start)
+``compliant_...``       see :mod:`nmsk_ocp.model_tendon`            equilibrium, implicit tendon,
+                                                                    inverses for data generation
 ======================  ==========================================  ==========================
 
 ``[, LM]`` appears when the ``tendon_compliance`` effect is on (the fibre
 lengths are then a state). :meth:`Model.mapped` gives the same Functions
 vectorized over samples (columns); :meth:`Model.evaluate` calls them on numpy
 arrays. :meth:`Model.activation_series` runs the EMG-to-activation chain over
-a sampled trial.
+a sampled trial (:mod:`nmsk_ocp.model_activation`). :meth:`Model.layout` names
+the rows of the ODE states, controls and algebraic variables.
 
 Example
 -------
@@ -45,8 +51,6 @@ Example
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import casadi as ca
 import numpy as np
 
@@ -55,21 +59,24 @@ from . import contraction as con
 from . import energetics as en
 from .errors import DataError
 from .geometry import Geometry
-from .names import DECK, JOINTS, MUSCLES, N_JOINTS, N_MUSCLES, SEGMENTS
+from .layout import DECK_LAYOUT, GROUPS, Layout
+from .model_activation import MAX_DELAY, ActivationSeries
+from .model_skeleton import SkeletonFunctions
+from .model_tendon import DEG, TendonFunctions
+from .names import DECK, MUSCLES, N_JOINTS, N_MUSCLES
 from .parameters import ModelParameters, ParameterSpec, base_specs, load_parameters
-from .skeleton import (Skeleton, generalized_forces, joint_to_segment, joint_torques_from_generalized,
-                       segment_properties, segment_to_joint_acc)
 
-DEG = 180.0 / np.pi
+__all__ = ["Model", "build_model", "DEG", "MAX_DELAY", "MIN_COMPLIANT_LS", "MUSCLE_MODELS"]
+
 #: Shortest tendon slack length [m] that ``tendon_compliance`` makes compliant.
 MIN_COMPLIANT_LS = 0.01
 #: Selectable muscle-curve families (see ``Model.muscle_model``).
 MUSCLE_MODELS = ("thesis", "degroote2016")
-#: Largest electromechanical delay the sampled chain represents, s.
-MAX_DELAY = 0.2
+#: The ODE Functions whose state vectors :meth:`Model.layout` names, and their controls.
+ODE_CONTROLS = {"ode_torque": "torques", "ode_activation": "activations", "ode_excitation": "excitations"}
 
 
-class Model:
+class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
     """The neuromusculoskeletal model: parameters + structure + cached Functions.
 
     Build it with :func:`build_model`. Attributes: ``names`` (the parameter
@@ -124,6 +131,7 @@ class Model:
         self.geometry = Geometry(parameters.options.get("moment_arms", "polynomial"))
         self.p = ca.SX.sym("p", len(self.names))
         self._fcache = {}
+        self._layouts = {}
         # effects may re-express base parameters (e.g. one shared delay for all muscles);
         # P(name) returns the override, raw(name) the vector entry itself
         self._overrides = {}
@@ -157,6 +165,14 @@ class Model:
     def muscle_vector(self, key):
         """The 7 symbolic per-muscle values of ``key`` (e.g. ``"Fiso"``) as an SX column."""
         return ca.vertcat(*[self.P(f"{m}.{key}") for m in MUSCLES])
+
+    def fiso_vector(self):
+        """The muscles' Fiso [N] as the physics uses them (SX column): with effects' factors applied."""
+        Fiso = self.muscle_vector("Fiso")
+        for eff in self.effects:
+            if hasattr(eff, "fiso_factor"):
+                Fiso = Fiso * eff.fiso_factor(self)
+        return Fiso
 
     def values(self, p=None) -> dict:
         """Parameter values by name (of ``p`` or of ``p0``)."""
@@ -193,6 +209,19 @@ class Model:
         return self.P("legs")
 
     # ------------------------------------------------------------------ muscles
+    def musculotendon_expressions(self, q, qdot, a, LM=None) -> dict:
+        """Symbolic musculotendon quantities at one sample: a dict of 7x1 SX by name.
+
+        The outputs of ``musculotendon`` (LMT, VMT, LM, VM, alpha, lM, vM, fL,
+        fV, fPE, FM, FT) plus the moment arms ``R`` (7x3) and ``Fiso``, as
+        expressions of the given symbols (``LM`` with the compliant tendon).
+        """
+        return self._muscles(q, qdot, a, LM)
+
+    def joint_torque_expression(self, mus, q, qdot, a):
+        """Joint torques [N m] (3x1 SX): the muscles' (from ``musculotendon_expressions``) plus joint effects'."""
+        return self._muscle_torque_expr(mus) + self._joint_effect_torque(q, qdot, a)
+
     def _muscles(self, q, qdot, a, LM=None):
         """Symbolic musculotendon quantities (dict of 7x1 SX) at one sample."""
         from . import degroote as dg     # the muscle_model 'degroote2016' curves
@@ -202,10 +231,7 @@ class Model:
         VMT = ca.mtimes(dLMT, qdot)
         R = self.geometry.moment_arm(q_deg)
         L0, Ls, alpha0 = self.muscle_vector("L0"), self.muscle_vector("Ls"), self.muscle_vector("alpha0")
-        Fiso = self.muscle_vector("Fiso")
-        for eff in self.effects:
-            if hasattr(eff, "fiso_factor"):
-                Fiso = Fiso * eff.fiso_factor(self)
+        Fiso = self.fiso_vector()
         c = self.curves
         out = {"LMT": LMT, "VMT": VMT}
         if LM is None:
@@ -258,39 +284,6 @@ class Model:
                 tau += eff.joint_torque(self, q, qdot, a)
         return tau
 
-    # ------------------------------------------------------------------ skeleton
-    @cached_property
-    def skeleton(self) -> Skeleton:
-        anthro = {f"{s}.{k}": self.P(f"anthropometry.{s}.{k}") for s in SEGMENTS
-                  for k in ("mass", "length", "com", "gyration")}
-        seg = segment_properties(self.P("subject.height"), self.P("subject.mass"), anthro, self.legs)
-        for eff in self.effects:
-            if hasattr(eff, "segments"):
-                seg = eff.segments(self, seg)
-        return Skeleton(seg, self.P("gravity"))
-
-    def _skeleton_subs(self, expr, th, thd, thdd, deck):
-        """Substitute the skeleton's own symbols by expressions of q and the deck."""
-        sk = self.skeleton
-        old = [sk.th, sk.thd, sk.base, sk.based, sk.basedd]
-        new = [th, thd, deck[0:2], deck[3:5], deck[6:8]]
-        if thdd is not None:
-            old.append(sk.thdd)
-            new.append(thdd)
-        return ca.substitute([expr], old, new)[0] if not isinstance(expr, list) else ca.substitute(expr, old, new)
-
-    def _inverse_dynamics_expr(self, q, qdot, qddot, deck):
-        th, thd, thdd = joint_to_segment(q, qdot, qddot, deck[2], deck[5], deck[8])
-        Q = self._skeleton_subs(self.skeleton.generalized_residual(), th, thd, thdd, deck)
-        return joint_torques_from_generalized(Q)
-
-    def _forward_dynamics_expr(self, q, qdot, tau, deck):
-        th, thd = joint_to_segment(q, qdot, None, deck[2], deck[5], deck[8])
-        M = self._skeleton_subs(self.skeleton.mass_matrix, th, thd, None, deck)
-        b = self._skeleton_subs(self.skeleton.bias, th, thd, None, deck)
-        thdd = ca.solve(M, generalized_forces(tau) - b)
-        return segment_to_joint_acc(thdd, deck[8])
-
     # ------------------------------------------------------------------ Functions
     def _sym(self):
         return {"q": ca.SX.sym("q", N_JOINTS), "qdot": ca.SX.sym("qdot", N_JOINTS),
@@ -305,11 +298,59 @@ class Model:
 
     @property
     def state_names(self) -> dict:
-        """Row labels of the ODE states ``x`` of ``ode_activation`` and ``ode_excitation``."""
-        qn = [f"q_{j}" for j in JOINTS] + [f"qdot_{j}" for j in JOINTS]
-        lm = [f"LM_{m}" for m in MUSCLES] if self.compliant else []
-        return {"ode_torque": qn, "ode_activation": qn + lm,
-                "ode_excitation": qn + [f"a_{m}" for m in MUSCLES] + lm}
+        """Row labels of the ODE states ``x`` of ``ode_torque``, ``ode_activation`` and ``ode_excitation``
+        (``q_knee``, ``a_VAS``, ...: the labels of :meth:`layout`)."""
+        return {k: list(self.layout(k).labels) for k in ODE_CONTROLS}
+
+    def layout(self, kind: str, part: str = "x") -> Layout:
+        """The named rows of a vector of ODE Function ``kind`` (a :class:`~nmsk_ocp.layout.Layout`).
+
+        ``part``: ``"x"`` the states (``.q``, ``.qdot``, ``.activations`` of
+        ``ode_excitation``, ``.fibre_lengths`` when compliant), ``"u"`` the
+        controls (``.torques``, ``.activations`` or ``.excitations``), ``"v"``
+        the implicit compliant tendon's algebraic variables (``.fibre_velocities``
+        of the compliant muscles; empty without them), ``"z"`` all three
+        stacked. ``kind="deck"`` is the deck's 9-vector. Its ``names`` are the
+        optimal-control problem's variable names, ``labels`` the model's.
+
+        Example
+        -------
+        >>> m = build_model("consistent", effects=["tendon_compliance"])
+        >>> lay = m.layout("ode_excitation")
+        >>> lay.q, lay.activations, lay.fibre_lengths, lay.size
+        (slice(0, 3, None), slice(6, 13, None), slice(13, 20, None), 20)
+        """
+        if kind == "deck":
+            return DECK_LAYOUT
+        if kind not in ODE_CONTROLS:
+            raise KeyError(f"no layout '{kind}'; available: deck, {', '.join(ODE_CONTROLS)}")
+        key = (kind, part)
+        if key not in self._layouts:
+            if part == "x":
+                groups = ["q", "qdot"] + (["activations"] if kind == "ode_excitation" else []) \
+                    + (["fibre_lengths"] if self.compliant and kind != "ode_torque" else [])
+                lay = Layout.of(kind, *groups)
+            elif part == "u":
+                lay = Layout.of(f"{kind}.u", ODE_CONTROLS[kind])
+            elif part == "v":
+                implicit = kind == "ode_excitation" and self.compliant
+                lay = Layout.of(f"{kind}.v", *([("fibre_velocities", self.compliant_muscles)] if implicit else []))
+            elif part == "z":
+                lay = self.layout(kind, "x") + self.layout(kind, "u") + self.layout(kind, "v")
+            else:
+                raise KeyError(f"layout part must be x, u, v or z, got {part!r}")
+            self._layouts[key] = lay
+        return self._layouts[key]
+
+    def cached(self, key, build):
+        """The object cached under ``key`` (hashable) with this model, built by ``build()`` on first use.
+
+        Functions derived from the model (mapped, specialized, compiled) live
+        here, so they are built once per model.
+        """
+        if key not in self._fcache:
+            self._fcache[key] = build()
+        return self._fcache[key]
 
     def function(self, name: str) -> ca.Function:
         """The per-sample CasADi Function ``name`` (see the module docstring); built once."""
@@ -326,10 +367,7 @@ class Model:
 
     def mapped(self, name: str, n: int) -> ca.Function:
         """``function(name)`` vectorized over ``n`` samples (columns); ``p`` is broadcast."""
-        key = (name, "map", int(n))
-        if key not in self._fcache:
-            self._fcache[key] = self.function(name).map(int(n))
-        return self._fcache[key]
+        return self.cached((name, "map", int(n)), lambda: self.function(name).map(int(n)))
 
     def evaluate(self, name: str, p=None, **inputs) -> dict:
         """Evaluate ``name`` on numpy arrays with samples as columns; returns numpy arrays by name.
@@ -375,39 +413,30 @@ class Model:
         return ca.Function("joint_torques", self._muscle_args(s) + [self.p], [tau],
                            self.muscle_inputs + ["p"], ["tau"])
 
-    def _build_inverse_dynamics(self):
-        s = self._sym()
-        tau = self._inverse_dynamics_expr(s["q"], s["qdot"], s["qddot"], s["deck"])
-        return ca.Function("inverse_dynamics", [s["q"], s["qdot"], s["qddot"], s["deck"], self.p], [tau],
-                           ["q", "qdot", "qddot", "deck", "p"], ["tau"])
-
-    def _build_forward_dynamics(self):
-        s = self._sym()
-        qdd = self._forward_dynamics_expr(s["q"], s["qdot"], s["tau"], s["deck"])
-        return ca.Function("forward_dynamics", [s["q"], s["qdot"], s["tau"], s["deck"], self.p], [qdd],
-                           ["q", "qdot", "tau", "deck", "p"], ["qddot"])
+    def _ode_function(self, kind, s, rates):
+        """The ODE Function ``kind``: x stacked in :meth:`layout` order, ``rates`` its derivatives by group."""
+        lay = self.layout(kind)
+        x = ca.vertcat(*[s[GROUPS[g].symbol] for g in lay.group_names])
+        xdot = ca.vertcat(*[rates[g] for g in lay.group_names])
+        u = GROUPS[ODE_CONTROLS[kind]].symbol
+        return ca.Function(kind, [x, s[u], s["deck"], self.p], [xdot], ["x", u, "deck", "p"], ["xdot"])
 
     def _build_ode_torque(self):
         s = self._sym()
-        x = ca.vertcat(s["q"], s["qdot"])
-        qdd = self._forward_dynamics_expr(s["q"], s["qdot"], s["tau"], s["deck"])
-        return ca.Function("ode_torque", [x, s["tau"], s["deck"], self.p], [ca.vertcat(s["qdot"], qdd)],
-                           ["x", "tau", "deck", "p"], ["xdot"])
+        qdd = self.forward_dynamics_expression(s["q"], s["qdot"], s["tau"], s["deck"])
+        return self._ode_function("ode_torque", s, {"q": s["qdot"], "qdot": qdd})
 
     def _muscle_ode_parts(self, s, a):
         """qddot and (compliant) LMdot driven by activations ``a``."""
         mus = self._muscles(s["q"], s["qdot"], a, s["LM"] if self.compliant else None)
         tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
-        qdd = self._forward_dynamics_expr(s["q"], s["qdot"], tau, s["deck"])
+        qdd = self.forward_dynamics_expression(s["q"], s["qdot"], tau, s["deck"])
         return qdd, (mus["VM"] if self.compliant else None)
 
     def _build_ode_activation(self):
         s = self._sym()
         qdd, LMdot = self._muscle_ode_parts(s, s["a"])
-        x = [s["q"], s["qdot"]] + ([s["LM"]] if self.compliant else [])
-        xdot = [s["qdot"], qdd] + ([LMdot] if self.compliant else [])
-        return ca.Function("ode_activation", [ca.vertcat(*x), s["a"], s["deck"], self.p], [ca.vertcat(*xdot)],
-                           ["x", "a", "deck", "p"], ["xdot"])
+        return self._ode_function("ode_activation", s, {"q": s["qdot"], "qdot": qdd, "fibre_lengths": LMdot})
 
     def _build_ode_excitation(self):
         s = self._sym()
@@ -421,10 +450,8 @@ class Model:
         else:
             adot = act.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
                                              self.P("activation.tau_deact"), self.activation_smoothing)
-        x = [s["q"], s["qdot"], s["a"]] + ([s["LM"]] if self.compliant else [])
-        xdot = [s["qdot"], qdd, adot] + ([LMdot] if self.compliant else [])
-        return ca.Function("ode_excitation", [ca.vertcat(*x), s["u"], s["deck"], self.p], [ca.vertcat(*xdot)],
-                           ["x", "u", "deck", "p"], ["xdot"])
+        return self._ode_function("ode_excitation", s, {"q": s["qdot"], "qdot": qdd, "activations": adot,
+                                                        "fibre_lengths": LMdot})
 
     def _build_energetics(self):
         s = self._sym()
@@ -435,190 +462,16 @@ class Model:
                                   L0[i], mus["Fiso"][i], fFT[i], zeta) for i in range(N_MUSCLES)]
         hAM, hSL, Wdot, Edot = (ca.vertcat(*[r[k] for r in rows]) for k in range(4))
         total = self.legs * ca.sum1(Edot)
-        ins = self._muscle_args(s)[:3] + [s["u"]] + ([s["LM"]] if self.compliant else []) + [self.p]
+        ins = [s["q"], s["qdot"], s["a"], s["u"]] + ([s["LM"]] if self.compliant else []) + [self.p]
         names = ["q", "qdot", "a", "u"] + (["LM"] if self.compliant else []) + ["p"]
         return ca.Function("energetics", ins, [hAM, hSL, Wdot, Edot, total], names,
                            ["hAM", "hSL", "Wdot", "Edot", "total"])
 
-    def _build_energy(self):
-        s = self._sym()
-        th, thd = joint_to_segment(s["q"], s["qdot"], None, s["deck"][2], s["deck"][5], s["deck"][8])
-        T, V = self._skeleton_subs([self.skeleton.kinetic, self.skeleton.potential], th, thd, None, s["deck"])
-        return ca.Function("energy", [s["q"], s["qdot"], s["deck"], self.p], [T, V],
-                           ["q", "qdot", "deck", "p"], ["kinetic", "potential"])
-
-    def _build_mass_matrix(self):
-        s = self._sym()
-        th, thd = joint_to_segment(s["q"], s["qdot"], None, s["deck"][2], s["deck"][5], s["deck"][8])
-        M = self._skeleton_subs(self.skeleton.mass_matrix, th, thd, None, s["deck"])
-        return ca.Function("mass_matrix", [s["q"], s["deck"], self.p], [M], ["q", "deck", "p"], ["M"])
-
-    def _build_points(self):
-        s = self._sym()
-        th, thd = joint_to_segment(s["q"], s["qdot"], None, s["deck"][2], s["deck"][5], s["deck"][8])
-        pts = self.skeleton.points_expr
-        exprs = [pts["knee"], pts["hip"], pts["head"], ca.horzcat(*pts["com"])]
-        exprs = self._skeleton_subs(exprs, th, thd, None, s["deck"])
-        return ca.Function("points", [s["q"], s["deck"], self.p], exprs, ["q", "deck", "p"],
-                           ["knee", "hip", "head", "com"])
-
-    def _build_compliant_equilibrium(self):
-        """Fibre lengths [m] in static equilibrium (zero fibre velocity) at q, a: a rootfinder."""
-        s = self._sym()
-        LMT = self.geometry.length(s["q"] * DEG)
-        L0, Ls, alpha0, Fiso = (self.muscle_vector(k) for k in ("L0", "Ls", "alpha0", "Fiso"))
-        res = []
-        for i, m in enumerate(MUSCLES):
-            if m in self.compliant_muscles:
-                res.append(con.compliant_equilibrium_residual(s["LM"][i], LMT[i], s["a"][i], L0[i], Ls[i],
-                                                              alpha0[i], Fiso[i], self.curves) / Fiso[i])
-            else:   # a rigid tendon: the fibre length follows the path
-                lm, _, _ = con.rigid_tendon_kinematics(LMT[i], 0, L0[i], Ls[i], alpha0[i])
-                res.append((s["LM"][i] - lm) / L0[i])
-        res = ca.vertcat(*res)
-        g = ca.Function("g", [s["LM"], s["q"], s["a"], self.p], [res])
-        rf = ca.rootfinder("rf", "newton", g, {"abstol": 1e-12, "max_iter": 100, "error_on_fail": False})
-        LM0 = ca.MX.sym("LM0", N_MUSCLES)
-        q, a, p = ca.MX.sym("q", 3), ca.MX.sym("a", 7), ca.MX.sym("p", self.p.numel())
-        return ca.Function("compliant_equilibrium", [q, a, LM0, p], [rf(LM0, q, a, p)],
-                           ["q", "a", "LM_guess", "p"], ["LM"])
-
-    def _build_compliant_implicit(self):
-        """The implicit compliant tendon at one sample (optimal control, docs/model.md section 3).
-
-        ``(q, qdot, a, LM, vM, p) -> (residual, tau)``. ``vM`` (7,) is the
-        normalized fibre velocity ``VM / Vmax`` of every muscle, an input instead
-        of the explicit ``fV^-1(fA / (a fL))``. ``residual`` (7,) is the
-        tendon-fibre equilibrium ``Fiso fT(eps) - FM(a, lM, vM) cos(alpha)``
-        divided by Fiso, ``FM = Fiso (a fL fV(vM) + fPE)``, for the compliant
-        muscles, 0 for the rigid ones; ``tau`` (3,) the joint torques (muscles +
-        joint effects, as ``joint_torques``). No activation floor: for ``a >=
-        0.01`` (the explicit form's floor) a zero residual is exactly the
-        explicit fibre velocity. fV's kink at ``vM = 0`` (slope ``1 + 1/Sf``
-        shortening, twice that lengthening) is rounded over ``|vM| ~ 1e-3``,
-        ``|vM|`` replaced by ``vM tanh(vM / 1e-3)`` in its ``(1 + 1/Sf) |vM| / 2``
-        part: C1, ``fV(0) = 1`` kept, ``fV`` changed by less than 7e-4; a
-        Newton method cannot settle on the kink, where a held posture sits.
-        """
-        s = self._sym()
-        vM = ca.SX.sym("vM", N_MUSCLES)
-        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
-        c = self.curves
-        res = []
-        for i, m in enumerate(MUSCLES):
-            if m not in self.compliant_muscles:
-                res.append(ca.SX(0))
-                continue
-            v = vM[i]
-            absv = ca.if_else(v < 0, -v, v)       # its slope at 0 matches fV's branch there (v >= 0)
-            fV = con.force_velocity(v, c["Sf"], c["Flen"]) \
-                - 0.5 * (1 + 1 / c["Sf"]) * (absv - v * ca.tanh(v / 1e-3))
-            fM = s["a"][i] * mus["fL"][i] * fV + mus["fPE"][i]
-            res.append(mus["FT"][i] / mus["Fiso"][i] - fM * ca.cos(mus["alpha"][i]))
-        return ca.Function("compliant_implicit", [s["q"], s["qdot"], s["a"], s["LM"], vM, self.p],
-                           [ca.vertcat(*res), tau], ["q", "qdot", "a", "LM", "vM", "p"], ["residual", "tau"])
-
-    def equilibrium_fibre_length(self, q, a, p=None):
-        """Static-equilibrium fibre lengths [m] (7,) at joint angles q [rad] and activations a.
-
-        Start of a compliant-tendon simulation (docs/model.md section 3). The guess is
-        the rigid-tendon fibre length.
-        """
-        p = self.p0 if p is None else p
-        q = np.asarray(q, float).reshape(3, 1)
-        a = np.asarray(a, float).reshape(7, 1)
-        guess = self._rigid_fibre_length(q, p)
-        return np.array(self.function("compliant_equilibrium")(q, a, guess, p)).ravel()
-
-    @cached_property
-    def _rigid_guess_fn(self):
-        q = ca.SX.sym("q", 3)
-        LMT = self.geometry.length(q * DEG)
-        L0, Ls, alpha0 = (self.muscle_vector(k) for k in ("L0", "Ls", "alpha0"))
-        # Newton's start for the compliant equilibrium: the rigid-tendon fibre length with the tendon
-        # stretched 2% (about its strain under load), kept within [max(h, 0.3 L0), 1.6 L0]
-        LM = ca.fmax(ca.fmin(ca.sqrt(ca.fmax(LMT - Ls * 1.02, 0) ** 2 + (L0 * ca.sin(alpha0)) ** 2), 1.6 * L0),
-                     L0 * ca.fmax(ca.sin(alpha0), 0.3))
-        return ca.Function("rigid_guess", [q, self.p], [LM])
-
-    def _rigid_fibre_length(self, q, p):
-        return np.array(self._rigid_guess_fn(q, p))
-
-    # ------------------------------------------------------------------ series
-    @cached_property
-    def activation_parameter_names(self) -> frozenset:
-        """Names of the parameters the EMG-to-activation chain depends on (exact, from the SX
-        step expressions: delay, twitch, activation dynamics, Lloyd, and effects that change
-        activations). Calibration uses it to evaluate the chain once when none is free."""
-        e, st, uu, ap = (ca.SX.sym(k, d) for k, d in (("e", 7), ("st", 14), ("uu", 7), ("ap", 7)))
-        exprs = [ca.vertcat(*[ca.vertcat(*act.delay_weights(self.P(f"{m}.delay"), 0.01, 4)) for m in MUSCLES]),
-                 act.twitch_step(e, st[:7], st[7:], self.muscle_vector("g1"), self.muscle_vector("g2")),
-                 act.lloyd_nonlinearity(uu, self.muscle_vector("G"))]
-        if self.activation_dynamics:
-            exprs.append(act.activation_exact_step(ap, uu, 0.01, self.P("activation.tau_act"),
-                                                   self.P("activation.tau_deact")))
-        allx = ca.vertcat(*exprs)
-        names = {n for i, n in enumerate(self.names) if ca.depends_on(allx, self.p[i])}
-        for eff in self.effects:
-            if hasattr(eff, "activation_series"):
-                names |= {s.name for s in eff.parameter_specs()}
-        return frozenset(names)
-
-    def activation_series(self, n: int, dt: float) -> ca.Function:
-        """The EMG-to-activation chain over ``n`` samples at step ``dt`` [s] (MX Function).
-
-        ``(E [7 x n], p) -> (E_delayed, U, A)``: the envelope delayed by each
-        muscle's ``delay`` (linear interpolation between samples), the twitch
-        filter (2.2) giving the neural excitation ``U``, Lloyd's nonlinearity
-        (2.5) giving ``A``; with ``activation_dynamics`` the exact exponential
-        step of (2.3-2.4) between them (docs/model.md section 1).
-        """
-        key = ("activation_series", int(n), round(float(dt), 12))
-        if key in self._fcache:
-            return self._fcache[key]
-        n = int(n)
-        taps = act.n_delay_taps(MAX_DELAY, dt)
-        E = ca.MX.sym("E", N_MUSCLES, n)
-        p = ca.MX.sym("p", self.p.numel())
-        # per-muscle delay weights (SX function of p, evaluated on the MX p)
-        wexpr = ca.horzcat(*[ca.vertcat(*w) for w in zip(*[act.delay_weights(self.P(f"{m}.delay"), dt, taps)
-                                                              for m in MUSCLES])])
-        W = ca.Function("delay_w", [self.p], [wexpr])(p)          # 7 x taps
-        Epad = ca.horzcat(ca.repmat(E[:, 0], 1, taps - 1), E)
-        Ed = 0
-        for m in range(taps):
-            Ed += ca.repmat(W[:, m], 1, n) * Epad[:, taps - 1 - m: taps - 1 - m + n]
-        # twitch filter as a mapaccum over samples; state (u[k-1], u[k-2])
-        st, e = ca.SX.sym("st", 2 * N_MUSCLES), ca.SX.sym("e", N_MUSCLES)
-        g1, g2 = self.muscle_vector("g1"), self.muscle_vector("g2")
-        unew = act.twitch_step(e, st[:N_MUSCLES], st[N_MUSCLES:], g1, g2)
-        step = ca.Function("twitch_step", [st, e, self.p], [ca.vertcat(unew, st[:N_MUSCLES])])
-        S = step.mapaccum("twitch", n)(ca.vertcat(E[:, 0], E[:, 0]), Ed, p)
-        U = S[:N_MUSCLES, :]
-        drive = U
-        if self.activation_dynamics:
-            ap, uu = ca.SX.sym("ap", N_MUSCLES), ca.SX.sym("uu", N_MUSCLES)
-            anew = act.activation_exact_step(ap, uu, dt, self.P("activation.tau_act"),
-                                             self.P("activation.tau_deact"))
-            dstep = ca.Function("activation_step", [ap, uu, self.p], [anew])
-            # starting from a = u[0], column k is step(a[k-1], u[k]); column 0 is a[0] = u[0]
-            drive = dstep.mapaccum("activation_dyn", n)(U[:, 0], U, p)
-        uu = ca.SX.sym("uu", N_MUSCLES)
-        lloyd = ca.Function("lloyd", [uu, self.p], [act.lloyd_nonlinearity(uu, self.muscle_vector("G"))])
-        A = lloyd.map(n)(drive, p)
-        for eff in self.effects:
-            if hasattr(eff, "activation_series"):
-                A = eff.activation_series(self, A, E, p, dt)
-        F = ca.Function("activation_series", [E, p], [Ed, U, A], ["E", "p"], ["E_delayed", "U", "A"])
-        self._fcache[key] = F
-        return F
-
-    def activations(self, emg, dt, p=None) -> np.ndarray:
-        """Activations (7, N) from MVC-normalized envelopes ``emg`` (7, N) sampled at ``dt`` [s]."""
-        emg = np.asarray(emg, float)
-        F = self.activation_series(emg.shape[1], dt)
-        return np.array(F(emg, self.p0 if p is None else p)[2])
+    def _build_joint_power(self):
+        """``(tau, qdot, p) -> power``: rectified joint power [W], eq (4.3) (docs/model.md section 4)."""
+        tau, qdot = ca.SX.sym("tau", N_JOINTS), ca.SX.sym("qdot", N_JOINTS)
+        return ca.Function("joint_power", [tau, qdot, self.p], [en.joint_power_rectified(tau, qdot)],
+                           ["tau", "qdot", "p"], ["power"])
 
 
 def build_model(parameters="consistent", subject=None, effects=(), *, height=None, mass=None,

@@ -31,14 +31,15 @@ def fibre_series_function(model, n: int, dt: float) -> ca.Function:
 
     ``LM[:, 0] = LM0``; ``LM[:, k]`` solves ``LM - LM[:, k-1] - dt VM(LM, q_k, a_k) = 0``.
     """
-    key = ("fibre_series", int(n), round(float(dt), 12))
-    if key in model._fcache:
-        return model._fcache[key]
     if not model.compliant:
         raise ValueError("fibre_series_function needs a model with tendon_compliance")
+    return model.cached(("fibre_series", int(n), round(float(dt), 12)), lambda: _fibre_series(model, int(n), dt))
+
+
+def _fibre_series(model, n, dt):
     q, a, LM, LMp = (ca.SX.sym(k, d) for k, d in (("q", 3), ("a", N_MUSCLES), ("LM", N_MUSCLES),
                                                    ("LMp", N_MUSCLES)))
-    VM = model._muscles(q, ca.SX.zeros(3), a, LM)["VM"]
+    VM = model.musculotendon_expressions(q, ca.SX.zeros(3), a, LM)["VM"]
     res = LM - LMp - dt * VM
     g = ca.Function("g", [LM, ca.vertcat(LMp, q, a, model.p)], [res])
     rf = ca.rootfinder("fibre_step", "newton", g, {"abstol": 1e-12, "max_iter": 60, "error_on_fail": False})
@@ -47,9 +48,7 @@ def fibre_series_function(model, n: int, dt: float) -> ca.Function:
     LM0 = ca.MX.sym("LM0", 7)
     Q, A, P = ca.MX.sym("Q", 3, n), ca.MX.sym("A", 7, n), ca.MX.sym("p", model.p.numel())
     out = LM0 if n == 1 else ca.horzcat(LM0, step.mapaccum("fibres", n - 1)(LM0, Q[:, 1:], A[:, 1:], P))
-    F = ca.Function("fibre_series", [LM0, Q, A, P], [out], ["LM0", "Q", "A", "p"], ["LM"])
-    model._fcache[key] = F
-    return F
+    return ca.Function("fibre_series", [LM0, Q, A, P], [out], ["LM0", "Q", "A", "p"], ["LM"])
 
 
 def compliant_fibre_series(model, q, qdot, A, dt, p=None) -> np.ndarray:

@@ -1,0 +1,215 @@
+"""Calibration results and reporting: time series, RMSE tables, identifiability (docs/calibration.md).
+
+:func:`trial_series` evaluates a trial through the model at a parameter
+vector (target and model torques, activations, musculotendon forces,
+energetics, joint power); :func:`rmse_table` and :func:`pooled_rmse` the
+torque errors; :class:`CalibrationResult` is what a calibration returns;
+:func:`identifiability` names parameters at their bounds or not determined
+by the data; :class:`ProgressCallback` prints Ipopt's iterations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .calibration_setup import CalibrationTrial
+from .names import JOINTS, MUSCLES
+
+
+def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
+    """Numeric time series of a trial at ``p`` (default ``p0``): target and model torques,
+    activations, musculotendon forces and energetics. Arrays have samples as columns."""
+    p = model.p0 if p is None else np.asarray(p, float)
+    n = trial.n
+    Ed, U, A = (np.array(v) for v in model.activation_series(n, trial.dt)(trial.emg, p))
+    args = {"q": trial.q, "qdot": trial.qdot, "a": A}
+    if model.compliant:
+        from .series import compliant_fibre_series
+        args["LM"] = compliant_fibre_series(model, trial.q, trial.qdot, A, trial.dt, p)
+    mt = model.evaluate("musculotendon", p=p, **args)
+    tau_model = model.evaluate("joint_torques", p=p, **args)["tau"]
+    if trial.target == "measured":
+        tau_target = np.asarray(trial.measured_torque, float)
+    else:
+        tau_target = model.evaluate("inverse_dynamics", p=p, q=trial.q, qdot=trial.qdot, qddot=trial.qddot,
+                                    deck=trial.deck)["tau"]
+    ener = model.evaluate("energetics", p=p, **{**args, "u": U})
+    joint_power = model.evaluate("joint_power", p=p, tau=tau_target, qdot=trial.qdot)["power"].ravel()
+    return {"time": trial.time, "tau_target": tau_target, "tau_model": tau_model, "activation": A,
+            "excitation": U, "FT": mt["FT"], "lM": mt["lM"], "VM": mt["VM"], "VMT": mt["VMT"],
+            "energy_rate": ener["total"].ravel(),
+            "Edot": ener["Edot"], "joint_power": joint_power}
+
+
+def rmse_table(model, trials, p=None) -> dict:
+    """Per trial and joint RMSE [N m] between target and model torques: ``{trial: {joint: value}}``."""
+    out = {}
+    for tr in trials:
+        s = trial_series(model, tr, p)
+        r = np.sqrt(np.mean((s["tau_target"] - s["tau_model"]) ** 2, axis=1))
+        out[tr.name] = dict(zip(JOINTS, map(float, r)))
+    return out
+
+
+def pooled_rmse(model, trials, p=None) -> dict:
+    """Per joint RMSE [N m] pooling every sample of ``trials``, and its norm: ``{joint: value, "norm": ..}``."""
+    ss, n = np.zeros(3), 0
+    for tr in trials:
+        s = trial_series(model, tr, p)
+        ss += np.sum((s["tau_target"] - s["tau_model"]) ** 2, axis=1)
+        n += tr.n
+    r = np.sqrt(ss / n)
+    return {**dict(zip(JOINTS, map(float, r))), "norm": float(np.linalg.norm(r))}
+
+
+@dataclass
+class CalibrationResult:
+    """The outcome of a calibration: a plain object that can be saved and reopened.
+
+    ``x`` decision values by name; ``scale`` and ``fiso`` per muscle [N];
+    ``p`` the full calibrated parameter vector; ``rmse_before`` / ``rmse_after``
+    per training trial and joint [N m]; ``status`` Ipopt's return status;
+    ``success``; ``iterations``; ``wall_time`` [s]; ``at_bounds`` and
+    ``not_identifiable`` (name -> reason); ``history`` (per-iteration cost and
+    per-joint RMSE).
+    """
+
+    model: object
+    free: list
+    x: dict
+    p: np.ndarray
+    status: str
+    success: bool
+    iterations: int
+    wall_time: float
+    cost: float
+    rmse_before: dict
+    rmse_after: dict
+    at_bounds: dict = field(default_factory=dict)
+    not_identifiable: dict = field(default_factory=dict)
+    standard_error: dict = field(default_factory=dict)
+    history: list = field(default_factory=list)
+
+    @property
+    def scale(self) -> dict:
+        """Fiso scale per muscle (calibrated value / nominal value of the model)."""
+        v = self.model.values(self.p)
+        return {m: v[f"{m}.Fiso"] / self.model.p0[self.model.index[f"{m}.Fiso"]] for m in MUSCLES}
+
+    @property
+    def fiso(self) -> dict:
+        """Calibrated Fiso per muscle [N] (one leg)."""
+        v = self.model.values(self.p)
+        return {m: v[f"{m}.Fiso"] for m in MUSCLES}
+
+    def calibrated_parameters(self):
+        """The calibrated :class:`~nmsk_ocp.parameters.ModelParameters` (effects included)."""
+        P = self.model.to_parameters(self.p)
+        P.name = f"{self.model.parameters.name}-calibrated"
+        return P
+
+    def calibrated_model(self):
+        """A model built from the calibrated parameters (same structure and effects: the
+        parameters carry the muscle model, fibre velocity and activation smoothing)."""
+        from .model import build_model
+        return build_model(self.calibrated_parameters())
+
+
+class ProgressCallback(ca.Callback):
+    """Ipopt iteration callback: one line per iteration with the cost and per-joint RMSE."""
+
+    def __init__(self, cal, resid):
+        ca.Callback.__init__(self)
+        self.cal, self.resid, self.k = cal, resid, 0
+        self.nx = len(cal.free)
+        self.construct("progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("f",):
+            return ca.Sparsity.scalar()
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        x = np.array(arg[0]).ravel()
+        R = np.array(self.resid(x)[1])
+        rm = np.sqrt(np.mean(R**2, axis=1))
+        cost = float(arg[1])
+        self.cal._history.append({"iteration": self.k, "cost": cost, **dict(zip(JOINTS, map(float, rm)))})
+        print(f"{self.k:4d} {cost:12.6g} " + " ".join(f"{v:11.3f}" for v in rm)
+              + f" {np.linalg.norm(rm):8.3f}", file=self.cal.stream, flush=True)
+        self.k += 1
+        return [0]
+
+
+def identifiability(free, x, J, r, trials, model):
+    """Parameters at their bounds, parameters the data do not constrain, standard errors.
+
+    ``J`` is the Jacobian of the scaled residual (cost = 0.5 |r|^2). A parameter is
+    not identifiable when, with each variable measured in units of its bound range,
+    its Jacobian column carries less than 1e-3 of the largest column's squared norm,
+    or it dominates (|component| > 0.5) an eigenvector of J^T J whose eigenvalue is
+    below 1e-6 of the largest (a flat direction), or when its standard error (from
+    the Gauss-Newton covariance) exceeds 10% of its bound range. Muscles whose
+    envelope is near zero in every training trial are named with that reason.
+    """
+    rng = np.array([f.upper - f.lower for f in free])
+    at_bounds = {}
+    for f, v, w in zip(free, x, rng):
+        if v - f.lower < 1e-3 * w:
+            at_bounds[f.name] = f"at its lower bound {f.lower:g}"
+        elif f.upper - v < 1e-3 * w:
+            at_bounds[f.name] = f"at its upper bound {f.upper:g}"
+    Js = J * rng[None, :]
+    col = np.sum(Js**2, axis=0)
+    not_id = {}
+    cmax = col.max() if col.size else 0.0
+    for f, c in zip(free, col):
+        if cmax == 0 or c < 1e-3 * cmax:
+            not_id[f.name] = (f"flat direction: its effect on the torques is {np.sqrt(c / cmax) if cmax else 0:.1e} "
+                              f"of the strongest parameter's over its bound range")
+    H = Js.T @ Js
+    w_, V = np.linalg.eigh(H)
+    for k in range(len(w_)):
+        if w_[k] < 1e-6 * w_.max():
+            for j in np.nonzero(np.abs(V[:, k]) > 0.5)[0]:
+                not_id.setdefault(free[j].name, f"flat direction of the Jacobian (eigenvalue "
+                                                f"{w_[k] / w_.max():.1e} of the largest)")
+    emg_rms = np.sqrt(np.mean(np.hstack([t.emg for t in trials]) ** 2, axis=1))
+    for i, m in enumerate(MUSCLES):
+        if emg_rms[i] < 0.005:
+            for f in free:
+                if any(t.startswith(f"{m}.") for t in f.targets) and len(f.targets) == 1:
+                    not_id[f.name] = (not_id.get(f.name, "") + ("; " if f.name in not_id else "")
+                                      + f"{m}'s EMG is near zero in every training trial (RMS {emg_rms[i]:.4f}): "
+                                        f"only passive force depends on it")
+    # standard errors from the Gauss-Newton covariance sigma^2 (J^T J)^-1 (residual r = R / sqrt(N))
+    N = r.size
+    s2 = float(r @ r) * N / max(N - len(free), 1)     # variance of one torque residual [N m]^2
+    try:
+        cov = np.linalg.pinv(J.T @ J * N) * s2
+        se = {f.name: float(np.sqrt(max(cov[j, j], 0))) for j, f in enumerate(free)}
+    except np.linalg.LinAlgError:
+        se = {}
+    for f, w in zip(free, rng):
+        if f.name in se and se[f.name] > 0.1 * w and f.name not in not_id:
+            not_id[f.name] = (f"poorly determined: standard error {se[f.name]:.3g} is "
+                              f"{100 * se[f.name] / w:.0f}% of its bound range")
+    return at_bounds, not_id, se
