@@ -21,8 +21,10 @@ True
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
+from . import contraction as con
 from .geometry import Geometry
 from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from .parameters import load_parameters
@@ -41,20 +43,23 @@ def operating_ranges(parameters="consistent", n: int = 21, posture_deg=None) -> 
     (default the semi-squat 20/-40/30 deg); ``slack_fraction`` is the share of
     the grid where the tendon slack length exceeds the musculotendon length.
     """
+    from .model import build_model
     P = load_parameters(parameters)
-    geo = Geometry(P.options.get("moment_arms", "polynomial"))
+    model = build_model(P)
+    vals = model.effective_values()
+    geo = model.geometry
     Q = _grid(n)
     L = np.array(geo.functions["LMT"].map(Q.shape[1])(Q))
     ref = np.array([(posture_deg or REFERENCE_POSTURE_DEG)[j] for j in JOINTS], float).reshape(3, 1)
-    Lref = np.array(geo.functions["LMT"](ref)).ravel()
+    # the model's rigid-tendon fibre lengths (docs/model.md section 2) and its fL curve
+    LM = model.evaluate("rigid_fibre_length", q=np.radians(Q))["LM"]
+    LM_ref = model.evaluate("rigid_fibre_length", q=np.radians(ref))["LM"].ravel()
+    x = ca.SX.sym("lM")
+    fL = ca.Function("fL", [x, model.p], [con.active_force_length(x, model.P("curves.gammaL"))])
     out = {}
     for i, m in enumerate(MUSCLES):
-        L0, Ls, a0 = P[f"{m}.L0"], P[f"{m}.Ls"], P[f"{m}.alpha0"]
-        h = L0 * np.sin(a0)
-
-        def lm(x):
-            return np.sqrt(np.maximum(x - Ls, 0) ** 2 + h**2) / L0
-        lms = lm(L[i])
+        L0, Ls = vals[f"{m}.L0"], vals[f"{m}.Ls"]
+        lms = LM[i] / L0
         slack = float(np.mean(L[i] <= Ls))
         flags = []
         if slack == 1.0:
@@ -67,11 +72,11 @@ def operating_ranges(parameters="consistent", n: int = 21, posture_deg=None) -> 
             flags.append(f"fibre far from optimal length everywhere (lM {lms.min():.2f}-{lms.max():.2f})")
         elif lms.min() < 0.5 and slack < 1.0:
             flags.append(f"lM falls to {lms.min():.2f} in parts of the range (active force below "
-                         f"{np.exp(-(lms.min() - 1) ** 2 / P['curves.gammaL']):.2f} of Fiso)")
+                         f"{float(fL(lms.min(), model.p0)):.2f} of Fiso)")
         if lms.max() > 1.6:
             flags.append(f"lM reaches {lms.max():.2f}: large passive force in parts of the range")
         out[m] = {"LMT_min": float(L[i].min()), "LMT_max": float(L[i].max()), "lM_min": float(lms.min()),
-                  "lM_max": float(lms.max()), "lM_ref": float(lm(Lref[i])), "slack_fraction": slack,
+                  "lM_max": float(lms.max()), "lM_ref": float(LM_ref[i] / L0), "slack_fraction": slack,
                   "flags": flags}
     return out
 
@@ -96,4 +101,7 @@ def derive_consistent_set(posture_deg=None) -> dict:
     geo = Geometry()
     ref = [(posture_deg or REFERENCE_POSTURE_DEG)[j] for j in JOINTS]
     L = np.array(geo.functions["LMT"](ref)).ravel()
-    return {m: float(L[i] - P[f"{m}.L0"] * np.cos(P[f"{m}.alpha0"])) for i, m in enumerate(MUSCLES)}
+    # the tendon length with the fibre at L0 (docs/model.md section 2): the rigid tendon's slack length
+    LMT, L0, alpha0 = ca.SX.sym("LMT"), ca.SX.sym("L0"), ca.SX.sym("alpha0")
+    LT = ca.Function("LT", [LMT, L0, alpha0], [con.tendon_length(L0, LMT, L0, alpha0)])
+    return {m: float(LT(L[i], P[f"{m}.L0"], P[f"{m}.alpha0"])) for i, m in enumerate(MUSCLES)}

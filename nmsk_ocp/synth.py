@@ -10,7 +10,11 @@ filter, delay) -> envelopes -> noise. With a compliant tendon the generator
 stays kinematics-consistent by inverse muscle dynamics: the redundancy
 solution's tendon forces give the tendon strain, the fibre length follows
 from the pennation geometry, its velocity by differentiation, and the
-activation from the force equation.
+activation from the force equation. Every inverse is the model's own
+(``activation_series_inverse``, ``compliant_fibre_length``,
+``compliant_activation``: closed forms or checked rootfinders built from the
+expressions of :mod:`nmsk_ocp.activation` and :mod:`nmsk_ocp.contraction`),
+so the data follow the equations the fitted model evaluates.
 
 The truth model may carry **truth-side effects** (model extensions present in
 the data, maybe not in the model that will be fitted). Everything put in is
@@ -38,7 +42,6 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from . import activation as act
-from .contraction import force_velocity
 from .errors import DataError
 from .names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from .processing import butter_lowpass, spline_derivatives
@@ -194,68 +197,58 @@ def invert_activation_chain(model, A, dt, p=None):
     """Envelopes (7, N) that the model's EMG-to-activation chain turns into ``A``.
 
     Inverts, in order, Lloyd's nonlinearity, the activation dynamics' exact
-    step (if the model has them), the twitch filter (2.2) and the delay
-    (advanced by spline interpolation). The last ``delay`` of the output
-    repeats the last value (the caller pads its trials).
+    step (if the model has them) and the twitch filter (2.2), by the model's
+    ``activation_series_inverse``, and the delay (advanced by spline
+    interpolation). The last ``delay`` of the output repeats the last value
+    (the caller pads its trials).
     """
+    p = model.p0 if p is None else np.asarray(p, float)
     vals = model.effective_values(p)
     n = A.shape[1]
     E = np.empty_like(A)
     t = np.arange(n) * dt
+    Ed = np.array(model.activation_series_inverse(n, dt)(np.clip(A, 0.0, 1.0), p)[0])
     for i, m in enumerate(MUSCLES):
-        G, g1, g2, d = (vals[f"{m}.{k}"] for k in ("G", "g1", "g2", "delay"))
-        a = np.clip(A[i], 0.0, 1.0)
-        u = a.copy() if abs(G) < 1e-8 else np.log1p(a * np.expm1(G)) / G
-        if model.activation_dynamics:
-            ta, td = vals["activation.tau_act"], vals["activation.tau_deact"]
-            drive = u
-            u = drive.copy()
-            for k in range(1, n):
-                ap = drive[k - 1]
-                tau = ta * (0.5 + 1.5 * ap) if drive[k] > ap else td / (0.5 + 1.5 * ap)
-                Ek = np.exp(-dt / tau)
-                u[k] = (drive[k] - ap * Ek) / (1 - Ek)
-        alpha, b1, b2 = act.twitch_coefficients(g1, g2)
-        up = np.concatenate([[u[0], u[0]], u])
-        ed = (up[2:] + b1 * up[1:-1] + b2 * up[:-2]) / alpha
+        d = vals[f"{m}.delay"]
+        ed = Ed[i]
         spline = make_interp_spline(t, ed, k=3)
         E[i] = np.where(t + d <= t[-1], spline(np.minimum(t + d, t[-1])), ed[-1])
     return E
 
 
+#: Largest mismatch (per Vmax, or per Fiso) of the forward model at the activations the compliant
+#: inverse finds, below which a sample counts as inverted exactly.
+INVERSE_TOL = 1e-8
+
+
 def _compliant_activation(truth, q, qdot, FT, dt, p):
-    """Activations of a compliant-tendon muscle producing tendon forces ``FT`` along ``q(t)``."""
-    vals = truth.effective_values(p)
-    geo = truth.geometry.functions["LMT"]
+    """Activations of a compliant-tendon model producing tendon forces ``FT`` along ``q(t)``.
+
+    The model's inverses: fibre lengths from the tendon forces
+    (``compliant_fibre_length``), their velocities by differentiating the
+    fibre-length splines, activations from both (``compliant_activation``).
+    Returns ``(A, LM, flags)``; ``flags`` counts the samples (per muscle)
+    where the fibre length had to be floored at its height or the forward
+    model misses the fibre velocity (an activation below the forward form's
+    floor, or a rootfinder that did not converge).
+    """
     n = q.shape[1]
-    LMT = np.array(geo.map(n)(np.degrees(q)))
-    c = {k: vals[f"curves.{k}"] for k in ("kPE", "e0", "gammaL", "Sf", "Flen", "vmax", "e0T")}
-    e0T = c["e0T"]
-    etoe, klin, ktoe, Ftoe = 0.609 * e0T, 1.712 / e0T, 3.0, 0.33
     t = np.arange(n) * dt
-    A = np.empty((7, n))
-    LMs = np.empty((7, n))
-    x = ca.SX.sym("x")
-    fv = ca.Function("fv", [x], [force_velocity(x, c["Sf"], c["Flen"])])
-    for i, m in enumerate(MUSCLES):
-        L0, Ls, a0, Fiso = (vals[f"{m}.{k}"] for k in ("L0", "Ls", "alpha0", "Fiso"))
-        fT = np.maximum(FT[i] / Fiso, 0.0)
-        eps = np.where(fT <= Ftoe, etoe / ktoe * np.log1p(fT * (np.exp(ktoe) - 1) / Ftoe),
-                       (fT - Ftoe) / klin + etoe)
-        LT = Ls * (1 + eps)
-        h = L0 * np.sin(a0)
-        w = np.maximum(LMT[i] - LT, 1e-6)
-        LM = np.sqrt(w**2 + h**2)
-        cos_a = np.maximum(w / LM, 0.1)
-        _, VM, _ = spline_derivatives(t, LM)
-        lM = LM / L0
-        fL = np.exp(-((lM - 1) ** 2) / c["gammaL"])
-        fPE = np.where(lM <= 1 + c["e0"], np.exp(c["kPE"] * (lM - 1) / c["e0"] - c["kPE"]),
-                       1 + c["kPE"] / c["e0"] * (lM - 1 - c["e0"]))
-        fV = np.array(fv.map(n)(VM / (c["vmax"] * L0))).ravel()
-        A[i] = (fT / cos_a - fPE) / (fL * fV)
-        LMs[i] = LM
-    return A, LMs
+    lengths = truth.evaluate("compliant_fibre_length", p=p, q=q, FT=FT)
+    LM = lengths["LM"]
+    VM = np.array([spline_derivatives(t, LM[i])[1] for i in range(len(MUSCLES))])
+    out = truth.evaluate("compliant_activation", p=p, q=q, qdot=qdot, LM=LM, VM=VM, FT=FT)
+    missed = ~(np.abs(out["residual"]) <= INVERSE_TOL)
+    flags = {"fibre_floored": dict(zip(MUSCLES, map(int, lengths["floored"].sum(axis=1)))),
+             "inverse_missed": dict(zip(MUSCLES, map(int, missed.sum(axis=1))))}
+    return out["a"], LM, flags
+
+
+def _slowest_activation_fall(model, dt, p):
+    """``exp(-dt / tau)`` at the activation dynamics' longest time constant (falling, at ``a = 0``)."""
+    a = ca.SX.sym("a")
+    tau = act.activation_time_constant(a, a, model.P("activation.tau_act"), model.P("activation.tau_deact"))
+    return float(ca.Function("slowest_fall", [a, model.p], [ca.exp(-dt / tau)])(0.0, p))
 
 
 def _rigid_twin(truth):
@@ -329,17 +322,17 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     p_rigid = rigid.pvector(**{k: v for k, v in truth.values(p).items() if k in rigid.index})
     decay = None
     if truth.activation_dynamics:
-        # the slowest fall of activation over one step is at low activation, where
-        # tau = tau_deact / (0.5 + 1.5 a) is longest: exp(-0.5 dt / tau_deact); 0.4 leaves a margin
-        # for Lloyd's nonlinearity and the twitch filter, which sit around the dynamics
-        decay = float(np.exp(-0.4 * dt / truth.effective_values(p)["activation.tau_deact"]))
+        # the slowest fall of activation over one step is at low activation, where the deactivation
+        # time constant is longest (exp(-0.5 dt / tau_deact)); the power 0.8 leaves a margin for
+        # Lloyd's nonlinearity and the twitch filter, which sit around the dynamics
+        decay = _slowest_activation_fall(truth, dt, p) ** 0.8
     A_so, slack = static_optimization(rigid, q, qd, floor, p=p_rigid, smoothness=smoothness,
                                       max_decay=decay)(tau_id)
     if truth.compliant:
-        FT = rigid.evaluate("musculotendon", q=q, qdot=qd, a=A_so)["FT"]
-        A, _ = _compliant_activation(truth, q, qd, FT, dt, p)
+        FT = rigid.evaluate("musculotendon", p=p_rigid, q=q, qdot=qd, a=A_so)["FT"]
+        A, _, compliant_flags = _compliant_activation(truth, q, qd, FT, dt, p)
     else:
-        A = A_so
+        A, compliant_flags = A_so, None
     # effects that change activations over the trial (fatigue): undo them, last first
     for eff in reversed(truth.effects):
         if hasattr(eff, "invert_activation_series"):
@@ -390,6 +383,7 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
               "static_optimization_max_slack_Nm": float(np.abs(slack[:, keep]).max()),
               "activation_clipped_fraction": clipped_a, "envelope_clipped_fraction": clipped_e,
               "inversion_rmse_Nm": dict(zip(JOINTS, map(float, inv_err))),
+              "compliant_inverse_flags": compliant_flags,
               "torque_rms_Nm": dict(zip(JOINTS, map(float, np.sqrt(np.mean(tau_id[:, keep] ** 2, axis=1)))))}
     return trial, record
 
