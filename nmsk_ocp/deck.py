@@ -13,8 +13,11 @@ pitch (``platform_pitch``, rad). Each axis is one of
 * a sampled table (a trial's platform columns) through quintic splines.
 
 :meth:`DeckMotion.evaluate` returns the (9, N) input of every dynamics
-Function, in names.DECK order. :func:`check_platform_limits` checks a motion
-against the MOOG 6DOF-2000E software limits (Table 3.3).
+Function, in names.DECK order; :meth:`DeckMotion.expression` the same as a
+CasADi expression of a symbolic time (the axes' formulas are written once,
+in :mod:`nmsk_ocp.deck_profiles`, and evaluated through CasADi).
+:func:`check_platform_limits` checks a motion against the MOOG 6DOF-2000E
+software limits (Table 3.3, :mod:`nmsk_ocp.deck_limits`).
 
 Examples
 --------
@@ -35,150 +38,20 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 
+import casadi as ca
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from .config.keys import check_keys, nearest_hint
+from .deck_limits import (PLATFORM_LIMITS, QUANTITIES, STANDARD_GRAVITY, LimitReport, LimitViolation,
+                          check_platform_limits)
+from .deck_profiles import (AXES, AXIS_COLUMN, AXIS_UNIT, Chirp, Multisine, Sampled, Zero, chirp_expression,
+                            multisine_expression)
 from .errors import DataError
 from .names import DECK
 
-#: Deck axes and the names.DECK column of their displacement.
-AXES = ("surge", "heave", "pitch")
-AXIS_COLUMN = dict(zip(AXES, DECK[:3]))
-AXIS_UNIT = {"surge": "m", "heave": "m", "pitch": "rad"}
-#: Standard gravity: the "g" of the platform's data sheet (Table 3.3).
-STANDARD_GRAVITY = 9.80665
-
-
-# ---------------------------------------------------------------------------
-# one axis
-
-
-@dataclass(frozen=True)
-class Zero:
-    """An axis that does not move.
-
-    Examples
-    --------
-    >>> Zero().evaluate(np.array([0.0, 1.0]))[0]
-    array([0., 0.])
-    """
-
-    def evaluate(self, t: np.ndarray):
-        """Displacement, velocity, acceleration at times t (all zero)."""
-        z = np.zeros_like(t, dtype=float)
-        return z, z.copy(), z.copy()
-
-
-@dataclass(frozen=True)
-class Chirp:
-    """Linear chirp ``A sin(2 pi (f0 t + kf t^2 / 2))`` (eq 3.1).
-
-    Attributes
-    ----------
-    amplitude : float
-        A, m (surge, heave) or rad (pitch).
-    f0 : float
-        Starting frequency, Hz.
-    kf : float
-        Chirp rate, Hz/s: the frequency at time t is ``f0 + kf t``.
-
-    Examples
-    --------
-    >>> x, v, a = Chirp(0.042, 0.01, 0.0093).evaluate(np.array([0.0]))
-    >>> round(float(v[0]), 6)          # 2 pi f0 A
-    0.002639
-    """
-
-    amplitude: float
-    f0: float
-    kf: float
-
-    def evaluate(self, t: np.ndarray):
-        """Displacement, velocity, acceleration at times t (s), exact (eqs 3.1, 3.3, 3.4)."""
-        t = np.asarray(t, dtype=float)
-        phase = 2.0 * np.pi * (self.f0 * t + 0.5 * self.kf * t**2)
-        w = 2.0 * np.pi * (self.f0 + self.kf * t)       # d(phase)/dt
-        s, c = np.sin(phase), np.cos(phase)
-        A = self.amplitude
-        return A * s, A * w * c, -A * w**2 * s + A * 2.0 * np.pi * self.kf * c
-
-
-@dataclass(frozen=True)
-class Multisine:
-    """Sum of harmonics ``sum_i A_i sin(n_i w0 t + phi_i)`` (eq 3.2).
-
-    Attributes
-    ----------
-    amplitudes : tuple of float
-        A_i, m or rad.
-    harmonics : tuple of int
-        Harmonic numbers n_i.
-    w0 : float
-        Fundamental, rad/s (``2 pi / duration`` makes the profile periodic).
-    phases : tuple of float
-        phi_i, rad.
-
-    Examples
-    --------
-    >>> m = Multisine((0.01,), (10,), 2 * np.pi / 100, (0.0,))
-    >>> round(float(m.evaluate(np.array([2.5]))[0][0]), 6)   # quarter period of 0.1 Hz
-    0.01
-    """
-
-    amplitudes: tuple
-    harmonics: tuple
-    w0: float
-    phases: tuple
-
-    def evaluate(self, t: np.ndarray):
-        """Displacement, velocity, acceleration at times t (s), exact."""
-        t = np.asarray(t, dtype=float)
-        A = np.asarray(self.amplitudes)
-        w = np.asarray(self.harmonics, dtype=float) * self.w0
-        phi = np.asarray(self.phases)
-        flat = t.reshape(-1)
-        out = np.empty((3, flat.size))
-        # In chunks: the (samples x harmonics) table of a 100 s profile at
-        # 1 kHz would otherwise take hundreds of MB.
-        for i in range(0, flat.size, 8192):
-            arg = np.multiply.outer(flat[i:i + 8192], w) + phi
-            s, c = np.sin(arg), np.cos(arg)
-            out[:, i:i + 8192] = s @ A, c @ (A * w), -(s @ (A * w**2))
-        return tuple(row.reshape(t.shape) for row in out)
-
-
-@dataclass(frozen=True, eq=False)
-class Sampled:
-    """A sampled axis: quintic interpolating splines of value and derivatives.
-
-    Built by :meth:`DeckMotion.from_trial`; given derivative samples are
-    interpolated themselves, missing ones come from the spline derivative.
-    """
-
-    splines: tuple   # three scipy BSpline: value, velocity, acceleration
-
-    def evaluate(self, t: np.ndarray):
-        """Displacement, velocity, acceleration at times t (s)."""
-        t = np.asarray(t, dtype=float)
-        return tuple(np.asarray(s(t), dtype=float) for s in self.splines)
-
-    @classmethod
-    def from_samples(cls, t, x, vel=None, acc=None, k: int = 5) -> "Sampled":
-        """Splines through x(t) (and through vel, acc when given).
-
-        Examples
-        --------
-        >>> t = np.linspace(0, 1, 11)
-        >>> s = Sampled.from_samples(t, t**2)
-        >>> round(float(s.evaluate(np.array([0.5]))[2][0]), 8)
-        2.0
-        """
-        sx = make_interp_spline(t, x, k=k)
-        sv = make_interp_spline(t, vel, k=k) if vel is not None else sx.derivative(1)
-        sa = (make_interp_spline(t, acc, k=k) if acc is not None
-              else sv.derivative(1))
-        return cls((sx, sv, sa))
+__all__ = ["AXES", "AXIS_COLUMN", "AXIS_UNIT", "STANDARD_GRAVITY", "PLATFORM_LIMITS", "QUANTITIES", "PROFILES",
+           "Zero", "Chirp", "Multisine", "Sampled", "DeckMotion", "LimitViolation", "LimitReport",
+           "check_platform_limits", "chirp_expression", "multisine_expression"]
 
 
 # ---------------------------------------------------------------------------
@@ -255,6 +128,27 @@ class DeckMotion:
             col = AXIS_COLUMN[axis]
             out[col], out[f"{col}_vel"], out[f"{col}_acc"] = x, v, a
         return np.array([out[n] for n in DECK])
+
+    def expression(self, t):
+        """The deck state as a CasADi expression of time ``t`` [s]: a 9-vector in names.DECK order.
+
+        Chirp, multisine and still axes are their exact formulas; a sampled
+        axis (a trial's deck) is a cubic B-spline through its values at 1 kHz.
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> t = ca.SX.sym("t")
+        >>> d = DeckMotion.chirp("surge", 0.01, f0=1.0, kf=0.0, duration=2.0).expression(t)
+        >>> round(float(ca.Function("d", [t], [d])(0.25)[0]), 6)
+        0.01
+        """
+        out = {}
+        for axis in AXES:
+            x, v, a = getattr(self, axis).expression(t, (self.start, self.end))
+            col = AXIS_COLUMN[axis]
+            out[col], out[f"{col}_vel"], out[f"{col}_acc"] = x, v, a
+        return ca.vertcat(*[out[n] for n in DECK])
 
     def truncated(self, duration: float) -> "DeckMotion":
         """The same motion over a shorter duration, s.
@@ -519,150 +413,3 @@ PROFILES = MappingProxyType({
                                                                "heave": 0.59},
                                      harmonics=range(20, 61), seed=2024, name="combined"),
 })
-
-
-# ---------------------------------------------------------------------------
-# Table 3.3 limits
-
-_G = STANDARD_GRAVITY
-_DEG = np.pi / 180.0
-#: MOOG 6DOF-2000E software limits (Table 3.3), SI, per axis:
-#: (displacement, velocity, acceleration). They hold for one DOF at a time;
-#: combined motions have less room (the actuators' stroke), so passing this
-#: check is necessary, not sufficient.
-PLATFORM_LIMITS = MappingProxyType({
-    "pitch": (22.0 * _DEG, 30.0 * _DEG, 500.0 * _DEG),
-    "heave": (0.18, 0.3, 0.5 * _G),
-    "surge": (0.25, 0.5, 0.6 * _G),
-})
-QUANTITIES = ("displacement", "velocity", "acceleration")
-_SI_UNITS = {"pitch": ("rad", "rad/s", "rad/s^2"), "heave": ("m", "m/s", "m/s^2"),
-             "surge": ("m", "m/s", "m/s^2")}
-# The table's own units, for the text a person reads.
-_SHOW = {"pitch": [(1 / _DEG, "deg"), (1 / _DEG, "deg/s"), (1 / _DEG, "deg/s^2")],
-         "heave": [(1.0, "m"), (1.0, "m/s"), (1 / _G, "g")],
-         "surge": [(1.0, "m"), (1.0, "m/s"), (1 / _G, "g")]}
-
-
-@dataclass(frozen=True)
-class LimitViolation:
-    """One broken limit (SI units).
-
-    Attributes
-    ----------
-    axis : str
-        'surge', 'heave' or 'pitch'.
-    quantity : str
-        'displacement', 'velocity' or 'acceleration'.
-    limit : float
-        |limit|, SI.
-    worst : float
-        Signed value of largest magnitude, SI.
-    worst_time : float
-        When it occurs, s.
-    first_time : float
-        First time the limit is exceeded, s.
-    unit : str
-        SI unit of limit and worst.
-    """
-
-    axis: str
-    quantity: str
-    limit: float
-    worst: float
-    worst_time: float
-    first_time: float
-    unit: str
-
-    def __str__(self):
-        k, unit = _SHOW[self.axis][QUANTITIES.index(self.quantity)]
-        return (f"{self.axis} {self.quantity}: limit ±{self.limit * k:.4g} {unit}, worst "
-                f"{self.worst * k:+.4g} {unit} at t = {self.worst_time:.3f} s, first broken "
-                f"at t = {self.first_time:.3f} s")
-
-
-@dataclass(frozen=True)
-class LimitReport:
-    """Result of :func:`check_platform_limits`.
-
-    Attributes
-    ----------
-    violations : tuple of LimitViolation
-        Every broken limit, in axis then quantity order.
-    usage : dict[(axis, quantity), float]
-        Largest |value| / limit for all nine checks (1 = at the limit).
-    t_range : (float, float)
-        Time span checked, s.
-    """
-
-    violations: tuple
-    usage: dict
-    t_range: tuple
-
-    @property
-    def ok(self) -> bool:
-        """True when no limit is broken."""
-        return not self.violations
-
-    def __str__(self):
-        head = (f"over t = {self.t_range[0]:g}..{self.t_range[1]:g} s; largest use of a limit: "
-                f"{max(self.usage.values()):.1%} ({' '.join(max(self.usage, key=self.usage.get))})")
-        if self.ok:
-            return f"Deck motion within the MOOG 6DOF-2000E limits (Table 3.3) {head}"
-        lines = [f"Deck motion breaks {len(self.violations)} MOOG 6DOF-2000E limit(s) "
-                 f"(Table 3.3) {head}:"]
-        return "\n".join(lines + [f"  - {v}" for v in self.violations])
-
-
-def check_platform_limits(deck, t=None, rate: float = 1000.0) -> LimitReport:
-    """Check a deck motion against the platform limits of Table 3.3.
-
-    Parameters
-    ----------
-    deck : DeckMotion or array (9, N)
-        The motion; an array is in names.DECK order, SI.
-    t : array (N,), optional
-        Times, s; required for an array. For a DeckMotion the default is
-        its whole span sampled at ``rate``.
-    rate : float
-        Hz, for the default grid (1 kHz resolves a 2 Hz chirp's peaks to 2e-5).
-
-    Returns
-    -------
-    LimitReport
-        ``str(report)`` lists each broken limit: axis, quantity, limit,
-        worst value and the first time it is broken.
-
-    Examples
-    --------
-    >>> rep = check_platform_limits(DeckMotion.chirp("heave", 0.2, f0=0.1, kf=0.0,
-    ...                                              duration=20.0))
-    >>> rep.ok, rep.violations[0].quantity
-    (False, 'displacement')
-    """
-    if isinstance(deck, DeckMotion):
-        if t is None:
-            n = int(np.ceil(deck.duration * rate)) + 1
-            t = np.linspace(deck.start, deck.end, n)
-        values = deck.evaluate(t)
-    else:
-        values = np.asarray(deck, dtype=float)
-        if t is None:
-            raise DataError("check_platform_limits: times t are needed with an array")
-        if values.shape != (len(DECK), np.size(t)):
-            raise DataError(f"check_platform_limits: expected shape (9, {np.size(t)}) in "
-                            f"names.DECK order, got {values.shape}")
-    t = np.asarray(t, dtype=float)
-    violations, usage = [], {}
-    for axis in ("pitch", "heave", "surge"):
-        col = AXIS_COLUMN[axis]
-        for q, suffix, limit, unit in zip(QUANTITIES, ("", "_vel", "_acc"), PLATFORM_LIMITS[axis],
-                                          _SI_UNITS[axis]):
-            x = values[DECK.index(col + suffix)]
-            iw = int(np.argmax(np.abs(x)))
-            usage[(axis, q)] = float(abs(x[iw]) / limit)
-            over = np.flatnonzero(np.abs(x) > limit)
-            if over.size:
-                violations.append(LimitViolation(axis, q, limit, float(x[iw]), float(t[iw]),
-                                                 float(t[over[0]]), unit))
-    return LimitReport(tuple(violations), usage, (float(t[0]), float(t[-1])))

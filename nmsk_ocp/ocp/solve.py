@@ -126,9 +126,10 @@ class IpoptOptions:
 def deck_expression(deck, t):
     """The deck's 9-vector (names.DECK order) as a CasADi expression of time ``t`` [s].
 
-    Chirp, multisine and still axes are written exactly (the formulas of
-    :mod:`nmsk_ocp.deck`); a sampled axis (a trial's deck) is a cubic
-    B-spline through its values at 1 kHz.
+    The deck motion's own expression (:meth:`~nmsk_ocp.deck.DeckMotion.expression`):
+    chirp, multisine and still axes are their exact formulas (written once,
+    in :mod:`nmsk_ocp.deck_profiles`); a sampled axis (a trial's deck) is a
+    cubic B-spline through its values at 1 kHz. ``None`` is a still deck.
 
     Example
     -------
@@ -139,35 +140,9 @@ def deck_expression(deck, t):
     >>> round(float(f(0.25)[0]), 6)
     0.01
     """
-    from ..deck import Chirp, Multisine, Zero
     if deck is None:
         return ca.SX.zeros(len(DECK)) if isinstance(t, ca.SX) else ca.MX.zeros(len(DECK))
-    rows = {}
-    for axis_i, axis in enumerate(("surge", "heave", "pitch")):
-        a = getattr(deck, axis)
-        if isinstance(a, Zero):
-            x = v = acc = 0 * t
-        elif isinstance(a, Chirp):
-            phase = 2 * np.pi * (a.f0 * t + 0.5 * a.kf * t**2)
-            w = 2 * np.pi * (a.f0 + a.kf * t)
-            x = a.amplitude * ca.sin(phase)
-            v = a.amplitude * w * ca.cos(phase)
-            acc = -a.amplitude * w**2 * ca.sin(phase) + a.amplitude * 2 * np.pi * a.kf * ca.cos(phase)
-        elif isinstance(a, Multisine):
-            x = v = acc = 0 * t
-            for A, n, ph in zip(a.amplitudes, a.harmonics, a.phases):
-                w = n * a.w0
-                x += A * ca.sin(w * t + ph)
-                v += A * w * ca.cos(w * t + ph)
-                acc += -A * w**2 * ca.sin(w * t + ph)
-        else:
-            grid = np.linspace(deck.start, deck.end, max(int(round(deck.duration * 1000)) + 1, 4))
-            vals = np.array(a.evaluate(grid))
-            spl = [ca.interpolant(f"deck_{axis}_{k}", "bspline", [grid], vals[k]) for k in range(3)]
-            x, v, acc = (s(t) for s in spl)
-        rows[axis_i] = (x, v, acc)
-    out = [rows[i][0] for i in range(3)] + [rows[i][1] for i in range(3)] + [rows[i][2] for i in range(3)]
-    return ca.vertcat(*out)
+    return deck.expression(t)
 
 
 # ---------------------------------------------------------------------- initial guess
@@ -276,7 +251,10 @@ def _solver(tr, options: IpoptOptions):
             if fast_core_enabled():
                 # the fast core: the NLP's functions as compiled C, cached by content (-O1 compiles
                 # large NLPs twice as fast as -O2 for a few percent of run time)
-                solver = compiled_nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr), flags=("-O1",))
+                # a first solve of a new problem does not wait for the compiler: the virtual machine
+                # solves it while the library compiles for the next run (NMSK_COMPILE=wait waits)
+                solver = compiled_nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr), flags=("-O1",),
+                                         background=True)
             else:
                 solver = ca.nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr))
         except RuntimeError as e:
