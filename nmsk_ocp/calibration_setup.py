@@ -282,7 +282,8 @@ def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=Fal
             # the fast core: the per-sample residual and Jacobian as compiled C, independent of the
             # trial data, so one cached library serves every trial of this model
             from .codegen import compiled
-            f = model.cached(key + ("compiled",), lambda: compiled(f, {"flags": ("-O1",), "derivatives": 1}))
+            f = model.cached(key + ("compiled",), lambda: compiled(f, {"flags": ("-O1",), "derivatives": 1},
+                                                                   background=True))
         f = f.map(n)
         if target_mode == "measured":
             target = ca.DM(trial.measured_torque)

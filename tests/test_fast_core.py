@@ -14,7 +14,45 @@ pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C co
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("NMSK_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("NMSK_COMPILE", "wait")       # these tests check the compiled code itself
     return tmp_path / "cache"
+
+
+def _wait_for_library(cache, pattern, seconds=240.0):
+    import time
+    t0 = time.time()
+    while time.time() - t0 < seconds:
+        libs = list(cache.glob(pattern))
+        if libs and not list(cache.glob(".pending-*")):
+            return libs
+        time.sleep(0.5)
+    raise AssertionError(f"no library {pattern} in {cache} after {seconds} s")
+
+
+def test_a_first_solve_does_not_wait_for_the_compiler(cache, monkeypatch):
+    """Background policy: the first call runs on the virtual machine while a detached process
+    generates and compiles; the next call loads that library and gives the same numbers."""
+    import casadi as ca
+    import numpy as np
+    monkeypatch.setenv("NMSK_COMPILE", "background")
+    x = ca.MX.sym("x", 3)
+    nlp = {"x": x, "f": ca.sumsqr(x - ca.DM([1, 2, 3])) + ca.sumsqr(x) ** 2, "g": x[0] + x[1]}
+    opts = {"ipopt.print_level": 0, "print_time": False}
+    first = codegen.compiled_nlpsol("bg_test", "ipopt", nlp, opts, background=True)
+    assert first.is_a("Nlpsol") and not list(cache.glob("nlpsol_bg_test-*/*.so"))  # not waited for
+    ref = first(x0=[0, 0, 0], lbg=-1, ubg=1)
+    _wait_for_library(cache, "nlpsol_bg_test-*/*.so")
+    again = codegen.compiled_nlpsol("bg_test", "ipopt", nlp, opts, background=True)
+    out = again(x0=[0, 0, 0], lbg=-1, ubg=1)
+    np.testing.assert_allclose(np.array(out["x"]), np.array(ref["x"]), rtol=1e-12, atol=1e-14)
+    # a Function: the same; the background library answers like the Function itself
+    y = ca.SX.sym("y", 2)
+    f = ca.Function("bg_f", [y], [ca.sin(y) * y[0]])
+    assert codegen.compiled(f, background=True) is f
+    _wait_for_library(cache, "bg_f-*/*.so")
+    ext = codegen.compiled(f, background=True)
+    assert ext is not f
+    np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
 
 
 def test_calibration_on_compiled_code_equals_vm(cache):

@@ -21,6 +21,7 @@ Example
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -69,7 +70,7 @@ def fast_core_enabled() -> bool:
     return os.environ.get(FAST_CORE_ENV, "1").strip().lower() not in ("0", "false", "no", "off")
 
 
-def compiled(f: ca.Function, options: dict | None = None) -> ca.Function:
+def compiled(f: ca.Function, options: dict | None = None, background: bool = False) -> ca.Function:
     """``f`` as compiled C, loaded with ``casadi.external`` from the cache.
 
     Parameters
@@ -81,6 +82,10 @@ def compiled(f: ca.Function, options: dict | None = None) -> ca.Function:
         (0: none, default; 1: also compile ``jac_<name>`` so CasADi can
         differentiate through the external; 2: also ``jac_jac_<name>`` for
         Hessians); ``cache_dir`` (default :func:`cache_dir`).
+    background : bool
+        Under the ``background`` compile policy (``$NMSK_COMPILE``, the default), a
+        Function not yet in the cache is returned as it is (the virtual machine) while
+        its library compiles in a detached process for the next run.
 
     Returns
     -------
@@ -101,19 +106,22 @@ def compiled(f: ca.Function, options: dict | None = None) -> ca.Function:
     name = f.name()
     key = content_hash([f], {"kind": "function", "flags": flags, "derivatives": derivatives})
 
+    def generate(folder):
+        return generate_function_sources(folder, f, derivatives), f
+
+    def defer(folder):
+        if folder is not None:
+            save_functions(folder, {"f": f}, {"kind": "function", "derivatives": derivatives})
+        return None, f
+
     def build(folder, libname):
-        cg = ca.CodeGenerator(f"{name}.c")
-        cg.add(f)
-        jac = f
-        for _ in range(derivatives):
-            jac = jac.jacobian()
-            cg.add(jac)
-        cg.generate(str(folder) + os.sep)
+        generate(folder)
         compile_shared(compiler, [f"{name}.c"], libname, flags, folder)
         return libname
 
     return cached_build(root, name, key, build, lambda lib: ca.external(name, str(lib)),
-                   lambda ext: same_signature(ext, f))
+                        lambda ext: same_signature(ext, f), background=defer if background else None,
+                        compiler=compiler, flags=flags)
 
 
 _MAP_TEMPLATE = r"""
@@ -290,7 +298,8 @@ _NLP_OUTPUTS = {"nlp": ["f", "g"], "nlp_f": ["f"], "nlp_g": ["g"], "nlp_grad_f":
 
 
 def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
-                    flags=DEFAULT_FLAGS, cache_dir: str | os.PathLike | None = None) -> ca.Function:
+                    flags=DEFAULT_FLAGS, cache_dir: str | os.PathLike | None = None,
+                    background: bool = False) -> ca.Function:
     """A drop-in for ``casadi.nlpsol`` whose NLP functions run as compiled C.
 
     How (CasADi 3.8): a virtual-machine solver is built once; its functions
@@ -323,6 +332,11 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
         ``-O2`` for a few percent of run time.
     cache_dir : path, optional
         Default :func:`cache_dir`.
+    background : bool
+        Under the ``background`` compile policy (``$NMSK_COMPILE``, the default), a
+        solver not yet in the cache is the virtual machine's for this run while the
+        library compiles in a detached process for the next (a first solve does not
+        wait for the compiler). With ``NMSK_COMPILE=wait``, or False here, it waits.
 
     Returns
     -------
@@ -354,20 +368,77 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
     key = content_hash([oracle], {"kind": "nlpsol", "solver": solver, "flags": tuple(flags), **code_opts})
     run_opts = {k: v for k, v in opts.items() if k != "expand" and k not in _CUSTOM_DERIVATIVES}
 
-    def build(folder, libname):
+    def generate(folder):
         vm = ca.nlpsol(name, solver, nlp, opts)
-        ref = vm.oracle()
-        src = f"{name}_nlp.c"
-        cg = ca.CodeGenerator(src)
-        cg.add(_as_nlp_function(ref, "nlp", ref))
-        for fname in vm.get_function():
-            cg.add(_as_nlp_function(vm.get_function(fname), fname, ref))
-        cg.generate(str(folder) + os.sep)
-        compile_shared(compiler, [src], libname, tuple(flags), folder)
+        if folder is None:
+            return None, vm
+        return generate_nlpsol_sources(folder, name, vm), vm
+
+    def defer(folder):
+        # the detached process generates the code too: here only the NLP and its options are saved
+        vm = ca.nlpsol(name, solver, nlp, opts)
+        if folder is not None:
+            save_functions(folder, {"oracle": oracle, **{k: v for k, v in opts.items() if isinstance(v, ca.Function)}},
+                           {"kind": "nlpsol", "name": name, "solver": solver,
+                            "options": {k: v for k, v in opts.items() if not isinstance(v, ca.Function)}})
+        return None, vm
+
+    def build(folder, libname):
+        sources, _ = generate(folder)
+        compile_shared(compiler, sources, libname, tuple(flags), folder)
         return libname
 
     root = Path(cache_dir).expanduser() if cache_dir else default_cache_dir()
-    return cached_build(root, f"nlpsol_{name}", key, build, lambda lib: ca.nlpsol(name, solver, str(lib), run_opts))
+    return cached_build(root, f"nlpsol_{name}", key, build, lambda lib: ca.nlpsol(name, solver, str(lib), run_opts),
+                        background=defer if background else None, compiler=compiler, flags=tuple(flags))
+
+
+def generate_function_sources(folder, f: ca.Function, derivatives: int = 0) -> list:
+    """Write the C of ``f`` (and ``derivatives`` levels of Jacobians) into ``folder``; the source names."""
+    cg = ca.CodeGenerator(f"{f.name()}.c")
+    cg.add(f)
+    jac = f
+    for _ in range(derivatives):
+        jac = jac.jacobian()
+        cg.add(jac)
+    cg.generate(str(folder) + os.sep)
+    return [f"{f.name()}.c"]
+
+
+def generate_nlpsol_sources(folder, name: str, vm: ca.Function) -> list:
+    """Write the C of a virtual-machine nlpsol's functions (the library ``casadi.nlpsol`` loads)."""
+    ref = vm.oracle()
+    src = f"{name}_nlp.c"
+    cg = ca.CodeGenerator(src)
+    cg.add(_as_nlp_function(ref, "nlp", ref))
+    for fname in vm.get_function():
+        cg.add(_as_nlp_function(vm.get_function(fname), fname, ref))
+    cg.generate(str(folder) + os.sep)
+    return [src]
+
+
+def save_functions(folder, functions: Mapping, spec: dict) -> None:
+    """Save Functions (``<name>.casadi``) and a JSON spec into ``folder`` for :func:`generate_saved`."""
+    folder = Path(folder)
+    for key, fn in functions.items():
+        fn.save(str(folder / f"{key}.casadi"))
+    (folder / "generate.json").write_text(json.dumps({**spec, "functions": list(functions)}, default=str),
+                                         encoding="utf-8")
+
+
+def generate_saved(folder) -> list:
+    """Generate the C sources of what :func:`save_functions` left in ``folder``; the source names.
+
+    This runs in the detached compile process, so a first run never waits for code generation.
+    """
+    folder = Path(folder)
+    spec = json.loads((folder / "generate.json").read_text(encoding="utf-8"))
+    fns = {k: ca.Function.load(str(folder / f"{k}.casadi")) for k in spec["functions"]}
+    if spec["kind"] == "function":
+        return generate_function_sources(folder, fns["f"], int(spec["derivatives"]))
+    opts = dict(spec["options"], **{k: v for k, v in fns.items() if k != "oracle"})
+    vm = ca.nlpsol(spec["name"], spec["solver"], fns["oracle"], opts)
+    return generate_nlpsol_sources(folder, spec["name"], vm)
 
 
 def _as_nlp_function(fn: ca.Function, fname: str, oracle: ca.Function) -> ca.Function:

@@ -34,6 +34,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 from pathlib import Path
 
@@ -180,7 +181,56 @@ def read_manifest(entry: Path) -> dict | None:
         return None
 
 
-def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj: True):
+#: ``wait`` (compile now and use the library) or ``background`` (use the virtual machine now and
+#: compile in a detached process for the next run); callers that opt in read it.
+COMPILE_ENV = "NMSK_COMPILE"
+COMPILE_POLICIES = ("background", "wait")
+#: A pending background compile older than this [s] is taken to have died and is started again.
+PENDING_TIMEOUT_S = 900.0
+
+
+def compile_policy() -> str:
+    """``$NMSK_COMPILE`` (``background`` by default, or ``wait``), checked.
+
+    Example
+    -------
+    >>> os.environ["NMSK_COMPILE"] = "wait"; compile_policy()
+    'wait'
+    """
+    value = os.environ.get(COMPILE_ENV, "background").strip().lower() or "background"
+    if value not in COMPILE_POLICIES:
+        raise DataError(f"${COMPILE_ENV} = {value!r}; allowed: {', '.join(COMPILE_POLICIES)}")
+    return value
+
+
+def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background):
+    """Generate sources now, compile them in a detached process; returns the fallback object."""
+    pending = root / f".pending-{label}-{key[:24]}"
+    root.mkdir(parents=True, exist_ok=True)
+    try:
+        fresh = pending.exists() and (time.time() - pending.stat().st_mtime) < PENDING_TIMEOUT_S
+    except OSError:
+        fresh = False
+    if fresh:                       # another process is compiling this entry already
+        return background(None)[1]
+    tmp = Path(tempfile.mkdtemp(prefix=f".build-{label}-", dir=root))
+    sources, fallback = background(tmp)
+    spec = {"tmp": str(tmp), "entry": str(entry), "library": f"lib{label}-{uuid.uuid4().hex[:12]}.so",
+            "sources": [str(s) for s in sources or ()], "package_root": str(Path(__file__).resolve().parents[2]),
+            "compiler": list(compiler), "flags": list(flags),
+            "recipe": list(COMPILE_RECIPE), "pending": str(pending),
+            "manifest": {"format": CACHE_FORMAT, "key": key, "casadi_version": CASADI_VERSION, "label": label}}
+    spec_path = tmp / "build.json"
+    spec_path.write_text(json.dumps(spec), encoding="utf-8")
+    pending.write_text(str(os.getpid()), encoding="utf-8")
+    script = Path(__file__).with_name("background.py")
+    subprocess.Popen([sys.executable, str(script), str(spec_path)], cwd=str(tmp), stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    return fallback
+
+
+def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj: True, background=None,
+                 compiler=None, flags=()):
     """Load the cache entry ``label-key`` or (re)build it; a damaged entry is never used.
 
     ``build(folder, libname)`` writes sources into ``folder`` and compiles them
@@ -188,6 +238,13 @@ def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj
     Function; ``check(obj)`` compares the loaded object with what was asked for.
     Builds happen in a private folder that is renamed into place, so a
     concurrent process never sees half an entry.
+
+    With ``background`` (a function ``folder -> (sources, fallback)`` that writes the
+    sources, or saved Functions to generate them from, into the folder; called with
+    None it only returns ``(None, fallback)``) and the ``background`` compile policy, a
+    missing entry is not waited for: a detached process generates and compiles, and
+    the fallback (the virtual machine's Function) is returned now; the next run finds
+    the library in the cache.
     """
     entry = root / f"{label}-{key[:24]}"
     manifest = read_manifest(entry)
@@ -200,6 +257,8 @@ def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj
                 obj = None
             if obj is not None and check(obj):
                 return obj
+    if background is not None and compile_policy() == "background":
+        return _start_background(root, label, key, entry, compiler, flags, background)
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{label}-", dir=root))
     try:

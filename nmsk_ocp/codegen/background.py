@@ -1,0 +1,75 @@
+"""Finish a cache entry in a detached process: compile generated C, write the manifest, and
+rename the build folder into place (the entry appears whole or not at all).
+
+Run by path: ``python background.py SPEC.json``. When the build folder holds saved
+Functions (``generate.json``), their C is generated here first, by
+:func:`nmsk_ocp.codegen.fastcore.generate_saved`, so the process that asked for the
+library never waits for code generation either. The spec names the compiler, the flags and
+recipe, the sources in the build folder, the library name, the entry's folder and the
+manifest's fields. :func:`nmsk_ocp.codegen.toolchain.cached_build` writes the spec and
+starts this script when the compile policy is ``background``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import uuid
+
+
+def _sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def finish(spec: dict) -> int:
+    """Compile and install the entry ``spec`` describes; returns 0 when the entry is in place."""
+    tmp, entry, lib = spec["tmp"], spec["entry"], spec["library"]
+    try:
+        sources = spec["sources"]
+        if os.path.exists(os.path.join(tmp, "generate.json")):
+            sys.path.insert(0, spec["package_root"])
+            from nmsk_ocp.codegen.fastcore import generate_saved
+            sources = generate_saved(tmp)
+        tail = ["-fPIC", "-shared", *sources, "-o", lib, "-lm"]
+        for argv in ([*spec["compiler"], *spec["flags"], *spec["recipe"], *tail],
+                     [*spec["compiler"], *spec["flags"], *tail]):
+            if subprocess.run(argv, cwd=tmp, capture_output=True).returncode == 0:
+                break
+        else:
+            return 1
+        manifest = dict(spec["manifest"], library=lib, library_sha256=_sha256(os.path.join(tmp, lib)))
+        with open(os.path.join(tmp, "manifest.json"), "w", encoding="utf-8") as f:
+            json.dump(manifest, f, indent=1)
+        if os.path.exists(entry):
+            trash = os.path.join(os.path.dirname(entry), f".trash-{uuid.uuid4().hex[:12]}")
+            try:
+                os.rename(entry, trash)
+                shutil.rmtree(trash, ignore_errors=True)
+            except OSError:
+                pass
+        try:
+            os.rename(tmp, entry)
+            tmp = None
+        except OSError:
+            pass                     # another process installed the entry first
+        return 0
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        try:
+            os.remove(spec["pending"])
+        except OSError:
+            pass
+
+
+if __name__ == "__main__":
+    with open(sys.argv[1], encoding="utf-8") as fh:
+        sys.exit(finish(json.load(fh)))
