@@ -28,10 +28,9 @@ import os
 import sys
 import time
 
-
+from .calibration import Calibration, free_parameters, rmse_table, trial_series
 from .config import check_keys, flat_model_config, read_yaml, resolve_path
 from .config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
-from .calibration import (Calibration, free_parameters, load_calibration_trial, rmse_table, trial_series)
 from .errors import DataError
 from .names import JOINTS, MUSCLES
 
@@ -87,15 +86,27 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
     return out
 
 
+def prepare_config_trial(path, model, cfg, target=None):
+    """Load and prepare one trial with the config's cut-off (``auto``: the per-trial rule of
+    :func:`nmsk_ocp.processing.cutoff_rule`); the cut-off used is recorded in ``cfg["cutoff_hz"]``."""
+    from .calibration import prepare_trial
+    from .processing import cutoff_rule
+    from .trial import load_trial
+    trial = load_trial(path)
+    cut = cfg["kinematics"]["cutoff_hz"]
+    cut = cutoff_rule(trial) if cut == "auto" else float(cut)
+    cfg.setdefault("cutoff_hz", {})[trial.name] = cut
+    return prepare_trial(trial, model, cut, target)
+
+
 def build_from_config(cfg):
     """The model and the prepared trials of a normalized config."""
     mc = cfg["model_config"]
     subject = mc.load_subject()
     model = mc.build(subject=subject)
     target = None if cfg.get("target", "auto") == "auto" else cfg["target"]
-    cut = cfg["kinematics"]["cutoff_hz"]
-    train = [load_calibration_trial(t, model, cut, target) for t in cfg["trials"]]
-    val = [load_calibration_trial(t, model, cut, target) for t in cfg.get("validation", [])]
+    train = [prepare_config_trial(t, model, cfg, target) for t in cfg["trials"]]
+    val = [prepare_config_trial(t, model, cfg, target) for t in cfg.get("validation", [])]
     names = [t.name for t in train + val]
     if len(set(names)) != len(names):
         raise DataError("two trials share a file stem; rename one (results are keyed by stem)")
@@ -116,6 +127,7 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
                       max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream)
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
+    summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
     summary["total_time_s"] = time.perf_counter() - t0
     with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
@@ -176,8 +188,8 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
                                     os.path.join(out, f"torques_{tr.name}.png"), f"{tr.name} ({role})"),
             plots.muscle_states(tr.time, s1["activation"], s1["FT"], os.path.join(out, f"muscles_{tr.name}.png"),
                                 f"{tr.name}: activations and musculotendon forces (calibrated)"),
-            plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"], os.path.join(out, f"energetics_{tr.name}.png"),
-                             tr.metabolic_power, f"{tr.name}: energy rates (calibrated model)")]
+            plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"],
+                             os.path.join(out, f"energetics_{tr.name}.png"), tr.metabolic_power, f"{tr.name}: energy rates (calibrated model)")]
         write_storage(os.path.join(out, f"{tr.name}_activations.sto"), tr.time,
                       {m: s1["activation"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
                       name=f"{tr.name} activations")

@@ -141,7 +141,7 @@ def test_cli_flags_write_summary_with_interface_keys(clean_data, tmp_path):
     ({"calibrate": [{"parameter": "Fiso", "bounds": [1.5, 0.5]}]}, "bounds \\[1.5, 0.5\\] are empty"),
     ({"calibrate": [{"parameter": "Fsio"}]}, "unknown parameter 'Fsio'; did you mean 'Fiso'"),
     ({"trials": ["missing.csv"]}, "missing.csv does not exist"),
-    ({"solver": {"max_iters": 5}}, "unknown key 'max_iters'; did you mean 'max_iter'"),
+    ({"solver": {"max_iters": 5}}, "unknown key 'solver.max_iters'; did you mean 'max_iter'"),
 ])
 def test_malformed_config_gives_clear_error(clean_data, tmp_path, patch, message):
     from nmsk_ocp.calibration_io import build_from_config, load_config

@@ -153,12 +153,22 @@ def check_range_pair(pair, key: str, where: str, lo=None, hi=None, unit=""):
         raise DataError(f"{where}: {key} must be a pair [low, high], got {pair!r}")
     a, b = (f.check(v, f"{key}[{i}]", where) for i, v in enumerate(pair))
     if not a < b:
-        raise DataError(f"{where}: {key} = {list(pair)} is empty or reversed; give [low, high] with low < high")
+        raise DataError(f"{where}: {key}: bounds [{a:g}, {b:g}] are empty or reversed; give [low, high] with "
+                        f"low < high")
     return [a, b]
 
 
+class CutoffField(Field):
+    """A cut-off [Hz], or ``auto``: the per-trial rule (6 Hz deck-driven, 3 Hz otherwise)."""
+
+    def check(self, value, key, where):
+        if value == "auto":
+            return "auto"
+        return Field(float, lo=0.1, hi=40.0, unit="Hz (or auto)").check(value, key, where)
+
+
 #: The sections several commands share.
-KINEMATICS = Section({"cutoff_hz": Field(float, 6.0, lo=0.1, hi=40.0, unit="Hz")})
+KINEMATICS = Section({"cutoff_hz": CutoffField(object, "auto")})
 LEAST_SQUARES_SOLVER = Section({
     "hessian": Field(str, "gauss-newton", choices=("gauss-newton", "exact")),
     "max_iter": Field(int, 100, lo=1, hi=100000),

@@ -134,7 +134,7 @@ def study_from_dict(d: dict, folder: str = ".", source: str | None = None) -> St
     where = source or "study config"
     check_keys(d, STUDY_KEYS, where)
     command = d.get("command")
-    if command not in RUNNERS:
+    if not isinstance(command, str) or command not in RUNNERS:
         raise DataError(f"{where}: command must be one of {', '.join(RUNNERS)}, got {command!r}"
                         + (nearest_hint(command, RUNNERS) if isinstance(command, str) else ""))
     base = d.get("base")
@@ -152,7 +152,8 @@ def study_from_dict(d: dict, folder: str = ".", source: str | None = None) -> St
         raise DataError(f"{where}: 'out' is missing: the study folder (relative to {folder})")
     out = resolve_path(str(d["out"]), folder)
     study_set = d.get("set") or {}
-    check_keys(study_set, list(study_set), f"{where}: set")      # a mapping
+    if not isinstance(study_set, dict):
+        raise DataError(f"{where}: set must be a mapping of dotted keys to values, got {study_set!r}")
     if "sweep" in d and "cases" in d:
         raise DataError(f"{where}: give 'sweep' (a product of lists) or 'cases' (an explicit list), not both")
     if "sweep" in d:
@@ -162,8 +163,9 @@ def study_from_dict(d: dict, folder: str = ".", source: str | None = None) -> St
     else:
         raise DataError(f"{where}: give 'sweep' (variable -> list of values) or 'cases' (a list of mappings)")
     cases = _make_cases(base, study_set, names, raw, where)
-    plot = dict(d.get("plot") or {})
+    plot = d.get("plot") or {}
     check_keys(plot, PLOT_KEYS, f"{where}: plot")
+    plot = dict(plot)
     if plot.get("group") is not None and plot["group"] not in names:
         raise DataError(f"{where}: plot.group '{plot['group']}' is not a variable{nearest_hint(plot['group'], names)}")
     return Study(command, tuple(cases), tuple(names), out, config_dir, plot, source)
