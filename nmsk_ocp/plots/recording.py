@@ -29,7 +29,10 @@ def emg_channels(t_raw, raw, t_env, env, labels, peaks, path, title=""):
     ``raw``: muscle -> (m,) V at times ``t_raw`` [s]; ``env``: muscle -> (N,) normalized
     envelope at ``t_env``; ``peaks``: muscle -> the normalizing peak [V], so the envelope is
     drawn in mV (``env * peak``) over the raw signal. A long raw signal is drawn as its
-    min-max band at screen resolution."""
+    min-max band at screen resolution.
+
+    Example: ``emg_channels(rec.analog_time, {"VAS": rec.analogs["EMG3"]}, trial.time,
+    {"VAS": trial.emg[2]}, {"VAS": "EMG3"}, {"VAS": 2.1e-4}, "emg.png")``."""
     plt = pyplot()
     muscles = list(raw)
     fig, axes = plt.subplots(len(muscles), 1, figsize=(10, 1.3 * len(muscles) + 0.9), sharex=True)
@@ -56,7 +59,11 @@ def marker_gaps(time, gaps, raw, filled, path, title=""):
     """Where each marker was missing (filled inside the recording, cut at its ends), and the
     longest filled gap drawn with the samples around it and the spline through them.
 
-    ``raw``/``filled``: marker -> (n, 3) model-frame positions [m] before/after filling."""
+    ``raw``/``filled``: marker -> (n, 3) model-frame positions [m] before/after filling; ``time``
+    (n,) [s]; ``gaps``: :class:`nmsk_ocp.recording.markers.Gap` list.
+
+    Example: ``marker_gaps(md.time, md.gaps, md.raw, md.points, "gaps.png")`` with ``md`` from
+    :func:`nmsk_ocp.recording.markers.prepare_markers`."""
     plt = pyplot()
     names = list(filled)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 2.2 + 0.28 * len(names) + 2.6),
@@ -107,7 +114,9 @@ def marker_gaps(time, gaps, raw, filled, path, title=""):
 
 
 def joint_angles(time, angles_deg, path, title=""):
-    """The trial's relative joint angles [deg] (docs/model.md section 0)."""
+    """The trial's relative joint angles (3, N) [deg] (docs/model.md section 0) against time [s].
+
+    Example: ``joint_angles(trial.time, trial.angles_deg, "angles.png")``."""
     plt = pyplot()
     fig, ax = plt.subplots(3, 1, figsize=(10, 6), sharex=True)
     for i, j in enumerate(JOINTS):
@@ -122,7 +131,10 @@ def joint_angles(time, angles_deg, path, title=""):
 
 
 def deck_pose(time, x, y, pitch, residual, path, title=""):
-    """Deck surge and heave [mm], pitch [deg] and, for a marker fit, its residual [mm]."""
+    """Deck surge and heave (given in m, drawn in mm), pitch (rad, drawn in deg) and, for a marker
+    fit, its residual (m, drawn in mm; None to leave it out), against time [s].
+
+    Example: ``deck_pose(t, pose.x, pose.y, pose.pitch, pose.residual, "deck.png")``."""
     plt = pyplot()
     n = 4 if residual is not None else 3
     fig, ax = plt.subplots(n, 1, figsize=(10, 1.7 * n + 0.6), sharex=True)

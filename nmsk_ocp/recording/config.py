@@ -52,6 +52,12 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
     DataError
         Unknown key (nearest known one named), a missing ``c3d``/``map``/``out``,
         ``normalize: mvc`` without MVC recordings, a bad value.
+
+    Examples
+    --------
+    >>> normalize_import_config({"c3d": "t.c3d", "map": "m.yaml", "out": "t.csv.gz", "mvc": "mvc.c3d"},
+    ...                         "/lab")["mvc"]
+    ['/lab/mvc.c3d']
     """
     check_keys(cfg, IMPORT_KEYS, where)
     out = {"kinematics": None, "subject": None, "name": None, **cfg}

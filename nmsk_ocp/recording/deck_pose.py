@@ -94,7 +94,13 @@ class DeckPose:
     notes: list = field(default_factory=list)
 
     def as_rows(self) -> np.ndarray:
-        """(3, n): x, y, pitch (the trial's platform columns)."""
+        """(3, n): x [m], y [m], pitch [rad] (the trial's platform columns).
+
+        Examples
+        --------
+        >>> still_deck([0.0, 0.01]).as_rows().shape
+        (3, 2)
+        """
         return np.vstack([self.x, self.y, self.pitch])
 
 

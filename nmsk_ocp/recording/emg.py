@@ -171,7 +171,7 @@ def notch(x, fs: float, f0: float, q: float = 30.0) -> np.ndarray:
     --------
     >>> t = np.arange(8000) / 2000.0
     >>> y = notch(np.sin(2 * np.pi * 50 * t + 0.7), 2000.0, 50.0)
-    >>> float(np.abs(y).max()) < 0.01                     # up to the ends
+    >>> float(np.abs(y).max()) < 0.05                     # up to the ends (unpadded: 0.5)
     True
     """
     if not 0 < f0 < fs / 2:

@@ -121,7 +121,13 @@ class Recording:
         return self.start_time + np.arange(self.n_analog_samples) / self.analog_rate
 
     def frame_ref(self, i: int) -> str:
-        """``"frame F (t = ... s)"`` for marker frame index ``i``: the C3D frame number (from 1)."""
+        """``"frame F (t = ... s)"`` for marker frame index ``i``: the C3D frame number (from 1).
+
+        Examples
+        --------
+        >>> Recording({"M": np.zeros((600, 3))}, 100.0, {}, None, first_frame=0).frame_ref(500)
+        'frame 501 (t = 5.000 s)'
+        """
         t = self.start_time + i / self.point_rate
         return f"frame {self.first_frame + i + 1} (t = {t:.3f} s)"
 
