@@ -37,6 +37,7 @@ from .calibration_report import (
     CalibrationResult,
     ProgressCallback,
     identifiability,
+    independent_samples,
     pooled_rmse,
     rmse_table,
     trial_series,
@@ -142,8 +143,13 @@ class Calibration:
         # well-determined parameter moves by about ridge / curvature (~1e-8 here)
         nz = len(self.free)
         dz = x - ca.DM(x0)
-        f = 0.5 * ca.sumsqr(r) + 0.5 * self.ridge * ca.sumsqr(dz)
-        nlp = {"x": x, "f": f}
+        # Gaussian priors (MAP): 0.5 lam sum ((z - mean) / sd)^2 in the scaled variables, with the
+        # weight lam an NLP parameter (set in solve() from the data's own residual variance)
+        lam = ca.MX.sym("prior_weight")
+        pm, ps = self._prior_arrays(lo, w)
+        dp = (x - ca.DM(pm)) / ca.DM(ps)
+        f = 0.5 * ca.sumsqr(r) + 0.5 * self.ridge * ca.sumsqr(dz) + 0.5 * lam * ca.sumsqr(dp)
+        nlp = {"x": x, "f": f, "p": lam}
         # no NLP parameters, and our own gradient: nothing needs CasADi's reverse mode through the
         # (possibly compiled) residual
         opts = {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.print_level": 0,
@@ -157,13 +163,14 @@ class Calibration:
                 "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 10,
                 "ipopt.acceptable_obj_change_tol": 1e-6}
         # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J)
-        p_ = ca.MX.sym("p", 0)
-        opts["grad_f"] = ca.Function("nlp_grad_f", [x, p_], [f, ca.mtimes(JT, r) + self.ridge * dz], ["x", "p"],
-                                     ["f", "grad"])
+        opts["grad_f"] = ca.Function("nlp_grad_f", [x, lam],
+                                     [f, ca.mtimes(JT, r) + self.ridge * dz + lam * dp / ca.DM(ps)],
+                                     ["x", "p"], ["f", "grad"])
         if self.hessian == "gauss-newton":
             sigma = ca.MX.sym("sigma")
-            H = ca.triu(ca.mtimes(JT, JT.T) + self.ridge * ca.DM.eye(nz))
-            opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": x, "lam_f": sigma, "hess_gamma_x_x": sigma * H},
+            H = ca.triu(ca.mtimes(JT, JT.T) + self.ridge * ca.DM.eye(nz) + lam * ca.diag(ca.DM(1.0 / ps**2)))
+            opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": x, "p": lam, "lam_f": sigma,
+                                                          "hess_gamma_x_x": sigma * H},
                                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])
         self._history = []
         if self.progress:
@@ -174,6 +181,20 @@ class Calibration:
         solver = ca.nlpsol("calibration", "ipopt", nlp, opts)
         self._built = (solver, resid, jac, base, A)
         return self._built
+
+    def _prior_arrays(self, lo, w):
+        """Prior means and sds in the scaled variables z (sd = inf: no prior on that variable)."""
+        mean = np.zeros(len(self.free))
+        sd = np.full(len(self.free), np.inf)
+        for j, fp in enumerate(self.free):
+            if fp.prior is not None:
+                mean[j] = (fp.prior[0] - lo[j]) / w[j]
+                sd[j] = fp.prior[1] / w[j]
+        return mean, sd
+
+    @property
+    def has_priors(self) -> bool:
+        return any(fp.prior is not None for fp in self.free)
 
     def _scaling(self):
         lo = np.array([f.lower for f in self.free], float)
@@ -192,8 +213,17 @@ class Calibration:
             print(f"{'iter':>4s} {'cost':>12s} " + " ".join(f"{j + ' RMSE':>11s}" for j in JOINTS)
                   + f" {'norm':>8s}  [N m]", file=self.stream)
         lo, w = self._scaling()
-        sol = solver(x0=(x0 - lo) / w, lbx=0.0, ubx=1.0)
+        sol = solver(x0=(x0 - lo) / w, lbx=0.0, ubx=1.0, p=0.0)
         stats = solver.stats()
+        prior_weight = 0.0
+        if self.has_priors:
+            # MAP: the prior's weight against the data is the data's residual variance over its
+            # independent samples (the likelihood of correlated residuals counts N_eff samples);
+            # both come from the fit without the prior, which also warm-starts this one
+            r0 = np.array(resid(np.clip(np.array(sol["x"]).ravel(), 0, 1))[0]).ravel()
+            prior_weight = float(r0 @ r0) / max(independent_samples(r0, self.trials), 1.0)
+            sol = solver(x0=sol["x"], lbx=0.0, ubx=1.0, p=prior_weight)
+            stats = solver.stats()
         # Ipopt relaxes bounds by 1e-8 (bound_relax_factor): report values inside them
         zs = np.clip(np.array(sol["x"]).ravel(), 0.0, 1.0)
         xs = lo + w * zs
@@ -205,6 +235,7 @@ class Calibration:
         Jn = np.array(jac(zs)) / w[None, :]       # Jacobian with respect to x itself
         rn = np.array(resid(zs)[0]).ravel()
         at_bounds, not_id, se = identifiability(self.free, xs, Jn, rn, self.trials, self.model)
+        self.prior_weight = prior_weight
         result = CalibrationResult(self.model, self.free, {f.name: float(v) for f, v in zip(self.free, xs)}, p,
                                    status, success, int(stats["iter_count"]), wall, float(sol["f"]), before, after,
                                    at_bounds, not_id, se, list(getattr(self, "_history", [])))

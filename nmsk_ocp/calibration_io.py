@@ -40,7 +40,8 @@ CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validat
 
 #: One entry of the ``calibrate`` list (names are checked against the model by free_parameters).
 FREE_ENTRY = Section({"parameter": Field(str, None), "muscles": Field(object, None), "per_muscle": Field(bool, None),
-                      "scale": Field(bool, None), "bounds": Field(list, None), "initial": Field(float, None)})
+                      "scale": Field(bool, None), "bounds": Field(list, None), "initial": Field(float, None),
+                      "prior": Field(dict, None)})
 
 
 def load_config(path) -> dict:
@@ -128,6 +129,12 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
+    # Gaussian priors (MAP): each prior, and its weight against the data (residual variance over the
+    # independent samples of the fit without priors); standard_error is then the posterior's
+    summary["priors"] = {f.name: {"mean": f.prior[0], "sd": f.prior[1], "posterior": result.x[f.name],
+                                  "posterior_standard_error": result.standard_error.get(f.name)}
+                         for f in result.free if f.prior is not None}
+    summary["prior_weight"] = getattr(cal, "prior_weight", 0.0)
     summary["total_time_s"] = time.perf_counter() - t0
     with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
@@ -189,7 +196,8 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
             plots.muscle_states(tr.time, s1["activation"], s1["FT"], os.path.join(out, f"muscles_{tr.name}.png"),
                                 f"{tr.name}: activations and musculotendon forces (calibrated)"),
             plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"],
-                             os.path.join(out, f"energetics_{tr.name}.png"), tr.metabolic_power, f"{tr.name}: energy rates (calibrated model)")]
+                             os.path.join(out, f"energetics_{tr.name}.png"), tr.metabolic_power,
+                             f"{tr.name}: energy rates (calibrated model)")]
         write_storage(os.path.join(out, f"{tr.name}_activations.sto"), tr.time,
                       {m: s1["activation"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
                       name=f"{tr.name} activations")
@@ -238,6 +246,11 @@ def format_summary(s) -> str:
         lines.append(f"note: {k} is {v}")
     for k, v in s["not_identifiable"].items():
         lines.append(f"note: the data do not determine {k}: {v}")
+    for k, v in s.get("priors", {}).items():
+        lines.append(f"prior: {k} ~ N({v['mean']:g}, {v['sd']:g}^2) -> posterior {v['posterior']:.3f} "
+                     f"+- {v['posterior_standard_error']:.3f}")
+    if s.get("cutoff_hz"):
+        lines.append("kinematics cut-off [Hz]: " + ", ".join(f"{t} {c:g}" for t, c in s["cutoff_hz"].items()))
     return "\n".join(lines)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from .calibration_setup import CalibrationTrial
 from .names import JOINTS, MUSCLES
+from .statistics import effective_sample_size
 
 
 def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
@@ -159,6 +160,19 @@ class ProgressCallback(ca.Callback):
         return [0]
 
 
+#: A scale is called determined when two standard errors are within this fraction of its value.
+DETERMINED_WITHIN = 0.05
+
+
+def independent_samples(r, trials) -> float:
+    """The independent samples in a calibration's scaled residual ``r`` = vec(R) / sqrt(N)
+    (R: 3 joints x the trials' samples, trial after trial), per joint and trial."""
+    R = np.asarray(r, float).reshape((3, -1), order="F")
+    edges = np.cumsum([0] + [t.n for t in trials])
+    blocks = [R[:, a:b] for a, b in zip(edges[:-1], edges[1:])] if edges[-1] == R.shape[1] else [R]
+    return effective_sample_size(blocks)
+
+
 def identifiability(free, x, J, r, trials, model):
     """Parameters at their bounds, parameters the data do not constrain, standard errors.
 
@@ -167,7 +181,9 @@ def identifiability(free, x, J, r, trials, model):
     its Jacobian column carries less than 1e-3 of the largest column's squared norm,
     or it dominates (|component| > 0.5) an eigenvector of J^T J whose eigenvalue is
     below 1e-6 of the largest (a flat direction), or when its standard error (from
-    the Gauss-Newton covariance) exceeds 10% of its bound range. Muscles whose
+    the Gauss-Newton covariance, counted over the residual's independent samples, and
+    including any Gaussian prior) exceeds 10% of its bound range, or, for a scale, when
+    two standard errors exceed :data:`DETERMINED_WITHIN` (5%) of its value. Muscles whose
     envelope is near zero in every training trial are named with that reason.
     """
     rng = np.array([f.upper - f.lower for f in free])
@@ -200,16 +216,26 @@ def identifiability(free, x, J, r, trials, model):
                     not_id[f.name] = (not_id.get(f.name, "") + ("; " if f.name in not_id else "")
                                       + f"{m}'s EMG is near zero in every training trial (RMS {emg_rms[i]:.4f}): "
                                         f"only passive force depends on it")
-    # standard errors from the Gauss-Newton covariance sigma^2 (J^T J)^-1 (residual r = R / sqrt(N))
+    # standard errors from the Gauss-Newton covariance sigma^2 (J^T J)^-1 (residual r = R / sqrt(N)),
+    # inflated by the residual's own autocorrelation: filtered torque residuals hold far fewer
+    # independent samples than samples (nmsk_ocp.statistics, shared with the diagnosis criterion)
     N = r.size
     s2 = float(r @ r) * N / max(N - len(free), 1)     # variance of one torque residual [N m]^2
+    inflation = N / max(independent_samples(r, trials), 1.0)
+    # the posterior precision: the data's, plus each Gaussian prior's 1 / sd^2
+    prior_precision = np.diag([0.0 if f.prior is None else 1.0 / f.prior[1] ** 2 for f in free])
     try:
-        cov = np.linalg.pinv(J.T @ J * N) * s2
+        cov = np.linalg.pinv(J.T @ J * N / (s2 * inflation) + prior_precision)
         se = {f.name: float(np.sqrt(max(cov[j, j], 0))) for j, f in enumerate(free)}
     except np.linalg.LinAlgError:
         se = {}
-    for f, w in zip(free, rng):
-        if f.name in se and se[f.name] > 0.1 * w and f.name not in not_id:
+    for f, w, v in zip(free, rng, x):
+        if f.name not in se or f.name in not_id:
+            continue
+        if se[f.name] > 0.1 * w:
             not_id[f.name] = (f"poorly determined: standard error {se[f.name]:.3g} is "
                               f"{100 * se[f.name] / w:.0f}% of its bound range")
+        elif f.scale and 2 * se[f.name] > DETERMINED_WITHIN * abs(v):
+            not_id[f.name] = (f"poorly determined: the data pin it to +-{200 * se[f.name] / abs(v):.0f}% "
+                              f"(2 standard errors), not to {100 * DETERMINED_WITHIN:.0f}%")
     return at_bounds, not_id, se

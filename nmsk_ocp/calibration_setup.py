@@ -98,9 +98,26 @@ class FreeParameter:
     lower: float
     upper: float
     initial: float | None = None
+    #: a Gaussian prior ``(mean, sd)`` on the decision variable (scale or value), or None
+    prior: tuple | None = None
 
 
-FREE_KEYS = ("parameter", "muscles", "per_muscle", "scale", "bounds", "initial")
+FREE_KEYS = ("parameter", "muscles", "per_muscle", "scale", "bounds", "initial", "prior")
+
+
+def _prior(prior, where):
+    """``{mean, sd}`` -> ``(mean, sd)``, checked (sd > 0)."""
+    if prior is None:
+        return None
+    check_keys(prior, ("mean", "sd"), f"{where}: prior")
+    try:
+        mean, sd = float(prior["mean"]), float(prior["sd"])
+    except (KeyError, TypeError, ValueError):
+        raise DataError(f"{where}: prior needs numbers 'mean' and 'sd' (e.g. {{mean: 1.0, sd: 0.2}}), "
+                        f"got {prior!r}") from None
+    if not sd > 0 or not np.isfinite(mean):
+        raise DataError(f"{where}: prior sd must be positive and mean finite, got {prior!r}")
+    return (mean, sd)
 
 
 def free_parameters(model, spec=None, effects_free: bool = True) -> list[FreeParameter]:
@@ -110,7 +127,9 @@ def free_parameters(model, spec=None, effects_free: bool = True) -> list[FreePar
     ``Ls``, ``delay``, ``G``; or a flat name such as ``activation.tau_act`` or
     ``joint_damping.knee``), ``muscles`` (``all`` or a list), ``per_muscle``
     (default true), ``scale`` (default true for ``Fiso``, ``L0``, ``Ls``, false
-    otherwise), ``bounds`` ([lower, upper] of the scale or value), ``initial``.
+    otherwise), ``bounds`` ([lower, upper] of the scale or value), ``initial``,
+    ``prior`` (``{mean, sd}``: a Gaussian prior on the scale or value, added to the
+    least squares as a penalty; the fit is then the posterior mode, MAP).
     ``None`` gives the thesis's default: 7 ``Fiso`` scales in [0.5, 1.5]. With
     ``effects_free``, every parameter of the model's effects is added (its
     value within its own bounds), unless the list already names it.
@@ -167,7 +186,7 @@ def free_parameters(model, spec=None, effects_free: bool = True) -> list[FreePar
                                     f"[{s.lower:g}, {s.upper:g}] {s.unit}")
             elif lo <= 0:
                 raise DataError(f"{where}: a scale's lower bound must be positive, got {lo:g}")
-            out.append(FreeParameter(name, targets, scale, lo, hi, e.get("initial")))
+            out.append(FreeParameter(name, targets, scale, lo, hi, e.get("initial"), _prior(e.get("prior"), where)))
     if effects_free:
         named = {t for f in out for t in f.targets}
         for eff in model.effects:

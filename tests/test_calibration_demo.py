@@ -1,0 +1,55 @@
+"""The first calibration a newcomer runs works: every muscle the report calls determined is
+within 5% of the scale the data were generated with, and no held-out error rises. And the MAP
+fit with a Gaussian prior is the precision-weighted combination of data and prior."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from nmsk_ocp.calibration_io import load_config, run_calibration
+from nmsk_ocp.names import JOINTS, MUSCLES
+
+ROOT = os.path.join(os.path.dirname(__file__), "..")
+DEMO = os.path.join(ROOT, "nmsk_ocp", "data", "demo", "S1")
+
+
+def _run(tmp_path, changes=None):
+    cfg = load_config(os.path.join(ROOT, "configs", "calibrate_demo.yaml"))
+    cfg["out"] = str(tmp_path)
+    cfg.update(changes or {})
+    return run_calibration(cfg, progress=False, show_summary=False)
+
+
+def test_the_quick_start_calibration_recovers_every_determined_muscle(tmp_path):
+    _, summary = _run(tmp_path)
+    truth = json.load(open(os.path.join(DEMO, "S1_squat.truth.json")))["fiso_scale"]
+    determined = [m for m in MUSCLES if f"{m}.Fiso" not in summary["not_identifiable"]
+                  and f"{m}.Fiso" not in summary["at_bounds"]]
+    assert len(determined) >= 4, summary["not_identifiable"]
+    for m in determined:
+        assert summary["scale"][m] == pytest.approx(truth[m], rel=0.05), m
+    for t in summary["validation"]:
+        for j in JOINTS:
+            assert summary["rmse"][t][j] <= summary["rmse_nominal"][t][j], (t, j)
+    # the per-trial cut-off rule: the squat on a still deck at 3 Hz, the deck-driven trials at 6 Hz
+    assert summary["cutoff_hz"] == {"S1_squat": 3.0, "S1_surge_chirp": 6.0, "S1_combined": 6.0}
+
+
+def test_a_gaussian_prior_gives_the_conjugate_posterior(tmp_path):
+    others = [m for m in MUSCLES if m != "RF"]
+    free = [{"parameter": "Fiso", "muscles": others, "bounds": [0.5, 1.5]},
+            {"parameter": "Fiso", "muscles": ["RF"], "bounds": [0.5, 1.5]}]
+    _, plain = _run(tmp_path / "plain", {"calibrate": free})
+    prior = {"mean": 1.0, "sd": 0.1}
+    _, post = _run(tmp_path / "map", {"calibrate": [free[0], {**free[1], "prior": prior}]})
+    x, se = plain["scale"]["RF"], plain["standard_error"]["RF.Fiso"]
+    # the Gaussian conjugate: precisions add, the mean is precision-weighted (the other scales
+    # move a little with RF, so allow a few percent of the shift)
+    w_data, w_prior = 1 / se**2, 1 / prior["sd"] ** 2
+    expected = (w_data * x + w_prior * prior["mean"]) / (w_data + w_prior)
+    assert post["scale"]["RF"] == pytest.approx(expected, abs=0.05 * abs(expected - x) + 1e-3)
+    assert post["standard_error"]["RF.Fiso"] == pytest.approx((w_data + w_prior) ** -0.5, rel=0.05)
+    assert post["priors"]["RF.Fiso"]["mean"] == 1.0 and post["prior_weight"] > 0
