@@ -40,10 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .calibration import Calibration, CalibrationTrial, free_parameters, load_calibration_trial, trial_series
+from .calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial, trial_series
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
 from .names import JOINTS, MUSCLES
+from .statistics import effective_sample_size
 
 #: Muscles crossing each joint (for the activation-level regressor).
 CROSSING = {"ankle": ("TA", "GAS", "SOL"), "knee": ("RF", "VAS", "BF", "GAS"), "hip": ("GLU", "RF", "BF")}
@@ -76,11 +77,17 @@ def pooled(res: dict) -> dict:
     return {**dict(zip(JOINTS, map(float, rm))), "norm": float(np.linalg.norm(rm))}
 
 
-def bic(cal_result, trials, criterion: Criterion) -> float:
-    """BIC of a calibration's training fit over the independent samples (module docstring)."""
+def bic(cal_result, trials, criterion: Criterion, n_eff: float | None = None) -> float:
+    """BIC of a calibration's training fit over ``n_eff`` independent samples.
+
+    ``n_eff`` comes from the base model's training residual
+    (:func:`nmsk_ocp.statistics.effective_sample_size`), the same count for every
+    candidate; without it, the filter's rule of thumb 2 fc / fs per sample is used.
+    """
     n_samples = sum(t.n for t in trials)
     rate = 1.0 / trials[0].dt
-    n_eff = 3 * n_samples * min(1.0, 2 * criterion.cutoff_hz / rate)
+    if n_eff is None:
+        n_eff = 3 * n_samples * min(1.0, 2 * criterion.cutoff_hz / rate)
     rss = 2 * cal_result.cost            # cost = 0.5 |r|^2 with r = R / sqrt(N): |r|^2 = RSS / N
     k = len(cal_result.free)
     return float(n_eff * np.log(rss / 3) + k * np.log(n_eff))
@@ -232,7 +239,7 @@ def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
 
 
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
-             greedy=False, muscle_model=None, cutoff_hz=6.0, solver=None, progress=print, out=None) -> dict:
+             greedy=False, muscle_model=None, cutoff_hz="auto", solver=None, progress=print, out=None) -> dict:
     """Rank the library's effects by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
@@ -265,8 +272,18 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     else:
         P = base.load_parameters(subject)
     probe = base.build(P, subject)
-    cal = [t if isinstance(t, CalibrationTrial) else load_calibration_trial(t, probe, cutoff_hz) for t in calibration]
-    val = [t if isinstance(t, CalibrationTrial) else load_calibration_trial(t, probe, cutoff_hz) for t in validation]
+    cutoffs = {}
+
+    def prepare(t):
+        if isinstance(t, CalibrationTrial):
+            return t
+        from .processing import cutoff_rule
+        from .trial import load_trial
+        trial = load_trial(t)
+        cutoffs[trial.name] = cutoff_rule(trial) if cutoff_hz in (None, "auto") else float(cutoff_hz)
+        return prepare_trial(trial, probe, cutoffs[trial.name])
+    cal = [prepare(t) for t in calibration]
+    val = [prepare(t) for t in validation]
     if not cal or not val:
         raise DataError("diagnose needs at least one calibration trial and one validation trial")
     names = list(effects) if effects else [c.name for c in LIBRARY]
@@ -280,8 +297,10 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     if not base_res.success:
         raise SolverError(f"the base model's calibration failed: Ipopt status '{base_res.status}'")
     base_val = residuals(base_model, val, base_res.p)
+    # the independent samples of the training residual, counted once for every candidate
+    n_eff = effective_sample_size([r["residual"] for r in residuals(base_model, cal, base_res.p).values()])
     baseline = {"rmse": {j: v for j, v in pooled(base_val).items() if j in JOINTS}, "norm": pooled(base_val)["norm"],
-                "parameters": base_res.x, "bic": bic(base_res, cal, criterion)}
+                "parameters": base_res.x, "bic": bic(base_res, cal, criterion, n_eff)}
     analysis = analyse_residuals(base_val)
     ranking = []
     fits = {}
@@ -298,7 +317,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             entry.update(rmse={j: ev[j] for j in JOINTS}, norm=ev["norm"],
                          improvement=(baseline["norm"] - ev["norm"]) / baseline["norm"],
                          parameters={k.split(".", 1)[1]: v for k, v in own.items()},
-                         bic=bic(r, cal, criterion))
+                         bic=bic(r, cal, criterion, n_eff))
             d_bic = entry["bic"] - baseline["bic"]
             ok_imp = entry["improvement"] >= criterion.min_improvement
             ok_bic = d_bic <= -criterion.bic_margin
@@ -323,21 +342,23 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     verdict = sig[0]["effect"] if sig else "none"
     result = {"baseline": baseline, "ranking": ranking, "verdict": verdict,
               "criterion": {"min_improvement": criterion.min_improvement, "bic_margin": criterion.bic_margin,
-                            "independent_samples_per_sample": min(1.0, 2 * criterion.cutoff_hz / (1 / cal[0].dt))},
+                            "independent_samples_per_sample": n_eff / (3 * sum(t.n for t in cal)),
+                            "independent_samples": n_eff},
               "calibration_trials": [t.name for t in cal], "validation_trials": [t.name for t in val],
+              "cutoff_hz": cutoffs,
               "analysis": {k: v for k, v in analysis.items() if k != "spectrum"},
               "spectrum_summary": {"deck_band_hz": analysis["spectrum"]["deck_band_hz"],
                                    "fraction_in_deck_band": analysis["spectrum"]["fraction_in_deck_band"]}}
     if greedy and verdict != "none":
         result["greedy"] = _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking,
-                                   baseline, say)
+                                   baseline, say, n_eff)
     result["seconds"] = time.perf_counter() - t0
     if out:
         write_outputs(result, out, base_model, base_res, fits.get(verdict), val, analysis, base_val)
     return result
 
 
-def _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking, baseline, say):
+def _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking, baseline, say, n_eff=None):
     chosen = [ranking[0]["effect"]]
     cur_norm = ranking[0]["norm"]
     cur_bic = ranking[0]["bic"]
@@ -354,7 +375,7 @@ def _greedy(base, P, subject, cal, val, free, solver_opts, criterion, ranking, b
                 continue
             ev = pooled(residuals(m, val, r.p))
             imp = (cur_norm - ev["norm"]) / cur_norm
-            b = bic(r, cal, criterion)
+            b = bic(r, cal, criterion, n_eff)
             if imp >= criterion.min_improvement and b - cur_bic <= -criterion.bic_margin:
                 if best is None or ev["norm"] < best[1]:
                     best = (name, ev["norm"], b)
@@ -502,8 +523,8 @@ def run_diagnosis(cfg: dict, progress=print) -> dict:
     """Run a normalized diagnosis config; writes ``cfg['out']/diagnosis.json`` and the report."""
     mc = cfg["model_config"]
     subject = mc.load_subject()
-    cut = float((cfg.get("kinematics") or {}).get("cutoff_hz", 6.0))
-    crit = Criterion(**(cfg.get("criterion") or {}), cutoff_hz=cut)
+    cut = (cfg.get("kinematics") or {}).get("cutoff_hz", "auto")
+    crit = Criterion(**(cfg.get("criterion") or {}), cutoff_hz=6.0 if cut == "auto" else float(cut))
     return diagnose(mc, subject, cfg["calibration"], cfg["validation"], cfg.get("effects"),
                     cfg.get("calibrate"), crit, bool(cfg.get("greedy", False)), None,
                     cut, cfg.get("solver"), progress, cfg["out"])
