@@ -165,23 +165,23 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     t = ca.SX.sym("t")
     dk = deck_expression(deck, t, duration)
     muscle_drive = activations is not None
-    nin = 7 if muscle_drive else 3
-    u = ca.SX.sym("u", nin)
+    kind = "ode_activation" if muscle_drive else "ode_torque"
+    L = model.layout(kind)
+    u = ca.SX.sym("u", model.layout(kind, "u").size)
+    x = ca.SX.sym("x", L.size)
     if muscle_drive:
-        nx = 6 + (7 if model.compliant else 0)
-        x = ca.SX.sym("x", nx)
         rhs = model.function("ode_activation")(x, u, dk, p)
-        x0 = np.concatenate([q0, qd0])
+        start = {"q": q0, "qdot": qd0}
         if model.compliant:
             a0 = np.broadcast_to(np.asarray(activations, float).reshape(7, -1)[:, 0], (7,))
-            x0 = np.concatenate([x0, model.equilibrium_fibre_length(q0, a0, p)])
+            start["fibre_lengths"] = model.equilibrium_fibre_length(q0, a0, p)
+        x0 = np.concatenate([start[g] for g in L.group_names])
         U = np.broadcast_to(np.asarray(activations, float).reshape(7, -1), (7, n)) \
             if np.size(activations) in (7, 7 * n) else None
     else:
-        x = ca.SX.sym("x", 6)
         tau = u
         if controller is not None:
-            tau = tau + controller.torque(x[:3], x[3:6], p)
+            tau = tau + controller.torque(x[L.q], x[L.qdot], p)
         rhs = model.function("ode_torque")(x, tau, dk, p)
         x0 = np.concatenate([q0, qd0])
         tq = np.zeros(3) if torques is None else np.asarray(torques, float)
@@ -195,11 +195,12 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     X = np.hstack([x0.reshape(-1, 1), np.array(sol["xf"])])
     dfun = ca.Function("deck", [t], [dk])
     D = np.array(dfun.map(n)(time.reshape(1, -1)))
-    q, qdot = X[:3], X[3:6]
+    q, qdot = X[L.q], X[L.qdot]
+    LM = X[L.fibre_lengths] if L.fibre_lengths is not None else None
     if muscle_drive:
         args = {"q": q, "qdot": qdot, "a": np.array(U)}
-        if model.compliant:
-            args["LM"] = X[6:13]
+        if LM is not None:
+            args["LM"] = LM
         TAU = model.evaluate("joint_torques", p=p, **args)["tau"]
     else:
         TAU = np.array(U, float).copy()
@@ -211,4 +212,4 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     warnings = out_of_range(np.degrees(q)) if muscle_drive else []
     return SimulationResult(time, q, qdot, TAU, D, en["kinetic"].ravel(), en["potential"].ravel(),
                             np.array(U, float) if muscle_drive else None,
-                            X[6:13] if (muscle_drive and model.compliant) else None, warnings)
+                            LM, warnings)

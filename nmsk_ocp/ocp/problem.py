@@ -63,7 +63,12 @@ import numpy as np
 from ..config.keys import nearest_hint
 from ..contraction import MIN_ACTIVATION
 from ..errors import DataError
+from ..layout import Layout
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from .variables import algebraic_names, ode_name, variable_groups, variable_layouts, variable_names
+
+__all__ = ["OptimalControlProblem", "ACTUATIONS", "MAX_SPEED", "MAX_TORQUE", "TENDON_DYNAMICS", "MAX_FIBRE_VELOCITY",
+           "algebraic_names", "ode_name", "variable_groups", "variable_layouts", "variable_names"]
 
 #: Actuation kinds: muscles driven by excitations, or ideal joint torques.
 ACTUATIONS = ("muscle", "torque")
@@ -75,54 +80,6 @@ MAX_TORQUE = 1000.0
 TENDON_DYNAMICS = ("implicit", "explicit")
 #: Default bound of the normalized fibre velocity VM / Vmax of the implicit form.
 MAX_FIBRE_VELOCITY = 1.0
-
-
-def variable_names(model, actuation="muscle"):
-    """State and control names of a problem, in the order of the model's ODE.
-
-    Returns ``(states, controls)``, lists of str (see the module table).
-
-    Example
-    -------
-    >>> import nmsk_ocp as nm
-    >>> states, controls = variable_names(nm.build_model("consistent"))
-    >>> states[:4], controls[0]
-    (['ankle', 'knee', 'hip', 'ankle_vel'], 'excitation_GLU')
-    """
-    states = list(JOINTS) + [f"{j}_vel" for j in JOINTS]
-    if actuation == "torque":
-        return states, [f"torque_{j}" for j in JOINTS]
-    states += [f"activation_{m}" for m in MUSCLES]
-    if model.compliant:
-        states += [f"fibre_length_{m}" for m in MUSCLES]
-    return states, [f"excitation_{m}" for m in MUSCLES]
-
-
-def algebraic_names(model, actuation="muscle", tendon_dynamics="implicit"):
-    """Names of a problem's algebraic variables (values at every grid point, no dynamics).
-
-    The normalized fibre velocities ``fibre_velocity_<M>`` of the compliant
-    muscles when the compliant tendon is transcribed implicitly; else none.
-
-    Example
-    -------
-    >>> import nmsk_ocp as nm
-    >>> algebraic_names(nm.build_model("consistent", effects=["tendon_compliance"]))[:2]
-    ['fibre_velocity_GLU', 'fibre_velocity_RF']
-    """
-    if actuation != "muscle" or not model.compliant or tendon_dynamics != "implicit":
-        return []
-    return [f"fibre_velocity_{m}" for m in model.compliant_muscles]
-
-
-def _groups(states, controls, algebraics=()):
-    names = states + controls + list(algebraics)
-    g = {"angle": list(JOINTS), "velocity": [f"{j}_vel" for j in JOINTS]}
-    for prefix in ("activation", "fibre_length", "excitation", "torque", "fibre_velocity"):
-        members = [n for n in names if n.startswith(prefix + "_")]
-        if members:
-            g[prefix] = members
-    return g
 
 
 def _interval(value, what):
@@ -243,11 +200,12 @@ class OptimalControlProblem:
             raise DataError(f"parameters must have {model.p0.size} values (model.names), "
                             f"got {self.parameters.size}")
         self.name = name
-        self.state_names, self.control_names = variable_names(model, actuation)
         self.tendon_dynamics = tendon_dynamics
+        self._layouts = variable_layouts(model, actuation, tendon_dynamics)
+        self.state_names, self.control_names = list(self._layouts["x"].names), list(self._layouts["u"].names)
         #: Algebraic variables (at every grid point): the implicit tendon's fibre velocities.
-        self.algebraic_names = algebraic_names(model, actuation, tendon_dynamics)
-        self.groups = _groups(self.state_names, self.control_names, self.algebraic_names)
+        self.algebraic_names = list(self._layouts["v"].names)
+        self.groups = variable_groups(self._layouts)
         self._bounds = {n: {"path": None, "initial": None, "final": None}
                         for n in self.state_names + self.control_names + self.algebraic_names}
         self._implicit_fn = None
@@ -270,7 +228,29 @@ class OptimalControlProblem:
     @property
     def ode_name(self) -> str:
         """The model Function giving ``xdot``: ``ode_excitation`` or ``ode_torque``."""
-        return "ode_torque" if self.actuation == "torque" else "ode_excitation"
+        return ode_name(self.actuation)
+
+    def layout(self, part: str = "x") -> Layout:
+        """The named rows of the problem's states (``"x"``), controls (``"u"``), algebraic variables
+        (``"v"``) or all three stacked (``"z"``, one grid point's ``[x; u; v]``); names as
+        ``state_names``, ``control_names``, ``algebraic_names``.
+
+        Example
+        -------
+        >>> ocp.layout("x").activations                # doctest: +SKIP
+        slice(6, 13, None)
+        """
+        if part == "z":
+            return self._layouts["x"] + self._layouts["u"] + self._layouts["v"]
+        if part not in self._layouts:
+            raise DataError(f"layout part must be x, u, v or z, got {part!r}")
+        return self._layouts[part]
+
+    @property
+    def point_layout(self) -> Layout:
+        """The blocks ``x``, ``u``, ``v`` of one grid point's stacked vector ``z = [x; u; v]``."""
+        return Layout.sized("point", x=self._layouts["x"].size, u=self._layouts["u"].size,
+                            v=self._layouts["v"].size)
 
     @property
     def end(self) -> float:
@@ -302,19 +282,21 @@ class OptimalControlProblem:
 
             from ..names import DECK
             m = self.model
-            nx, nu, nv = len(self.state_names), len(self.control_names), len(self.algebraic_names)
-            x, u, v = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("v", nv)
+            X, V = self.layout("x"), self.layout("v")
+            x, u, v = ca.SX.sym("x", X.size), ca.SX.sym("u", self.layout("u").size), ca.SX.sym("v", V.size)
             deck, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", m.p0.size)
-            q, qd, a, LM = x[0:3], x[3:6], x[6:13], x[13:20]
-            comp = list(m.compliant_muscles)
-            vM = ca.vertcat(*[v[comp.index(mu)] if mu in comp else ca.SX(0) for mu in MUSCLES])
+            q, qd, a, LM = x[X.q], x[X.qdot], x[X.activations], x[X.fibre_lengths]
+            comp = V.get("fibre_velocities").members
+            vM = ca.vertcat(*[v[V.index(f"fibre_velocity_{mu}")] if mu in comp else ca.SX(0) for mu in MUSCLES])
             res, tau = m.function("compliant_implicit")(q, qd, a, LM, vM, p)
             qdd = m.function("forward_dynamics")(q, qd, tau, deck, p)
             xd = m.function("ode_excitation")(x, u, deck, p)   # activation dynamics, rigid muscles' dLM/dt
+            rates = X.split(xd)
             vmax = ca.substitute(m.P("curves.vmax"), m.p, p)
-            LMdot = [vM[i] * vmax * ca.substitute(m.P(f"{mu}.L0"), m.p, p) if mu in comp else xd[13 + i]
-                     for i, mu in enumerate(MUSCLES)]
-            xdot = ca.vertcat(qd, qdd, xd[6:13], *LMdot)
+            LMdot = [vM[i] * vmax * ca.substitute(m.P(f"{mu}.L0"), m.p, p) if mu in comp
+                     else rates["fibre_lengths"][i] for i, mu in enumerate(MUSCLES)]
+            parts = {"q": qd, "qdot": qdd, "activations": rates["activations"], "fibre_lengths": ca.vertcat(*LMdot)}
+            xdot = ca.vertcat(*[parts[g] for g in X.group_names])
             residual = ca.vertcat(*[res[MUSCLES.index(mu)] for mu in comp])
             self._implicit_fn = ca.Function("ode_implicit", [x, u, v, deck, p], [xdot, residual],
                                             ["x", "u", "v", "deck", "p"], ["xdot", "residual"])
@@ -405,16 +387,17 @@ class OptimalControlProblem:
 
     def fixed_initial_posture(self):
         """The initial joint angles [rad] (3,) when the initial state (angles and speeds) is fixed, else None."""
-        q = []
-        for n in list(JOINTS) + [f"{j}_vel" for j in JOINTS]:
+        X = self.layout("x")
+        start = {}
+        for n in X.get("q").names + X.get("qdot").names:
             b = self._bounds[n]
             path = b["path"] if b["path"] is not None else self.default_path_bound(n)
             ini = b["initial"] if b["initial"] is not None else path
             lo, hi = max(path[0], ini[0]), min(path[1], ini[1])
             if hi - lo > 1e-12:
                 return None
-            q.append(0.5 * (lo + hi))
-        return np.array(q[:3])
+            start[n] = 0.5 * (lo + hi)
+        return np.array([start[n] for n in X.get("q").names])
 
     def _implicit_initial_default(self, name, initial):
         """Initial defaults of the implicit tendon at a fixed initial state (see :meth:`bounds`)."""

@@ -43,24 +43,23 @@ import platform
 import numpy as np
 
 from ..errors import DataError
+from ..jsonio import jsonable
+from ..layout import DECK_LAYOUT
+from ..layout import GROUPS as VARIABLE_GROUPS
 from ..names import DECK, JOINTS, MUSCLES
 from .goals import ANTAGONIST_PAIRS
 
-#: Trajectory groups: name -> (prefix, members).
-GROUPS = {"angle": ("", JOINTS), "velocity": ("_vel", JOINTS), "activation": ("activation_", MUSCLES),
-          "excitation": ("excitation_", MUSCLES), "fibre_length": ("fibre_length_", MUSCLES),
-          "torque": ("torque_", JOINTS), "muscle_force": ("muscle_force_", MUSCLES),
-          "joint_torque": ("joint_torque_", JOINTS), "energy_rate": ("energy_rate_", MUSCLES),
-          "fibre_velocity": ("fibre_velocity_", MUSCLES)}
+#: Trajectory groups: name -> (name pattern, members): the problem's variables (the naming table of
+#: :mod:`nmsk_ocp.layout`) and the outputs a result adds.
+GROUPS = {g.problem_group: (g.pattern, g.members) for g in VARIABLE_GROUPS.values()
+          if g.symbol in ("q", "qdot", "a", "u", "LM", "tau", "vM")}
+GROUPS.update({"muscle_force": ("muscle_force_{}", MUSCLES), "joint_torque": ("joint_torque_{}", JOINTS),
+               "energy_rate": ("energy_rate_{}", MUSCLES)})
 
 
 def _group_names(group):
-    prefix, members = GROUPS[group]
-    if group == "angle":
-        return {m: m for m in members}
-    if group == "velocity":
-        return {m: f"{m}_vel" for m in members}
-    return {m: f"{prefix}{m}" for m in members}
+    pattern, members = GROUPS[group]
+    return {m: pattern.format(m) for m in members}
 
 
 def _is_angular(name):
@@ -202,13 +201,13 @@ class Result:
         traj.update({n: U[i] for i, n in enumerate(problem.control_names)})
         V = tr.algebraics(w) if tr.nv else np.zeros((0, tr.n_points))
         traj.update({n: V[i] for i, n in enumerate(problem.algebraic_names)})
-        q, qd = X[0:3], X[3:6]
+        Xl = problem.layout("x")
+        q, qd = X[Xl.q], X[Xl.qdot]
         D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
         if problem.actuation == "muscle":
-            a = X[6:13]
-            ins = {"q": q, "qdot": qd, "a": a}
+            ins = {"q": q, "qdot": qd, "a": X[Xl.activations]}
             if model.compliant:
-                ins["LM"] = X[13:20]
+                ins["LM"] = X[Xl.fibre_lengths]
             mt = model.evaluate("musculotendon", p=p, **ins)
             tau = model.evaluate("joint_torques", p=p, **ins)["tau"]
             en = model.evaluate("energetics", p=p, u=U, **ins)
@@ -269,7 +268,7 @@ class Result:
         self.to_csv(os.path.join(folder, "trajectories.csv"))
         self.to_sto(folder)
         with open(os.path.join(folder, "summary.json"), "w") as f:
-            json.dump(_jsonable(self.summary), f, indent=2)
+            json.dump(jsonable(self.summary, infinity=1e308), f, indent=2)
         if plot:
             self.plot(os.path.join(folder, "trajectories.png"))
         return folder
@@ -320,14 +319,12 @@ def _head_motion(problem):
     """(z = [x; u; v], deck, p) -> head velocity [m/s], acceleration [m/s^2] (inertial, 2x1 each)."""
     import casadi as ca
 
-    from .goals import Sample
-    nx, nu, nv = len(problem.state_names), len(problem.control_names), len(problem.algebraic_names)
-    z = ca.SX.sym("z", nx + nu + nv)
-    d, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", problem.model.p0.size)
-    if nv:
-        s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:nx + nu], d, p, v=z[nx + nu:])
-    else:
-        s = Sample(problem, ca.SX.sym("t"), z[:nx], z[nx:], d, p)
+    from .sample import Sample
+    Z = problem.point_layout
+    z = ca.SX.sym("z", Z.size)
+    d, p = ca.SX.sym("deck", DECK_LAYOUT.size), ca.SX.sym("p", problem.model.p0.size)
+    v = z[Z.v] if problem.algebraic_names else None
+    s = Sample(problem, ca.SX.sym("t"), z[Z.x], z[Z.u], d, p, v=v)
     return ca.Function("head_motion", [z, d, p], [s.head_velocity, s.head_acceleration])
 
 
@@ -362,17 +359,3 @@ def describe_problem(problem) -> dict:
         "versions": {"nmsk_ocp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
                      "python": platform.python_version()},
     }
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None if np.isnan(obj) else (1e308 if obj > 0 else -1e308)
-    return obj

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..config.keys import check_keys
 from ..errors import DataError, SolverError
+from ..layout import Layout
 from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
 #: Ipopt return statuses that count as a converged solution.
@@ -353,18 +354,24 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
 def _interval_integrator(problem, tr, rtol=1e-8, atol=1e-9):
     """CVODES over one interval on scaled time s in [0, 1]: (x0, [uA; uB; t0; h], p) -> x(1)."""
     model = problem.model
-    nx, nu = tr.nx, tr.nu
+    nx = tr.nx
     x = ca.SX.sym("x", nx)
     s = ca.SX.sym("s")
-    prm = ca.SX.sym("prm", 2 * nu + 2 + model.p0.size)
-    ua, ub, t0, h = prm[:nu], prm[nu:2 * nu], prm[2 * nu], prm[2 * nu + 1]
-    p = prm[2 * nu + 2:]
+    L = _interval_layout(problem)
+    prm = ca.SX.sym("prm", L.size)
+    ua, ub, t0, h, p = (prm[L[k]] for k in ("ua", "ub", "t0", "h", "p"))
     u = ua + s * (ub - ua)
     t = t0 + s * h
     f = model.function(problem.ode_name)(x, u, deck_expression(problem.deck, t), p)
     dae = {"x": x, "p": prm, "t": s, "ode": h * f}
     return ca.integrator("resimulate", "cvodes", dae, 0.0, 1.0,
                          {"reltol": rtol, "abstol": atol, "max_num_steps": 100000})
+
+
+def _interval_layout(problem) -> Layout:
+    """The integrator's parameter vector of one interval: controls at its ends, start time, length, p."""
+    nu = len(problem.control_names)
+    return Layout.sized("interval", ua=nu, ub=nu, t0=1, h=1, p=problem.model.p0.size)
 
 
 def dynamics_error(problem, w) -> dict:
@@ -404,8 +411,9 @@ def dynamics_error(problem, w) -> dict:
         UA, UB = Ud[:, :-1], Ud[:, 1:]
     else:
         UA = UB = Ud
-    prm = np.vstack([UA, UB, t_nodes[:-1][None, :], np.diff(t_nodes)[None, :],
-                     np.repeat(problem.parameters[:, None], N, axis=1)])
+    parts = {"ua": UA, "ub": UB, "t0": t_nodes[:-1][None, :], "h": np.diff(t_nodes)[None, :],
+             "p": np.repeat(problem.parameters[:, None], N, axis=1)}
+    prm = np.vstack([parts[g] for g in _interval_layout(problem).group_names])
     Xn = X[:, nodes]
     if not problem.implicit_tendon:
         local = np.array(F.map(N)(x0=Xn[:, :-1], p=prm)["xf"])
@@ -431,21 +439,20 @@ def _implicit_errors(problem, tr, X, U, V) -> dict:
     D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
     F = problem.implicit_dynamics.map(tr.n_points)
     res = np.array(F(X, U, V, D, p)[1])
-    vM = model.evaluate("musculotendon", p=p, q=X[0:3], qdot=X[3:6], a=X[6:13], LM=X[13:20])["vM"]
-    rows = [MUSCLES.index(n[len("fibre_velocity_"):]) for n in problem.algebraic_names]
+    x = problem.layout("x").split(X)
+    vM = model.evaluate("musculotendon", p=p, q=x["q"], qdot=x["qdot"], a=x["activations"],
+                        LM=x["fibre_lengths"])["vM"]
+    rows = [MUSCLES.index(m) for m in problem.layout("v").get("fibre_velocities").members]
     return {"tendon_equilibrium": float(np.abs(res).max()),
             "fibre_velocity": float(np.abs(np.asarray(vM)[rows] - V).max())}
 
 
 def _group_errors(problem, E) -> dict:
-    names = problem.state_names
+    X = problem.layout("x")
     out = {}
-    groups = [("angle_deg", list(JOINTS), np.degrees(1.0)), ("velocity_deg_s", [f"{j}_vel" for j in JOINTS],
-                                                               np.degrees(1.0)),
-              ("activation", [f"activation_{m}" for m in MUSCLES], 1.0),
-              ("fibre_length_mm", [f"fibre_length_{m}" for m in MUSCLES], 1e3)]
-    for key, members, scale in groups:
-        idx = [names.index(m) for m in members if m in names]
-        if idx:
-            out[key] = float(np.abs(E[idx]).max() * scale)
+    groups = [("angle_deg", "q", np.degrees(1.0)), ("velocity_deg_s", "qdot", np.degrees(1.0)),
+              ("activation", "activations", 1.0), ("fibre_length_mm", "fibre_lengths", 1e3)]
+    for key, group, scale in groups:
+        if X.get(group) is not None:
+            out[key] = float(np.abs(E[X[group]]).max() * scale)
     return out

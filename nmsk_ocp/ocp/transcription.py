@@ -53,8 +53,9 @@ import numpy as np
 
 from ..config.keys import nearest_hint
 from ..errors import DataError
+from ..layout import Layout
 from ..names import DECK
-from .goals import Sample
+from .sample import Sample
 
 #: Transcription schemes.
 SCHEMES = ("trapezoidal", "hermite-simpson", "radau")
@@ -203,14 +204,18 @@ class Transcript:
         self.n_parameters = nd * npts + nref * npts + model.p0.size
         nv = self.nv = len(problem.algebraic_names)
         nz = nx + nu + nv
-        w = ca.MX.sym("w", nx * npts + nu * ncp + nv * npts)
+        #: The blocks of the decision vector and of the NLP parameters.
+        self.decision_layout = Layout.sized("w", X=nx * npts, U=nu * ncp, V=nv * npts)
+        self.parameter_layout = Layout.sized("P", deck=nd * npts, reference=nref * npts, p=model.p0.size)
+        Wl, Pl = self.decision_layout, self.parameter_layout
+        w = ca.MX.sym("w", Wl.size)
         P = ca.MX.sym("P", self.n_parameters)
-        X = ca.reshape(w[: nx * npts], nx, npts)
-        Ud = ca.reshape(w[nx * npts: nx * npts + nu * ncp], nu, ncp)
-        V = ca.reshape(w[nx * npts + nu * ncp:], nv, npts)
-        D = ca.reshape(P[: nd * npts], nd, npts)
-        R = ca.reshape(P[nd * npts: (nd + nref) * npts], nref, npts)
-        p = P[(nd + nref) * npts:]
+        X = ca.reshape(w[Wl.X], nx, npts)
+        Ud = ca.reshape(w[Wl.U], nu, ncp)
+        V = ca.reshape(w[Wl.V], nv, npts)
+        D = ca.reshape(P[Pl.deck], nd, npts)
+        R = ca.reshape(P[Pl.reference], nref, npts)
+        p = P[Pl.p]
         M = ca.DM(self._control_matrix())                      # controls at points = Ud M
         U = ca.mtimes(Ud, M)
         Z = ca.vertcat(X, U, V) if nv else ca.vertcat(X, U)   # per grid point: z = (x, u[, v])
@@ -385,10 +390,12 @@ class Transcript:
             return (ca.SX.sym("t" + tag), ca.SX.sym("z" + tag, nx + nu + nv), ca.SX.sym("deck" + tag, len(DECK)),
                     ca.SX.sym("ref" + tag, nref))
 
+        Z = pr.point_layout
+
         def sample(t, z, dk, p, ref):
             if not nv:
-                return Sample(pr, t, z[:nx], z[nx:], dk, p, ref)
-            return Sample(pr, t, z[:nx], z[nx:nx + nu], dk, p, ref, v=z[nx + nu:])
+                return Sample(pr, t, z[Z.x], z[Z.u], dk, p, ref)
+            return Sample(pr, t, z[Z.x], z[Z.u], dk, p, ref, v=z[Z.v])
 
         def samples(t, z, dk, r, p):
             """One Sample per goal (each with its own reference rows)."""
@@ -401,9 +408,9 @@ class Transcript:
         t, z, dk, r = symbols()
         p = ca.SX.sym("p", pr.model.p0.size)
         if nv:
-            xdot = pr.implicit_dynamics(z[:nx], z[nx:nx + nu], z[nx + nu:], dk, p)[0]
+            xdot = pr.implicit_dynamics(z[Z.x], z[Z.u], z[Z.v], dk, p)[0]
         else:
-            xdot = pr.model.function(pr.ode_name)(z[:nx], z[nx:], dk, p)
+            xdot = pr.model.function(pr.ode_name)(z[Z.x], z[Z.u], dk, p)
         L = []
         for g, s in zip(pr.goals, samples(t, z, dk, r, p)):
             e = g.integrand(s)
