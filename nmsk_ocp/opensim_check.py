@@ -31,7 +31,6 @@ if __name__ == "__main__":          # run by path: keep the package's own folder
     _here = _os.path.dirname(_os.path.abspath(__file__))
     _sys.path[:] = [p for p in _sys.path if _os.path.abspath(p or ".") != _here]
 
-import argparse
 import json
 import os
 import sys
@@ -146,16 +145,26 @@ def table(path):
             "time": [t.getIndependentColumn()[0], t.getIndependentColumn()[-1]] if t.getNumRows() else []}
 
 
+#: what this worker answers, and the file arguments each takes
+CHECKS = {"load": ("model",), "geometry": ("model", "postures"), "inverse-dynamics": ("model", "motion"),
+          "table": ("path",)}
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="opensim_check", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="what", required=True)
-    for name, args in (("load", ["model"]), ("geometry", ["model", "postures"]),
-                       ("inverse-dynamics", ["model", "motion"]), ("table", ["path"])):
-        s = sub.add_parser(name)
-        for a in args:
-            s.add_argument(a)
-        s.add_argument("--json", default=None, help="write the answer here (default: stdout)")
-    a = ap.parse_args(argv)
+    """``WHAT FILE... [--json OUT]``: a worker's fixed calling form (the user's command is
+    ``nmsk export-opensim --check``), so a plain split of the words is all the parsing it needs."""
+    from types import SimpleNamespace
+    words = list(sys.argv[1:] if argv is None else argv)
+    out_path = None
+    if "--json" in words:
+        k = words.index("--json")
+        out_path = words[k + 1] if k + 1 < len(words) else None
+        del words[k:k + 2]
+    if not words or words[0] not in CHECKS or len(words) != 1 + len(CHECKS[words[0]]):
+        usage = "; ".join(f"{w} {' '.join(a.upper() for a in args)}" for w, args in CHECKS.items())
+        sys.stderr.write(f"opensim_check: usage: {usage} [--json OUT]\n")
+        return 2
+    a = SimpleNamespace(what=words[0], json=out_path, **dict(zip(CHECKS[words[0]], words[1:])))
     if a.what == "load":
         out = load(a.model)
     elif a.what == "geometry":
