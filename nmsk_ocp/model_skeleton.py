@@ -2,7 +2,8 @@
 
 The three-link skeleton on the moving deck, its symbols substituted by the
 relative joint angles and the deck's 9-vector: ``inverse_dynamics``,
-``forward_dynamics``, ``energy``, ``mass_matrix`` and ``points``.
+``forward_dynamics``, ``energy``, ``mass_matrix``, ``points`` and
+``centre_of_mass``.
 """
 
 from __future__ import annotations
@@ -107,3 +108,13 @@ class SkeletonFunctions:
         exprs = [pts["knee"], pts["hip"], pts["head"], ca.horzcat(*pts["com"])]
         exprs = self._skeleton_subs(exprs, th, thd, None, deck)
         return ca.Function("points", [q, deck, self.p], exprs, ["q", "deck", "p"], ["knee", "hip", "head", "com"])
+
+    def _build_centre_of_mass(self):
+        """``(q, deck, p) -> com``: the whole body's centre of mass [m] (2x1, inertial x and y)."""
+        q, qdot, deck = _symbols()
+        th, thd = joint_to_segment(q, qdot, None, *deck_pitch(deck))
+        masses = self.skeleton.seg["mass"]
+        coms = self.skeleton.points_expr["com"]
+        com = sum((m * c for m, c in zip(masses, coms)), ca.SX.zeros(2)) / sum(masses)
+        com = self._skeleton_subs(com, th, thd, None, deck)
+        return ca.Function("centre_of_mass", [q, deck, self.p], [com], ["q", "deck", "p"], ["com"])

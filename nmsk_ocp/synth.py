@@ -42,6 +42,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from . import activation as act
+from . import contraction as con
 from .errors import DataError
 from .names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from .processing import butter_lowpass, spline_derivatives
@@ -89,26 +90,46 @@ class NoiseSpec:
     metabolic: float = 0.05
 
 
-def _squat(t, spec, rng, seg):
+#: Forward distance [m] of the centre of mass from the ankle in the generated squats (over the mid-foot).
+SQUAT_COM_FORWARD = 0.06
+
+
+def _squat(t, spec, rng, model, p):
     """Body-weight squats: knee from -5 deg to the depth and back every period (smooth, zero
     velocity at the top), the ankle following (0.4 deg per deg of knee flexion), and the hip
-    angle solved so that the centre of mass stays 6 cm in front of the ankle (over the mid-foot)."""
+    angle solved so that the model's centre of mass stays 6 cm in front of the ankle (over the
+    mid-foot) on a still deck: Newton on the ``centre_of_mass`` Function, its residual checked."""
     T = spec.period * rng.uniform(0.92, 1.08)
     depth = spec.depth_deg * rng.uniform(0.92, 1.0)
     s = 0.5 * (1 - np.cos(2 * np.pi * t / T))
     knee = -5.0 + (depth + 5.0) * s
     ankle = 2.0 + 0.4 * (-knee - 5.0)
-    th1 = np.radians(ankle)
-    th2 = th1 + np.radians(knee)
-    m, l, k = (np.asarray(seg[key], float) for key in ("mass", "length", "com"))
-    x_target = 0.06 * m.sum()
-    s3 = (x_target - m[0] * k[0] * np.sin(th1) - m[1] * (l[0] * np.sin(th1) + k[1] * np.sin(th2))
-          - m[2] * (l[0] * np.sin(th1) + l[1] * np.sin(th2))) / (m[2] * k[2])
-    if np.abs(s3).max() >= 1:
+    hip, ok = _hip_for_com(model, p, np.radians(ankle), np.radians(knee), SQUAT_COM_FORWARD)
+    if not ok:
         raise DataError(f"trial '{spec.name}': no trunk angle keeps the centre of mass over the feet "
                         f"at knee {depth:.0f} deg; use a shallower depth_deg")
-    hip = np.degrees(np.arcsin(s3) - th2)
-    return np.vstack([ankle, knee, hip])
+    return np.vstack([ankle, knee, np.degrees(hip)])
+
+
+def _hip_for_com(model, p, ankle, knee, x_com, tol=1e-10):
+    """Hip angles [rad] putting the centre of mass ``x_com`` [m] in front of the ankle (still deck).
+
+    Per sample, Newton's method on ``centre_of_mass(q)_x - x_com`` from the
+    trunk upright; returns the angles and whether every residual is below
+    ``tol`` [m] with the trunk within a right angle of the vertical.
+    """
+    def build():
+        hip, prm = ca.SX.sym("hip"), ca.SX.sym("prm", 3 + model.p.numel())
+        q = ca.vertcat(prm[0], prm[1], hip)
+        com = model.function("centre_of_mass")(q, ca.DM.zeros(len(DECK)), prm[3:])
+        return con.newton_inverse("hip_for_com", com[0] - prm[2], hip, prm)
+    solver = model.cached(("hip_for_com",), build)
+    n = ankle.size
+    prm = np.vstack([ankle, knee, np.full(n, x_com), np.repeat(np.asarray(p, float)[:, None], n, axis=1)])
+    upright = -(ankle + knee)                  # trunk vertical: hip = -(shank + thigh angle)
+    hip, res = (np.array(v).ravel() for v in solver.map(n)(upright[None, :], prm))
+    trunk = hip + ankle + knee
+    return hip, bool(np.all(np.abs(res) <= tol) and np.all(np.abs(trunk) < np.pi / 2))
 
 
 def _sway(t, spec, deck, rng, rate):
@@ -298,11 +319,7 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     else:
         deck = np.zeros((9, N))
     if spec.kind == "squat":
-        from .skeleton import segment_properties
-        v = truth.values(p)
-        anthro = {k.split(".", 1)[1]: val for k, val in v.items() if k.startswith("anthropometry.")}
-        seg = segment_properties(v["subject.height"], v["subject.mass"], anthro, v["legs"])
-        q_deg = _squat(np.maximum(t_full, 0.0), spec, rng, seg)
+        q_deg = _squat(np.maximum(t_full, 0.0), spec, rng, truth, p)
     elif spec.kind == "sway":
         q_deg = _sway(t_full, spec, deck, rng, rate)
     else:
