@@ -290,6 +290,7 @@ def test_real_box_as_a_moving_deck(real):
     assert r.mean() < 1e-3 and r.max() < 5e-3
     assert np.ptp(res.trial.platform[0]) > 0.1 or np.ptp(res.trial.platform[1]) > 0.1   # the box is lifted
     assert "rigid-body fit residual: mean" in res.report
+    assert sum(g.kind == "interior" for g in res.gaps) >= 4       # the box's real gaps, filled
     rec = real["rec"]
     md = mk.prepare_markers(rec, mk.load_markerset(), deck_labels=real["box"], body=False)
     pose = dp.deck_from_markers(md.time, md.deck)

@@ -72,17 +72,25 @@ class ChannelMap:
 
 
 def nearest_label(label: str, labels) -> str:
-    """The closest label of ``labels`` to ``label`` (case-insensitive), or ``''``.
+    """The closest label of ``labels`` to ``label`` (case-insensitive; a subject prefix such as
+    ``'S3:'`` is also tried without), or ``''``.
 
     Examples
     --------
     >>> nearest_label("Delt_ant.EMG", ["Delt_ant.EMG1", "Biceps.EMG4"])
     'Delt_ant.EMG1'
+    >>> nearest_label("RASI", ["Daphnee:PSISr", "Daphnee:ASISr"])
+    'Daphnee:ASISr'
     """
+    target = str(label).lower()
+
+    def score(lab):
+        low = lab.lower()
+        return max(difflib.SequenceMatcher(None, target, low).ratio(),
+                   difflib.SequenceMatcher(None, target, low.rsplit(":", 1)[-1]).ratio())
+
     labels = list(labels)
-    low = {lab.lower(): lab for lab in labels}
-    match = difflib.get_close_matches(str(label).lower(), list(low), n=1, cutoff=0.0)
-    return low[match[0]] if match else ""
+    return max(labels, key=score) if labels else ""
 
 
 def require_label(label: str, labels, what: str, where: str, role: str = "") -> None:

@@ -79,6 +79,7 @@ class ImportResult:
     deck : DeckPose
         On the trial's time base (residual in m for markers).
     gaps : list of Gap
+        Of the body and the deck markers.
     sync : SyncResult
     warnings : list of str
     report : str
@@ -335,8 +336,9 @@ def import_recording(config: dict, progress=print) -> ImportResult:
     stage(7, "write", f"wrote {out}, {os.path.basename(report_path)}"
           + (f", {len(figures)} figures" if figures else "")
           + (f", subject template {os.path.basename(subject_path)}" if subject_path else ""))
-    return ImportResult(trial, out, report_path, subject_path, figures, quality, peaks, deck_T,
-                        md.gaps if md is not None else [], sync, warnings, report, seconds)
+    gaps = (md.gaps if md is not None else []) + (md_deck.gaps if md_deck is not None and md_deck is not md else [])
+    return ImportResult(trial, out, report_path, subject_path, figures, quality, peaks, deck_T, gaps, sync, warnings,
+                        report, seconds)
 
 
 # ---------------------------------------------------------------------------- stage helpers
