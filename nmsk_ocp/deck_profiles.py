@@ -35,11 +35,11 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from .names import DECK
+from .layout import DECK_LAYOUT
 
 #: Deck axes and the names.DECK column of their displacement.
 AXES = ("surge", "heave", "pitch")
-AXIS_COLUMN = dict(zip(AXES, DECK[:3]))
+AXIS_COLUMN = dict(zip(AXES, DECK_LAYOUT.get("deck_position").names))
 AXIS_UNIT = {"surge": "m", "heave": "m", "pitch": "rad"}
 #: Rate [Hz] of the grid a sampled axis is interpolated on in a CasADi expression.
 SAMPLED_EXPRESSION_RATE = 1000.0

@@ -44,7 +44,8 @@ from scipy.interpolate import make_interp_spline
 from . import activation as act
 from . import contraction as con
 from .errors import DataError
-from .names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from .layout import DECK_LAYOUT, Layout
+from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from .processing import butter_lowpass, spline_derivatives
 
 #: Seconds generated before and after each trial and cropped, so the filters'
@@ -118,14 +119,18 @@ def _hip_for_com(model, p, ankle, knee, x_com, tol=1e-10):
     trunk upright; returns the angles and whether every residual is below
     ``tol`` [m] with the trunk within a right angle of the vertical.
     """
+    P = Layout.sized("hip_for_com", ankle=1, knee=1, x_com=1, p=model.p.numel())
+
     def build():
-        hip, prm = ca.SX.sym("hip"), ca.SX.sym("prm", 3 + model.p.numel())
-        q = ca.vertcat(prm[0], prm[1], hip)
-        com = model.function("centre_of_mass")(q, ca.DM.zeros(len(DECK)), prm[3:])
-        return con.newton_inverse("hip_for_com", com[0] - prm[2], hip, prm)
+        hip, prm = ca.SX.sym("hip"), ca.SX.sym("prm", P.size)
+        q = ca.vertcat(prm[P.ankle], prm[P.knee], hip)
+        com = model.function("centre_of_mass")(q, ca.DM.zeros(DECK_LAYOUT.size), prm[P.p])
+        return con.newton_inverse("hip_for_com", com[0] - prm[P.x_com], hip, prm)
     solver = model.cached(("hip_for_com",), build)
     n = ankle.size
-    prm = np.vstack([ankle, knee, np.full(n, x_com), np.repeat(np.asarray(p, float)[:, None], n, axis=1)])
+    parts = {"ankle": ankle[None, :], "knee": knee[None, :], "x_com": np.full((1, n), x_com),
+             "p": np.repeat(np.asarray(p, float)[:, None], n, axis=1)}
+    prm = np.vstack([parts[g] for g in P.group_names])
     upright = -(ankle + knee)                  # trunk vertical: hip = -(shank + thigh angle)
     hip, res = (np.array(v).ravel() for v in solver.map(n)(upright[None, :], prm))
     trunk = hip + ankle + knee
@@ -179,23 +184,25 @@ def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smooth
     B = B.reshape(3, n, 7).transpose(1, 0, 2)          # (N, 3, 7)
     w = np.ones(7) if weights is None else np.asarray(weights, float)
 
+    L = Layout.sized("static_optimization", a=7, slack=3)        # one sample's variables
+
     def solve(tau_target):
         r = np.asarray(tau_target, float) - c                # (3, N)
-        x = ca.SX.sym("x", 10)                         # a (7) and slack (3) of one sample
+        x = ca.SX.sym("x", L.size)
         Bk, rk = ca.SX.sym("B", 3, 7), ca.SX.sym("r", 3)
         # slack penalty 1e4 per (N m)^2: torques the muscles can make are matched to ~1e-5 N m
-        obj = ca.Function("o", [x], [ca.sum1(ca.DM(w) * x[:7] ** 2) + 1e4 * ca.sumsqr(x[7:])])
-        con = ca.Function("g", [x, Bk, rk], [ca.mtimes(Bk, x[:7]) + x[7:] - rk])
-        X = ca.MX.sym("X", 10, n)
+        obj = ca.Function("o", [x], [ca.sum1(ca.DM(w) * x[L.a] ** 2) + 1e4 * ca.sumsqr(x[L.slack])])
+        con = ca.Function("g", [x, Bk, rk], [ca.mtimes(Bk, x[L.a]) + x[L.slack] - rk])
+        X = ca.MX.sym("X", L.size, n)
         Bp = ca.MX.sym("Bp", 3, 7 * n)
         Rp = ca.MX.sym("Rp", 3, n)
         J = ca.sum2(obj.map(n)(X))
         if smoothness > 0:
-            J += smoothness * ca.sumsqr(X[:7, 1:] - X[:7, :-1])
+            J += smoothness * ca.sumsqr(X[L.a, 1:] - X[L.a, :-1])
         G = ca.vec(con.map(n)(X, Bp, Rp))
         n_eq = G.numel()
         if max_decay is not None:
-            G = ca.vertcat(G, ca.vec(X[:7, 1:] - max_decay * X[:7, :-1]))
+            G = ca.vertcat(G, ca.vec(X[L.a, 1:] - max_decay * X[L.a, :-1]))
         nlp = {"x": ca.vec(X), "p": ca.vertcat(ca.vec(Bp), ca.vec(Rp)), "f": J, "g": G}
         solver = ca.nlpsol("so", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                                                  "ipopt.tol": 1e-10, "ipopt.max_iter": 200})
@@ -208,8 +215,8 @@ def static_optimization(model, q, qdot, floor=0.02, p=None, weights=None, smooth
         st = solver.stats()
         if not st["success"]:
             raise DataError(f"static optimization failed: {st['return_status']}")
-        Xs = np.array(sol["x"]).reshape(n, 10).T
-        return Xs[:7], Xs[7:]
+        Xs = np.array(sol["x"]).reshape(n, L.size).T
+        return Xs[L.a], Xs[L.slack]
 
     return solve
 
@@ -383,9 +390,10 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
         met[k] = Edot[keep][k - breath:k].mean() * (1 + noise.metabolic * rng.standard_normal())
     # quantized far below the noise (angles 1e-4 deg vs 0.02 deg noise), so files stay small
     derivatives = {}
-    for i, name in enumerate(DECK[:3]):
-        derivatives[f"{name}_vel"] = np.round(deck[3 + i, keep], 7)
-        derivatives[f"{name}_acc"] = np.round(deck[6 + i, keep], 6)
+    D = DECK_LAYOUT
+    for name in D.get("deck_position").names:
+        derivatives[f"{name}_vel"] = np.round(deck[D.index(f"{name}_vel"), keep], 7)
+        derivatives[f"{name}_acc"] = np.round(deck[D.index(f"{name}_acc"), keep], 6)
     lo = np.array([JOINT_RANGES_DEG[j][0] for j in JOINTS])[:, None]
     hi = np.array([JOINT_RANGES_DEG[j][1] for j in JOINTS])[:, None]
     trial = Trial.from_arrays(np.round(time, 9), np.round(deck[:3, keep], 8),
