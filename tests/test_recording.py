@@ -159,6 +159,23 @@ def test_still_deck_is_zero_and_said(lab):
     assert "still deck" in res.report
 
 
+def test_deck_from_a_motion_base_log(tmp_path, lab):
+    """A motion-base log (pitch in degrees, lengths in mm) instead of the deck markers: the trial's deck is the
+    log's, and the ankle angle uses its pitch."""
+    s = lab["s"]
+    log = str(tmp_path / "moog.csv")
+    with open(log, "w") as f:
+        f.write("time,x,y,pitch\n")
+        for k in range(0, s["time"].size, 2):                      # logged at 50 Hz
+            row = (s["time"][k], s["deck"][0, k] * 1e3, s["deck"][1, k] * 1e3, np.degrees(s["deck"][2, k]))
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    res = import_recording(_config(lab, deck={"file": log, "pitch_unit": "deg", "length_unit": "mm"}), progress=None)
+    assert "motion-base log" in res.deck.source
+    idx = np.round(res.trial.time * 100).astype(int)
+    assert np.abs(res.trial.platform[:2] - s["deck"][:2, idx]).max() < 1e-4
+    assert np.sqrt(np.mean((res.trial.angles_deg - s["angles_deg"][:, idx]) ** 2, axis=1)).max() < 0.2
+
+
 def test_trigger_sync_with_kinematics_from_a_mot_file(tmp_path, model):
     """Joint angles from a .mot on the motion-capture clock, which starts at the trigger's rising edge 1.25 s
     into the EMG recording: the envelopes land on the right samples."""
