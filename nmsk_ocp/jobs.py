@@ -44,7 +44,10 @@ def load_job_config(job: str, path):
     path = os.fspath(path)
     if job == "synth":
         from .config import read_yaml
-        return {"config": read_yaml(path, "synth config"), "folder": os.path.dirname(os.path.abspath(path))}
+        from .synth_config import check_synth_config
+        cfg = read_yaml(path, "synth config")
+        check_synth_config(cfg, path)
+        return {"config": cfg, "folder": os.path.dirname(os.path.abspath(path))}
     if job == "calibrate":
         from .calibration_io import load_config
     elif job == "diagnose":

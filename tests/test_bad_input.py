@@ -32,17 +32,19 @@ def _load(loader, path):
     from nmsk_ocp.calibration_io import load_config as calibrate
     from nmsk_ocp.codegen import load_codegen_config
     from nmsk_ocp.diagnosis import load_config as diagnose
+    from nmsk_ocp.jobs import load_job_config
     from nmsk_ocp.ocp.config import load_config as ocp
     from nmsk_ocp.parameters import load_parameters
     from nmsk_ocp.study import load_study
     from nmsk_ocp.subject import load_subject
     return {"calibrate": calibrate, "diagnose": diagnose, "ocp": ocp, "codegen": load_codegen_config,
-            "study": load_study, "model": load_parameters, "subject": load_subject}[loader](path)
+            "study": load_study, "model": load_parameters, "subject": load_subject,
+            "synth": lambda p: load_job_config("synth", p)}[loader](path)
 
 
 SHIPPED = {"calibrate": "calibrate_demo.yaml", "diagnose": "diagnose_demo.yaml", "ocp": "bracing_surge.yaml",
            "codegen": "codegen_S1.yaml", "study": "study_demo.yaml", "model": "models/benchmark_thesis.yaml",
-           "subject": os.path.join("..", "nmsk_ocp", "data", "demo", "S1", "S1.yaml")}
+           "subject": os.path.join("..", "nmsk_ocp", "data", "demo", "S1", "S1.yaml"), "synth": "synth_hidden.yaml"}
 
 
 def _paths(d, prefix=()):
@@ -221,3 +223,31 @@ def test_a_trial_too_short_for_the_filter_says_the_minimum(tmp_path):
 def test_the_property_tests_ran_cases():
     # hypothesis ran the generated cases above in this process (reported in the closing line)
     assert COUNT["cases"] > 0 or os.environ.get("PYTEST_XDIST_WORKER")
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"rate": -100}, ["rate", "out of range"]),
+    ({"rate": 10_000_000}, ["rate", "out of range"]),
+    ({"seed": -1}, ["seed", "out of range"]),
+    ({"noise": {"emg": -0.05}}, ["noise.emg", "out of range"]),
+    ({"trials": [{"name": "squat", "duration": 0}]}, ["trials[0].duration", "out of range"]),
+    ({"subjects": [{"subject": "S1", "fiso_scale": "random", "fiso_scale_range": [1.2, 0.8]}]},
+     ["fiso_scale_range", "reversed"]),
+    ({"subjects": [{"subject": "S1", "effects": "tendon_compliance"}]}, ["effects", "string"]),
+])
+def test_synth_config_values_are_checked_before_generating(changes, words):
+    from nmsk_ocp.synth_config import check_synth_config
+    cfg = {"subjects": ["S1"], "trials": [{"name": "squat", "kind": "squat", "duration": 10.0}], **changes}
+    with pytest.raises(DataError) as e:
+        check_synth_config(cfg, "synth.yaml")
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_a_huge_synth_data_set_is_refused_with_its_size_and_the_flag():
+    from nmsk_ocp.synth_config import MAX_SAMPLES, check_synth_config
+    cfg = {"subjects": ["S1", "S2"], "trials": [{"name": "long", "kind": "sway", "duration": 3600.0}],
+           "rate": 1000.0}
+    with pytest.raises(DataError, match="--allow-large"):
+        check_synth_config(cfg)
+    assert check_synth_config(cfg, allow_large=True)["samples"] == 2 * (3600 * 1000 + 1) > MAX_SAMPLES

@@ -9,7 +9,9 @@ def run(args) -> int:
     """Generate the config's trials (``--out`` overrides its ``out``)."""
     from ..config import read_yaml
     from ..synth import synthesize
+    from ..synth_config import check_synth_config
     cfg = read_yaml(args.config, "synth config")
+    check_synth_config(cfg, args.config, allow_large=args.allow_large)
     if args.out:
         cfg["out"] = args.out
     summary = synthesize(cfg, os.path.dirname(os.path.abspath(args.config)))
@@ -23,4 +25,5 @@ def register(sub) -> None:
     s = sub.add_parser("synth", help="generate physically consistent synthetic trials from a YAML config")
     s.add_argument("config", help="synth YAML (subjects, truth effects, trials, noise, out)")
     s.add_argument("--out", default=None, help="output folder (overrides the config's 'out')")
+    s.add_argument("--allow-large", action="store_true", help="generate data sets above the size cap")
     s.set_defaults(func=run)

@@ -225,8 +225,8 @@ def _goal_class(g, where):
     if not isinstance(g, dict) or "type" not in g:
         raise DataError(f"{where}: a goal is a mapping with a 'type' ({', '.join(G.GOAL_TYPES)})")
     t = g["type"]
-    if t not in G.GOAL_TYPES:
-        raise DataError(f"{where}: unknown goal type '{t}'{nearest_hint(t, G.GOAL_TYPES)}")
+    if not isinstance(t, str) or t not in G.GOAL_TYPES:
+        raise DataError(f"{where}: unknown goal type {t!r}{nearest_hint(str(t), G.GOAL_TYPES)}")
     return G.GOAL_TYPES[t]
 
 
