@@ -9,9 +9,10 @@ import pytest
 from PIL import Image
 
 import nmsk_ocp as nm
+from nmsk_ocp.animation_inputs import load_input
 from nmsk_ocp.names import DECK, JOINTS, MUSCLES
 from nmsk_ocp.plots.animation import HEAD_COLOUR, Animation, animate
-from nmsk_ocp.scenes import Motion, build_scene, frame_times, load_attachments, load_input, motion_from_trial
+from nmsk_ocp.scenes import Motion, build_scene, frame_times, load_attachments, motion_from_trial
 
 MAGENTA = tuple(int(HEAD_COLOUR[i:i + 2], 16) for i in (1, 3, 5))
 
