@@ -182,6 +182,25 @@ class Calibration:
         self._built = (solver, resid, jac, base, A)
         return self._built
 
+    def _rmse_by_trial(self, R) -> dict:
+        """Per trial and joint RMSE [N m] of the residual rows R (3 x all samples, trial after trial)."""
+        out, k = {}, 0
+        for tr in self.trials:
+            out[tr.name] = dict(zip(JOINTS, map(float, np.sqrt(np.mean(R[:, k:k + tr.n] ** 2, axis=1)))))
+            k += tr.n
+        return out
+
+    def _rmse_at_nominal(self, resid, base, A) -> dict:
+        """The nominal model's RMSE table, from the residual Function itself when the nominal
+        parameters lie on the calibration's parameter map (they do for scales and shared values)."""
+        lo, w = self._scaling()
+        x_nom = np.array([1.0 if f.scale else float(np.mean([self.model.p0[self.model.index[t]] for t in f.targets]))
+                          for f in self.free])
+        z_nom = (x_nom - lo) / w
+        if np.allclose(base + A @ z_nom, np.asarray(self.model.p0, float), rtol=1e-12, atol=1e-12):
+            return self._rmse_by_trial(np.array(resid(z_nom)[1]))
+        return rmse_table(self.model, self.trials)
+
     def _prior_arrays(self, lo, w):
         """Prior means and sds in the scaled variables z (sd = inf: no prior on that variable)."""
         mean = np.zeros(len(self.free))
@@ -204,9 +223,9 @@ class Calibration:
         """Run Ipopt. With ``check`` (default) a failed or stopped solve raises
         :class:`~nmsk_ocp.errors.SolverError` with Ipopt's status and the reason."""
         t0 = time.perf_counter()
-        before = rmse_table(self.model, self.trials)
         solver, resid, jac, base, A = self._build()
         x0 = initial_values(self.model, self.free)
+        before = self._rmse_at_nominal(resid, base, A)
         if self.progress:
             print(f"calibrating {len(self.free)} parameters on {len(self.trials)} trial(s), "
                   f"{self.n_samples} samples; Ipopt, {self.hessian} Hessian", file=self.stream)
@@ -231,7 +250,7 @@ class Calibration:
         wall = time.perf_counter() - t0
         status = stats["return_status"]
         success = bool(stats["success"])
-        after = rmse_table(self.model, self.trials, p)
+        after = self._rmse_by_trial(np.array(resid(zs)[1]))
         Jn = np.array(jac(zs)) / w[None, :]       # Jacobian with respect to x itself
         rn = np.array(resid(zs)[0]).ravel()
         at_bounds, not_id, se = identifiability(self.free, xs, Jn, rn, self.trials, self.model)
