@@ -8,7 +8,8 @@
   low-pass 6 Hz -> envelope ``e(t)``.
 * Kinematics: low-pass (6 Hz for chirp trials, 3 Hz otherwise), then quintic
   interpolating splines differentiated analytically.
-* Resampling to a common rate, and the foot-stomp alignment of section 3.7.
+* Resampling to a common rate (the foot-stomp alignment of section 3.7, built
+  on it, is :mod:`nmsk_ocp.alignment`).
 
 Examples
 --------
@@ -36,7 +37,8 @@ from .names import DECK, JOINTS, MUSCLES
 # (a) zero-lag Butterworth filters
 
 
-def _check_signal(x, name="x") -> np.ndarray:
+def check_signal(x, name="x") -> np.ndarray:
+    """``x`` as a float array; a non-finite sample is a DataError naming ``name`` and its index."""
     x = np.asarray(x, dtype=float)
     if not np.all(np.isfinite(x)):
         i = int(np.flatnonzero(~np.isfinite(x).reshape(-1))[0])
@@ -72,7 +74,7 @@ def butter_lowpass(x, fs: float, cutoff: float, order: int = 2, axis: int = -1) 
     >>> float(np.max(np.abs(y - 1.0))) < 1e-12
     True
     """
-    x = _check_signal(x)
+    x = check_signal(x)
     if not 0.0 < cutoff < fs / 2.0:
         raise DataError(f"low-pass cut-off {cutoff:g} Hz must lie in (0, fs/2 = {fs / 2:g} Hz) for a signal "
                         f"sampled at {fs:g} Hz")
@@ -105,7 +107,7 @@ def butter_bandpass(x, fs: float, low: float, high: float, order: int = 2,
     >>> abs(float(y[4000:4400].mean())) < 1e-3     # the DC offset is removed
     True
     """
-    x = _check_signal(x)
+    x = check_signal(x)
     if not 0.0 < low < high < fs / 2.0:
         raise DataError(f"band ({low:g}, {high:g}) Hz must satisfy 0 < low < high < fs/2 = {fs / 2:g} Hz "
                         f"(signal sampled at {fs:g} Hz)")
@@ -130,7 +132,7 @@ def _long_enough(x, sos, axis, fs):
 # (b) EMG
 
 
-def _muscle_rows(emg, what: str) -> list[np.ndarray]:
+def muscle_rows(emg, what: str) -> list[np.ndarray]:
     """(7,N) array or mapping muscle -> (N_i,) as a list in MUSCLES order."""
     if isinstance(emg, Mapping):
         missing = [m for m in MUSCLES if m not in emg]
@@ -189,7 +191,7 @@ def emg_envelope(raw, fs: float, mvc_peak, band=(30.0, 450.0), lowpass: float = 
     >>> e.shape
     (200,)
     """
-    raw = _check_signal(raw, "raw EMG")
+    raw = check_signal(raw, "raw EMG")
     peak = np.asarray(mvc_peak, dtype=float)
     if np.any(~np.isfinite(peak)) or np.any(peak <= 0):
         raise ValueError(f"mvc_peak must be positive and finite, got {mvc_peak!r}")
@@ -266,10 +268,10 @@ def mvc_peaks(raw_mvc_trial, fs: float, band=(30.0, 450.0), lowpass: float = 6.0
     >>> round(float(rep.time[0]), 1)
     1.2
     """
-    rows = _muscle_rows(raw_mvc_trial, "MVC trial")
+    rows = muscle_rows(raw_mvc_trial, "MVC trial")
     peaks, idx, times = [], [], []
     for m, raw in zip(MUSCLES, rows):
-        env = _envelope_unnormalized(_check_signal(raw, f"MVC trial, {m}"), fs, band, lowpass)
+        env = _envelope_unnormalized(check_signal(raw, f"MVC trial, {m}"), fs, band, lowpass)
         skip = int(round(ignore_edges * fs))
         if 2 * skip >= env.size:
             raise ValueError(f"ignore_edges {ignore_edges} s leaves no samples of {m}")
@@ -315,7 +317,7 @@ def spline_derivatives(t, x, k: int = 5, t_eval=None):
     (0.75, 3.0)
     """
     t = np.asarray(t, dtype=float)
-    x = _check_signal(x)
+    x = check_signal(x)
     if t.ndim != 1 or np.any(np.diff(t) <= 0):
         raise ValueError("t must be 1-D and strictly increasing")
     if t.size <= k:
@@ -358,7 +360,7 @@ def resample(t, x, new_t, k: int = 3) -> np.ndarray:
     array([0.5 , 2.25])
     """
     t = np.asarray(t, dtype=float)
-    x = _check_signal(x)
+    x = check_signal(x)
     if t.ndim != 1 or np.any(np.diff(t) <= 0):
         raise ValueError("t must be 1-D and strictly increasing")
     new_t = _inside(t, np.asarray(new_t, dtype=float))
@@ -491,127 +493,3 @@ def kinematics(trial, cutoff_hz: float = 6.0, deck_cutoff_hz: float | None = Non
     return Kinematics(time=t.copy(), q=np.array(q), qdot=np.array(qd), qddot=np.array(qdd),
                       deck=np.array([deck[n] for n in DECK]), cutoff_hz=float(cutoff_hz),
                       sources=sources)
-
-
-# ---------------------------------------------------------------------------
-# (e) foot-stomp alignment
-
-
-@dataclass(frozen=True)
-class StompAlignment:
-    """Result of :func:`align_by_stomp`.
-
-    Attributes
-    ----------
-    lag : float
-        s to add to EMG times to put them on the kinematics clock
-        (``t_kin = t_emg + lag``).
-    correlation : float
-        Normalized cross-correlation at the lag (1 = identical shapes).
-    stomp_time : float
-        Time of the stomp on the kinematics clock, s (the knee-extensor
-        burst peak, shifted).
-    time : ndarray (M,)
-        Kinematics sample times covered by the shifted EMG, s.
-    knee_deg : ndarray (M,)
-        Knee angle at those times, degrees.
-    emg : ndarray (7, M)
-        EMG envelopes shifted and resampled onto ``time``, MUSCLES order.
-    """
-
-    lag: float
-    correlation: float
-    stomp_time: float
-    time: np.ndarray
-    knee_deg: np.ndarray
-    emg: np.ndarray
-
-
-def _standardize(x):
-    x = x - np.mean(x)
-    s = np.std(x)
-    if s == 0:
-        raise DataError("align_by_stomp: a signal is constant in the search window; "
-                        "the stomp is not in it")
-    return x / s
-
-
-def align_by_stomp(t_kin, knee_deg, t_emg, emg, window=(0.0, 15.0), max_lag: float = 5.0,
-                   rate: float = 100.0) -> StompAlignment:
-    """Time-align EMG to kinematics by the foot stomp (thesis section 3.7, Fig 3.11).
-
-    At the start of each profile the participant stomps the right foot: the
-    knee angle swings away from its stance value and the knee extensors (VAS,
-    RF) burst. Within ``window`` (on each clock), the knee excursion
-    ``|knee - median(knee)|`` and the mean VAS/RF envelope above its median
-    are standardized and cross-correlated; the lag (limited to ``max_lag``,
-    refined by a parabola through the peak) maximizes the correlation.
-    The match is between signatures, like the thesis's visual one: a
-    systematic delay between the knee excursion and the burst peak is part
-    of the lag.
-
-    Parameters
-    ----------
-    t_kin : array (N,)
-        Kinematics times, s.
-    knee_deg : array (N,)
-        Knee angle, degrees.
-    t_emg : array (L,)
-        EMG times, s.
-    emg : array (7, L) or mapping muscle -> (L,)
-        EMG envelopes (names.MUSCLES order); VAS and RF are used.
-    window : (float, float)
-        Search window, s, on both clocks.
-    max_lag : float
-        Largest |lag| considered, s.
-    rate : float
-        Common rate of the correlation, Hz.
-
-    Returns
-    -------
-    StompAlignment
-
-    Examples
-    --------
-    >>> r = align_by_stomp(t_mocap, knee, t_emg, envelopes)      # doctest: +SKIP
-    >>> round(r.lag, 2)                                         # doctest: +SKIP
-    0.35
-    """
-    t_kin, t_emg = np.asarray(t_kin, float), np.asarray(t_emg, float)
-    knee = _check_signal(knee_deg, "knee_deg")
-    rows = _muscle_rows(emg, "emg")
-    ext = 0.5 * (rows[MUSCLES.index("VAS")] + rows[MUSCLES.index("RF")])
-    dt = 1.0 / rate
-
-    def grid(t):
-        lo, hi = max(window[0], t[0]), min(window[1], t[-1])
-        if hi - lo < 10 * dt:
-            raise DataError(f"align_by_stomp: window {window} s does not overlap the signal "
-                            f"([{t[0]:.3g}, {t[-1]:.3g}] s)")
-        return lo + dt * np.arange(int(np.floor((hi - lo) / dt + 1e-9)) + 1)
-
-    gk, ge = grid(t_kin), grid(t_emg)
-    k_sig = resample(t_kin, knee, gk, k=1)
-    fk = _standardize(np.abs(k_sig - np.median(k_sig)))
-    e_sig = resample(t_emg, ext, ge, k=1)
-    fe = _standardize(e_sig - np.median(e_sig))
-    c = np.correlate(fk, fe, mode="full") / np.sqrt(np.sum(fk**2) * np.sum(fe**2))
-    shifts = np.arange(-(fe.size - 1), fk.size)
-    lags = gk[0] - ge[0] + shifts * dt
-    allowed = np.flatnonzero(np.abs(lags) <= max_lag)
-    if allowed.size == 0:
-        raise DataError(f"align_by_stomp: no lag within ±{max_lag} s fits both windows")
-    i = allowed[np.argmax(c[allowed])]
-    lag = float(lags[i])
-    if 0 < i < c.size - 1:                       # parabolic sub-sample refinement
-        den = c[i - 1] - 2 * c[i] + c[i + 1]
-        if den < 0:
-            lag += float(0.5 * (c[i - 1] - c[i + 1]) / den * dt)
-    stomp = float(ge[np.argmax(fe)] + lag)
-    lo, hi = t_emg[0] + lag, t_emg[-1] + lag
-    keep = (t_kin >= lo) & (t_kin <= hi)
-    if keep.sum() < 2:
-        raise DataError("align_by_stomp: the shifted EMG does not overlap the kinematics")
-    shifted = np.array([resample(t_emg + lag, r, t_kin[keep]) for r in rows])
-    return StompAlignment(lag=lag, correlation=float(c[i]), stomp_time=stomp,
-                          time=t_kin[keep], knee_deg=knee[keep], emg=shifted)

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfreqz
 
+from nmsk_ocp.alignment import align_by_stomp
 from nmsk_ocp.errors import DataError
 from nmsk_ocp.names import DECK, MUSCLES
 from nmsk_ocp.processing import (
-    align_by_stomp,
     butter_bandpass,
     butter_lowpass,
     emg_envelope,

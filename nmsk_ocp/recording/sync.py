@@ -6,7 +6,7 @@
   crossing (linear interpolation between samples) marks the instant
   ``event_time_s`` of the kinematics clock (:func:`trigger_time`).
 * ``stomp`` -- the foot-stomp alignment of thesis section 3.7
-  (:func:`nmsk_ocp.processing.align_by_stomp`): the knee excursion against
+  (:func:`nmsk_ocp.alignment.align_by_stomp`): the knee excursion against
   the knee extensors' burst (:func:`stomp_lag`).
 
 Example
@@ -114,7 +114,7 @@ def stomp_lag(t_kin, knee_deg, t_emg, envelopes, window=(0.0, 15.0), max_lag: fl
     envelopes : array (7, L)
         Envelopes in names.MUSCLES order (VAS and RF are used).
     window, max_lag
-        As :func:`nmsk_ocp.processing.align_by_stomp`.
+        As :func:`nmsk_ocp.alignment.align_by_stomp`.
 
     Examples
     --------
@@ -122,7 +122,7 @@ def stomp_lag(t_kin, knee_deg, t_emg, envelopes, window=(0.0, 15.0), max_lag: fl
     >>> round(r.lag, 2)                                      # doctest: +SKIP
     0.35
     """
-    from ..processing import align_by_stomp
+    from ..alignment import align_by_stomp
     r = align_by_stomp(t_kin, knee_deg, t_emg, envelopes, window=tuple(window), max_lag=max_lag)
     return SyncResult("stomp", r.lag, f"foot stomp at {r.stomp_time:.3f} s: lag {r.lag:+.4f} s "
                                       f"(correlation {r.correlation:.2f})")
