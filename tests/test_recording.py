@@ -13,7 +13,8 @@ from nmsk_ocp.recording import deck_pose as dp
 from nmsk_ocp.recording import demo, import_recording, read_c3d
 from nmsk_ocp.recording import emg as em
 from nmsk_ocp.recording import markers as mk
-from nmsk_ocp.recording.readers import read_trc, write_c3d, write_trc
+from nmsk_ocp.recording.readers import read_trc
+from nmsk_ocp.recording.writers import write_c3d, write_trc
 from nmsk_ocp.storage import write_storage
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -250,7 +250,7 @@ def deck_from_log(log, ankle_offset=(0.0, 0.0), time_offset: float = 0.0) -> Dec
     Parameters
     ----------
     log : DeckLog
-        From :func:`~nmsk_ocp.recording.readers.read_deck_log`.
+        From :func:`~nmsk_ocp.recording.deck_logs.read_deck_log`.
     ankle_offset : (float, float)
         The ankle's deck point relative to the log's reference point on the
         level deck (forward, up), m; it turns with the pitch.
@@ -259,7 +259,7 @@ def deck_from_log(log, ankle_offset=(0.0, 0.0), time_offset: float = 0.0) -> Dec
 
     Examples
     --------
-    >>> from nmsk_ocp.recording.readers import DeckLog
+    >>> from nmsk_ocp.recording.deck_logs import DeckLog
     >>> log = DeckLog(np.array([0.0, 1.0]), np.zeros(2), np.zeros(2), np.array([0.0, 0.1]), "m.csv")
     >>> pose = deck_from_log(log, ankle_offset=(0.5, 0.0))
     >>> round(float(pose.y[1]), 5)                        # the ankle 0.5 m forward dips as the deck pitches

@@ -228,7 +228,7 @@ def write_lab_recording(path, time, angles_deg, deck, envelopes, model, *, p=Non
     >>> truth = write_lab_recording("/tmp/t.c3d", s["time"], s["angles_deg"], s["deck"],
     ...                             s["envelopes"], model)            # doctest: +SKIP
     """
-    from .readers import write_c3d
+    from .writers import write_c3d
     rng = np.random.default_rng(seed)
     time = np.asarray(time, float)
     n = time.size
@@ -280,7 +280,7 @@ def write_deck_static(path, model, duration: float = 1.0, rate: float = 100.0, m
     --------
     >>> write_deck_static("/tmp/deck_static.c3d", model)        # doctest: +SKIP
     """
-    from .readers import write_c3d
+    from .writers import write_c3d
     rng = np.random.default_rng(seed)
     n = int(round(duration * rate)) + 1
     pts = body_markers(model, np.tile([[5.0], [-10.0], [10.0]], (1, n)), np.zeros((3, n)))

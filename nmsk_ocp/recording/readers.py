@@ -1,4 +1,4 @@
-"""Reading lab recordings: C3D (through ezc3d), TRC, CSV, .mot/.sto, BVH, motion-base logs.
+"""Reading lab recordings: C3D (through ezc3d), TRC, CSV, .mot/.sto, BVH.
 
 Every reader returns plain dataclasses in SI units with the file's own labels,
 and checks what it reads: the frame range of a C3D, the units it converts, a
@@ -12,10 +12,10 @@ stages (:mod:`.markers`, :mod:`.emg`, :mod:`.deck_pose`) do that and say so.
   ``<label>_x/_y/_z`` marker columns, or one column per analog channel.
 * :func:`read_joint_angles` -- relative joint angles from ``.mot``/``.sto``
   (:mod:`nmsk_ocp.storage`) or ``.bvh`` (:mod:`nmsk_ocp.bvh`).
-* :func:`read_deck_log` -- a motion-base log CSV (``time, x, y, pitch``).
-* :func:`read_imu_csv` -- an IMU CSV (``time, acc_x, acc_y, gyro``).
-* :func:`write_c3d`, :func:`write_trc` -- the inverse of the two marker readers,
-  for synthetic recordings and tests.
+
+The motion-base log and deck IMU readers are in :mod:`.deck_logs`, the C3D and
+TRC writers in :mod:`.writers`; both use the unit and CSV helpers here
+(:func:`length_scale`, :func:`voltage_scale`, :func:`read_csv_columns`).
 
 Times: a C3D frame ``i`` (0-based in the file) is at ``(first_frame + i) /
 point_rate`` s, where ``first_frame`` is the header's first frame counted from
@@ -156,28 +156,6 @@ class JointAngles:
     notes: tuple = ()
 
 
-@dataclass(frozen=True)
-class DeckLog:
-    """A motion-base log: the deck's commanded or measured pose.
-
-    Attributes
-    ----------
-    time : ndarray (N,)
-        s.
-    x, y : ndarray (N,)
-        Surge and heave of the deck's reference point, m.
-    pitch : ndarray (N,)
-        rad, toe-down positive (docs/model.md section 0).
-    path : str
-    """
-
-    time: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    pitch: np.ndarray
-    path: str
-
-
 # ---------------------------------------------------------------------------- helpers
 
 
@@ -198,7 +176,14 @@ def _unique_labels(labels, where, notes):
     return out
 
 
-def _length_scale(unit, where):
+def length_scale(unit, where) -> float:
+    """Metres per ``unit`` (a key of :data:`LENGTH_UNITS`, any case); another unit is a DataError.
+
+    Examples
+    --------
+    >>> length_scale("MM", "k.trc")
+    0.001
+    """
     u = str(unit).strip().lower()
     if u not in LENGTH_UNITS:
         raise DataError(f"{where}: marker unit {unit!r} is not one of {', '.join(LENGTH_UNITS)}; "
@@ -206,7 +191,14 @@ def _length_scale(unit, where):
     return LENGTH_UNITS[u]
 
 
-def _voltage_scale(unit):
+def voltage_scale(unit) -> float | None:
+    """Volts per ``unit`` (a key of :data:`VOLTAGE_UNITS`, any case), or None for a non-voltage unit.
+
+    Examples
+    --------
+    >>> voltage_scale("mV"), voltage_scale("N")
+    (0.001, None)
+    """
     return VOLTAGE_UNITS.get(str(unit).strip().lower())
 
 
@@ -315,7 +307,7 @@ def read_c3d(path, frames=None) -> Recording:
     if n_points and not unit:
         unit = "mm"
         notes.append(f"{where}: POINT:UNITS is empty; markers taken as mm (the C3D default)")
-    scale = _length_scale(unit, where) if n_points else 1.0
+    scale = length_scale(unit, where) if n_points else 1.0
 
     n_channels = ana.shape[1] if ana.ndim == 3 else 0
     analog_rate = float(header["analogs"]["frame_rate"]) if n_channels else None
@@ -360,7 +352,7 @@ def read_c3d(path, frames=None) -> Recording:
     for i, lab in enumerate(analog_labels):
         x = ana[0, i, :].copy()
         u = str(file_units[i]).strip()
-        s = _voltage_scale(u)
+        s = voltage_scale(u)
         if s is not None:
             x *= s
             units[lab] = "V"
@@ -377,64 +369,6 @@ def read_c3d(path, frames=None) -> Recording:
     return Recording(points=points, point_rate=point_rate if n_points else None, analogs=analogs,
                      analog_rate=analog_rate, first_frame=first, path=where, analog_units=units,
                      point_unit=unit if n_points else "m", notes=notes, start_time=first / rate)
-
-
-def write_c3d(path, points: dict, point_rate: float, analogs: dict | None = None,
-              analog_rate: float | None = None, point_unit: str = "mm", analog_unit: str = "V",
-              first_frame: int = 0) -> None:
-    """Write markers and analog channels to a C3D file (ezc3d), float storage.
-
-    Parameters
-    ----------
-    path : str
-        Ends with ``.c3d``.
-    points : dict[str, array (n, 3)]
-        Lab-frame positions, m (written in ``point_unit``); NaN = missing. May be
-        empty (an analog-only file; ``point_rate`` still sets the frame rate).
-    point_rate : float
-        Hz.
-    analogs : dict[str, array (m,)], optional
-        Channels in V (written in ``analog_unit``); ``m`` must be a whole
-        multiple of ``n`` (the analog samples of each frame).
-    analog_rate : float, optional
-        Hz, a whole multiple of ``point_rate``.
-    point_unit, analog_unit : str
-        Units written in the file (``'mm'``, ``'V'``, ``'mV'``).
-    first_frame : int
-        The first frame's index, 0-based (the file's header says ``first_frame + 1``).
-
-    Examples
-    --------
-    >>> write_c3d("/tmp/x.c3d", {"M": np.zeros((10, 3))}, 100.0,
-    ...           {"EMG": np.zeros(200)}, 2000.0)                 # doctest: +SKIP
-    """
-    import ezc3d
-    analogs = analogs or {}
-    labels = list(points)
-    if points:
-        n = next(iter(points.values())).shape[0]
-    else:                                   # analog channels only: the frames they span
-        n = int(np.asarray(next(iter(analogs.values()))).shape[0] * point_rate / analog_rate)
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [float(point_rate)]
-    c["parameters"]["POINT"]["LABELS"]["value"] = labels
-    c["parameters"]["POINT"]["UNITS"]["value"] = [point_unit]
-    scale = 1.0 / _length_scale(point_unit, path)
-    data = np.ones((4, len(labels), n))
-    for i, lab in enumerate(labels):
-        data[:3, i, :] = np.asarray(points[lab], float).T * scale
-    c["data"]["points"] = data
-    if analogs:
-        alabels = list(analogs)
-        m = np.asarray(analogs[alabels[0]]).shape[0]
-        vs = _voltage_scale(analog_unit) or 1.0
-        c["parameters"]["ANALOG"]["RATE"]["value"] = [float(analog_rate)]
-        c["parameters"]["ANALOG"]["LABELS"]["value"] = alabels
-        c["parameters"]["ANALOG"]["UNITS"]["value"] = [analog_unit] * len(alabels)
-        data = np.array([np.asarray(analogs[a], float) / vs for a in alabels])
-        c["data"]["analogs"] = data.reshape(1, len(alabels), m)
-    c["header"]["points"]["first_frame"] = int(first_frame)
-    c.write(os.fspath(path))
 
 
 # ---------------------------------------------------------------------------- TRC
@@ -465,7 +399,7 @@ def read_trc(path, unit: str | None = None) -> Recording:
     vals = lines[2].split("\t")
     meta = dict(zip([k.strip() for k in keys], [v.strip() for v in vals]))
     file_unit = unit or meta.get("Units", "mm")
-    scale = _length_scale(file_unit, where)
+    scale = length_scale(file_unit, where)
     names = lines[3].split("\t")
     markers = [s.strip() for s in names[2::3] if s.strip()]
     if not markers:
@@ -504,35 +438,19 @@ def read_trc(path, unit: str | None = None) -> Recording:
                      path=where, point_unit=file_unit, notes=notes, start_time=float(time[0]))
 
 
-def write_trc(path, points: dict, rate: float, unit: str = "mm", start_time: float = 0.0) -> None:
-    """Write markers (m) to a ``.trc`` file in ``unit``; NaN is written as an empty cell.
-
-    Examples
-    --------
-    >>> write_trc("/tmp/x.trc", {"RKNE": np.zeros((5, 3))}, 100.0)   # doctest: +SKIP
-    """
-    labels = list(points)
-    n = next(iter(points.values())).shape[0]
-    s = 1.0 / _length_scale(unit, path)
-    out = ["PathFileType\t4\t(X/Y/Z)\t" + os.path.basename(os.fspath(path)),
-           "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
-           f"{rate:g}\t{rate:g}\t{n}\t{len(labels)}\t{unit}\t{rate:g}\t1\t{n}",
-           "Frame#\tTime\t" + "\t\t\t".join(labels) + "\t\t",
-           "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(len(labels)))]
-    for r in range(n):
-        cells = [str(r + 1), repr(start_time + r / rate)]
-        for lab in labels:
-            p = np.asarray(points[lab][r], float) * s
-            cells += ["" if not np.isfinite(v) else repr(float(v)) for v in p]
-        out.append("\t".join(cells))
-    with open(os.fspath(path), "w", encoding="utf-8") as f:
-        f.write("\n".join(out) + "\n")
-
-
 # ---------------------------------------------------------------------------- CSV
 
 
-def _read_csv_columns(path, what):
+def read_csv_columns(path, what):
+    """``(path, header, data)`` of a numeric CSV with a ``time`` column; empty or NaN cells are NaN.
+
+    ``what`` names the file's kind in errors (``'marker'``, ``'IMU'``, ...); ``data`` is
+    ``(rows, columns)`` in the header's order.
+
+    Examples
+    --------
+    >>> where, header, data = read_csv_columns("emg.csv", "analog")     # doctest: +SKIP
+    """
     where = os.fspath(path)
     try:
         with open(where, encoding="utf-8-sig", newline="") as f:
@@ -567,10 +485,10 @@ def read_csv_markers(path, unit: str = "mm") -> Recording:
     --------
     >>> rec = read_csv_markers("markers.csv", unit="mm")          # doctest: +SKIP
     """
-    where, header, data = _read_csv_columns(path, "marker")
+    where, header, data = read_csv_columns(path, "marker")
     t = data[:, header.index("time")]
     rate = check_uniform_time(t, where)
-    scale = _length_scale(unit, where)
+    scale = length_scale(unit, where)
     groups = {}
     for c, name in enumerate(header):
         if name == "time":
@@ -596,10 +514,10 @@ def read_csv_analogs(path, unit: str = "V") -> Recording:
     --------
     >>> rec = read_csv_analogs("emg.csv", unit="mV")              # doctest: +SKIP
     """
-    where, header, data = _read_csv_columns(path, "analog")
+    where, header, data = read_csv_columns(path, "analog")
     t = data[:, header.index("time")]
     rate = check_uniform_time(t, where)
-    s = _voltage_scale(unit)
+    s = voltage_scale(unit)
     analogs, units = {}, {}
     for c, name in enumerate(header):
         if name == "time":
@@ -610,7 +528,7 @@ def read_csv_analogs(path, unit: str = "V") -> Recording:
                      analog_units=units, start_time=float(t[0]))
 
 
-# ---------------------------------------------------------------------------- joint angles, deck, IMU
+# ---------------------------------------------------------------------------- joint angles
 
 
 def read_joint_angles(path, **options) -> JointAngles:
@@ -655,76 +573,3 @@ def read_joint_angles(path, **options) -> JointAngles:
         raise DataError(f"{where}: data row {bad[0] + 1} (t = {t[bad[0]]:.6g} s): a joint angle is not a "
                         "finite number; fill the gap in the kinematics first")
     return JointAngles(t_uniform, q, rate, where, tuple(notes))
-
-
-def read_deck_log(path, pitch_unit: str = "rad", length_unit: str = "m") -> DeckLog:
-    """A motion-base log CSV: ``time`` [s], ``x``, ``y`` [``length_unit``], ``pitch`` [``pitch_unit``].
-
-    Parameters
-    ----------
-    path : str
-    pitch_unit : {'rad', 'deg'}
-        Pitch in the file; toe-down positive (flip the sign in the file if
-        the platform's convention differs).
-    length_unit : {'m', 'mm', 'cm'}
-
-    Examples
-    --------
-    >>> log = read_deck_log("moog.csv", pitch_unit="deg")          # doctest: +SKIP
-    """
-    where, header, data = _read_csv_columns(path, "motion-base log")
-    missing = [c for c in ("x", "y", "pitch") if c not in header]
-    if missing:
-        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; a motion-base log has "
-                        "time [s], x [m], y [m], pitch [rad or deg]")
-    t = data[:, header.index("time")]
-    check_uniform_time(t, where)
-    if pitch_unit not in ("rad", "deg"):
-        raise DataError(f"{where}: pitch_unit must be 'rad' or 'deg', got {pitch_unit!r}")
-    ls = _length_scale(length_unit, where)
-    cols = {}
-    for c in ("x", "y", "pitch"):
-        v = data[:, header.index(c)]
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            raise DataError(f"{where}: column '{c}', data row {bad[0] + 1} (t = {t[bad[0]]:.6g} s): empty "
-                            "or not a number")
-        cols[c] = v
-    pitch = np.radians(cols["pitch"]) if pitch_unit == "deg" else cols["pitch"]
-    return DeckLog(t, cols["x"] * ls, cols["y"] * ls, pitch, where)
-
-
-def read_imu_csv(path, acc_unit: str = "m/s2", gyro_unit: str = "rad/s"):
-    """An IMU CSV on the deck: ``time`` [s], ``acc_x``, ``acc_y`` (specific force along the
-    deck's forward and up axes), ``gyro`` (pitch rate, toe-down positive).
-
-    Returns ``(time, acc_x, acc_y, gyro)`` in s, m/s^2, m/s^2, rad/s.
-
-    Parameters
-    ----------
-    acc_unit : {'m/s2', 'g'}
-    gyro_unit : {'rad/s', 'deg/s'}
-
-    Examples
-    --------
-    >>> t, ax, ay, gz = read_imu_csv("deck_imu.csv", gyro_unit="deg/s")   # doctest: +SKIP
-    """
-    where, header, data = _read_csv_columns(path, "IMU")
-    missing = [c for c in ("acc_x", "acc_y", "gyro") if c not in header]
-    if missing:
-        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; an IMU file has time, acc_x, "
-                        "acc_y, gyro")
-    t = data[:, header.index("time")]
-    check_uniform_time(t, where)
-    acc_scale = {"m/s2": 1.0, "g": 9.80665}.get(acc_unit)
-    gyro_scale = {"rad/s": 1.0, "deg/s": np.pi / 180.0}.get(gyro_unit)
-    if acc_scale is None or gyro_scale is None:
-        raise DataError(f"{where}: acc_unit must be m/s2 or g and gyro_unit rad/s or deg/s")
-    out = []
-    for c, s in (("acc_x", acc_scale), ("acc_y", acc_scale), ("gyro", gyro_scale)):
-        v = data[:, header.index(c)]
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            raise DataError(f"{where}: column '{c}', data row {bad[0] + 1}: empty or not a number")
-        out.append(v * s)
-    return (t, *out)
