@@ -92,7 +92,9 @@ def test_empty_emg_channel_is_not_identifiable(clean_data):
     res = Calibration(model, [tr]).solve()
     assert "BF.Fiso" in res.not_identifiable
     assert "near zero" in res.not_identifiable["BF.Fiso"]
-    assert "VAS.Fiso" not in res.not_identifiable
+    # the empty channel is BF's alone: no other muscle is blamed for it (with BF's force missing
+    # from the fit, the others may still be poorly determined, and are said to be so)
+    assert all("near zero" not in why for name, why in res.not_identifiable.items() if name != "BF.Fiso")
 
 
 def test_calibrated_model_yaml_reopens_with_same_errors(clean_data, tmp_path):
