@@ -35,10 +35,8 @@ def register(subparsers):
 
     Example
     -------
-    >>> import argparse
-    >>> ap = argparse.ArgumentParser(prog="nmsk")
-    >>> _ = register(ap.add_subparsers(dest="command"))
-    >>> ap.parse_args(["animate", "results/bracing_surge", "--out", "b.gif"]).fps
+    >>> from nmsk_ocp.cli import build_parser
+    >>> build_parser().parse_args(["animate", "results/bracing_surge", "--out", "b.gif"]).fps
     30.0
     """
     p = subparsers.add_parser(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import DataError
-from .common import split_list
+from .common import config_from_flags, split_list
 
 
 def run(args) -> int:
@@ -20,11 +20,9 @@ def run(args) -> int:
     else:
         if not args.trial:
             raise DataError("nmsk calibrate needs CONFIG.yaml, or --trial C.csv (with --subject S.yaml) and --out DIR")
-        cfg = {"trials": args.trial, "validation": args.validation or [], "out": args.out or "results/calibrate"}
-        if args.subject:
-            cfg["subject"] = args.subject
-        if args.model:
-            cfg["model"] = args.model
+        cfg = config_from_flags(args, {"trials": args.trial, "validation": args.validation or [],
+                                       "out": args.out or "results/calibrate"},
+                                {"subject": "subject", "model": "model"})
         if args.effects:
             cfg["effects"] = split_list(args.effects)
         cfg = normalize_config(cfg, os.getcwd(), "command line")

@@ -38,6 +38,17 @@ def model_config_from_args(args):
     return model_config({k: v for k, v in section.items() if v not in (None, [])}, os.getcwd(), "command line")
 
 
+def config_from_flags(args, cfg: dict, flags: dict) -> dict:
+    """``cfg`` with the flags that were given: ``flags`` maps a config key to the attribute of
+    ``args`` holding it (empty flags are left out)."""
+    out = dict(cfg)
+    for key, attr in flags.items():
+        value = getattr(args, attr, None)
+        if value:
+            out[key] = value
+    return out
+
+
 def bug_log_path() -> str:
     """Where the traceback of an unexpected exception is written."""
     return os.path.join(tempfile.gettempdir(), f"nmsk-error-{os.getpid()}.log")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import DataError
+from .common import config_from_flags
 
 
 def run(args) -> int:
@@ -20,13 +21,9 @@ def run(args) -> int:
         if not (args.calibration and args.validation):
             raise DataError("nmsk diagnose needs CONFIG.yaml, or --calibration C.csv --validation V.csv [...] "
                             "--out DIR")
-        cfg = {"calibration": args.calibration, "validation": args.validation, "out": args.out or "results/diagnose"}
-        if args.subject:
-            cfg["subject"] = args.subject
-        if args.model:
-            cfg["model"] = args.model
-        if args.greedy:
-            cfg["greedy"] = True
+        cfg = config_from_flags(args, {"calibration": args.calibration, "validation": args.validation,
+                                       "out": args.out or "results/diagnose"},
+                                {"subject": "subject", "model": "model", "greedy": "greedy"})
         cfg = normalize_config(cfg, os.getcwd(), "command line")
     d = run_diagnosis(cfg)
     print(format_ranking(d))

@@ -73,10 +73,8 @@ def register(subparsers):
 
     Example
     -------
-    >>> import argparse
-    >>> ap = argparse.ArgumentParser(prog="nmsk")
-    >>> _ = register(ap.add_subparsers(dest="command"))
-    >>> ap.parse_args(["export-opensim", "consistent", "--out", "osim"]).muscle_model
+    >>> from nmsk_ocp.cli import build_parser
+    >>> build_parser().parse_args(["export-opensim", "consistent", "--out", "osim"]).muscle_model
     'thelen2003'
     """
     from ..opensim_export import MUSCLE_CLASSES

@@ -33,10 +33,8 @@ def register(subparsers):
 
     Example
     -------
-    >>> import argparse
-    >>> ap = argparse.ArgumentParser(prog="nmsk")
-    >>> parser = register(ap.add_subparsers(dest="command"))
-    >>> ap.parse_args(["ocp", "configs/ocp_hold_posture.yaml"]).config
+    >>> from nmsk_ocp.cli import build_parser
+    >>> build_parser().parse_args(["ocp", "configs/ocp_hold_posture.yaml"]).config
     'configs/ocp_hold_posture.yaml'
     """
     p = subparsers.add_parser("ocp", help="optimal control by direct collocation (a YAML study config)",

@@ -25,10 +25,8 @@ def register(subparsers) -> None:
 
     Example
     -------
-    >>> import argparse
-    >>> ap = argparse.ArgumentParser(prog="nmsk")
-    >>> register(ap.add_subparsers(dest="command"))
-    >>> ap.parse_args(["study", "configs/study_demo.yaml", "--workers", "2"]).workers
+    >>> from nmsk_ocp.cli import build_parser
+    >>> build_parser().parse_args(["study", "configs/study_demo.yaml", "--workers", "2"]).workers
     2
     """
     p = subparsers.add_parser("study", help="a sweep of calibrate/diagnose/ocp cases, on Dask or sequentially",
