@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import os
-
 from ..errors import DataError
-from .common import config_from_flags, split_list
+from .common import add_config_command, command_config, config_from_flags, split_list
 
 
 def run(args) -> int:
     """Calibrate as the config (or the flags) say and write every output in ``out``."""
     from ..calibration_io import load_config, normalize_config, run_calibration
-    if args.config:
-        if args.trial or args.subject:
-            raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
-        cfg = load_config(args.config)
-        if args.out:
-            cfg["out"] = os.path.abspath(args.out)
-    else:
+    if args.config and (args.trial or args.subject):
+        raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
+
+    def from_flags():
         if not args.trial:
             raise DataError("nmsk calibrate needs CONFIG.yaml, or --trial C.csv (with --subject S.yaml) and --out DIR")
         cfg = config_from_flags(args, {"trials": args.trial, "validation": args.validation or [],
@@ -25,7 +20,9 @@ def run(args) -> int:
                                 {"subject": "subject", "model": "model"})
         if args.effects:
             cfg["effects"] = split_list(args.effects)
-        cfg = normalize_config(cfg, os.getcwd(), "command line")
+        return cfg
+
+    cfg = command_config(args, load_config, normalize_config, from_flags)
     run_calibration(cfg, progress=not args.quiet)
     print(f"wrote {cfg['out']}/summary.json, report.md, tables, figures and .sto files")
     return 0
@@ -33,13 +30,10 @@ def run(args) -> int:
 
 def register(sub) -> None:
     """Add ``nmsk calibrate`` to the ``nmsk`` subparsers."""
-    s = sub.add_parser("calibrate", help="calibrate a model to a subject's trials (Ipopt least squares)")
-    s.add_argument("config", nargs="?", default=None, help="calibration YAML (or use the flags below)")
-    s.add_argument("--subject", help="subject YAML")
+    s = add_config_command(sub, "calibrate", "calibrate a model to a subject's trials (Ipopt least squares)",
+                           "calibration YAML (or use the flags below)")
     s.add_argument("--trial", action="append", help="training trial CSV (repeat for a joint fit)")
     s.add_argument("--validation", action="append", help="validation trial CSV (repeatable)")
-    s.add_argument("--model", help="parameter set or model YAML")
     s.add_argument("--effects", default="", help="comma-separated effects to add and calibrate")
-    s.add_argument("--out", help="output folder")
     s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     s.set_defaults(func=run)

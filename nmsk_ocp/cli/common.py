@@ -49,6 +49,35 @@ def config_from_flags(args, cfg: dict, flags: dict) -> dict:
     return out
 
 
+def add_config_command(sub, name: str, help: str, config_help: str):
+    """The parser of a subcommand run from a CONFIG.yaml or, without one, from flags.
+
+    It has the optional positional ``config`` and the flags every such command
+    shares (``--subject --model --out``); the caller adds its own flags.
+    """
+    s = sub.add_parser(name, help=help)
+    s.add_argument("config", nargs="?", default=None, help=config_help)
+    s.add_argument("--subject", help="subject YAML")
+    s.add_argument("--model", help="parameter set or model YAML")
+    s.add_argument("--out", help="output folder")
+    return s
+
+
+def command_config(args, load_config, normalize_config, from_flags) -> dict:
+    """The config of a CONFIG.yaml-or-flags command.
+
+    With ``args.config``: ``load_config(args.config)``, ``--out`` replacing its
+    ``out``. Without: ``from_flags()`` (a raw config section, paths relative to
+    the working folder) through ``normalize_config``.
+    """
+    if args.config:
+        cfg = load_config(args.config)
+        if args.out:
+            cfg["out"] = os.path.abspath(args.out)
+        return cfg
+    return normalize_config(from_flags(), os.getcwd(), "command line")
+
+
 def bug_log_path() -> str:
     """Where the traceback of an unexpected exception is written."""
     return os.path.join(tempfile.gettempdir(), f"nmsk-error-{os.getpid()}.log")
