@@ -31,8 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DataError
 from .config.keys import nearest_hint
+from .errors import DataError
+from .storage import read_header_lines
 
 #: Joint names of MotionBuilder-style skeletons (OptiTrack Motive exports these).
 MOTIONBUILDER_JOINTS = {"hip": "RightUpLeg", "knee": "RightLeg", "ankle": "RightFoot",
@@ -153,15 +154,7 @@ def read_bvh(path: str | os.PathLike) -> BVH:
     --------
     >>> bvh = read_bvh("S1_surge.bvh")                       # doctest: +SKIP
     """
-    where = os.fspath(path)
-    try:
-        with open(where, encoding="utf-8", errors="replace") as f:
-            lines = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{where}: cannot read the BVH file ({e.strerror})") from None
-    motion_line = next((i for i, s in enumerate(lines) if s.strip().upper() == "MOTION"), None)
-    if motion_line is None:
-        raise DataError(f"{where}: no MOTION section")
+    where, lines, motion_line = read_header_lines(path, "MOTION", "BVH file", "no MOTION section")
     tokens = []
     for ln, s in enumerate(lines[:motion_line], start=1):
         tokens += [(tok, ln) for tok in s.split()]
@@ -439,7 +432,7 @@ def bvh_to_trial_columns(bvh: BVH, rate: float | None = None, include_pitch: boo
     >>> cols["knee"][:3]                                              # doctest: +SKIP
     array([-40.1, -40.2, -40.2])
     """
-    from .processing import resample   # local: processing is the heavier module
+    from .processing import resample  # local: processing is the heavier module
 
     a = sagittal_angles(bvh, **sagittal_kwargs)
     keys = ["ankle", "knee", "hip"]

@@ -53,6 +53,33 @@ def _parse_bool(value: str, where: str, line_no: int) -> bool:
     raise DataError(f"{where}: line {line_no}: inDegrees={value!r}; expected yes or no")
 
 
+def read_header_lines(path: str | os.PathLike, marker: str, what: str, missing: str) -> tuple[str, list[str], int]:
+    """Read a text data file whose header ends at the line ``marker`` (an OpenSim
+    Storage's ``endheader``, a BVH's ``MOTION``), in any case and spacing.
+
+    Returns ``(where, lines, i)``: the path as a string, the file's lines and the
+    index of the marker line. An unreadable file is a :class:`DataError`
+    ``"<where>: cannot read the <what> (<reason>)"``, a file without the marker
+    ``"<where>: <missing>"``.
+
+    Examples
+    --------
+    >>> where, lines, end = read_header_lines("ik.mot", "endheader", "storage file",
+    ...                                       "no 'endheader' line")    # doctest: +SKIP
+    """
+    where = os.fspath(path)
+    try:
+        with open(where, encoding="utf-8", errors="replace") as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        raise DataError(f"{where}: cannot read the {what} ({e.strerror})") from None
+    key = marker.casefold()
+    end = next((i for i, s in enumerate(lines) if s.strip().casefold() == key), None)
+    if end is None:
+        raise DataError(f"{where}: {missing}")
+    return where, lines, end
+
+
 def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
     """Read an OpenSim ``.sto`` / ``.mot`` file.
 
@@ -85,15 +112,8 @@ def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
     >>> header["inDegrees"], data.shape                            # doctest: +SKIP
     (True, (301, 24))
     """
-    where = os.fspath(path)
-    try:
-        with open(where, encoding="utf-8", errors="replace") as f:
-            lines = f.read().splitlines()
-    except OSError as e:
-        raise DataError(f"{where}: cannot read the storage file ({e.strerror})") from None
-    end = next((i for i, s in enumerate(lines) if s.strip().lower() == "endheader"), None)
-    if end is None:
-        raise DataError(f"{where}: no 'endheader' line; not an OpenSim Storage file")
+    where, lines, end = read_header_lines(path, "endheader", "storage file",
+                                          "no 'endheader' line; not an OpenSim Storage file")
     header: dict = {"name": None, "inDegrees": None, "comments": []}
     for i, raw in enumerate(lines[:end]):
         s = raw.strip()
