@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS, MUSCLES
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def comparison(results, table, path):
@@ -65,7 +65,4 @@ def comparison(results, table, path):
     for a in ax[4:]:
         a.set_xlabel("time [s]")
     fig.suptitle("bracing strategies compared")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS, MUSCLES
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def torque_comparison(time, target, uncalibrated, calibrated, path, title=""):
@@ -24,10 +24,7 @@ def torque_comparison(time, target, uncalibrated, calibrated, path, title=""):
     ax[0].legend(loc="upper right", fontsize=8, ncol=3)
     ax[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def muscle_states(time, activation, force, path, title=""):
@@ -42,10 +39,7 @@ def muscle_states(time, activation, force, path, title=""):
     ax[0].legend(loc="upper right", ncol=7, fontsize=7)
     ax[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def energetics(time, muscle_rate, joint_power, path, respirometry=None, title=""):
@@ -63,7 +57,4 @@ def energetics(time, muscle_rate, joint_power, path, respirometry=None, title=""
     ax.set_ylabel("energy rate [W]")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS, MUSCLES
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def trajectories(result, path, title=None):
@@ -51,7 +51,4 @@ def trajectories(result, path, title=None):
     s = result.summary
     fig.suptitle(title or f"{s.get('problem', {}).get('name', 'ocp')}: {result.status}, "
                           f"objective {s.get('objective', float('nan')):.6g}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

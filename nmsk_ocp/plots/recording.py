@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def _bands(t, x, n_bins=1500):
@@ -50,9 +50,7 @@ def emg_channels(t_raw, raw, t_env, env, labels, peaks, path, title=""):
     axes[-1].set_xlabel("time [s] (kinematics clock)")
     fig.suptitle(title, fontsize=10)
     _adjust(fig, left=0.08, hspace=0.45)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90, tight=False)
 
 
 def marker_gaps(time, gaps, raw, filled, path, title=""):
@@ -108,9 +106,7 @@ def marker_gaps(time, gaps, raw, filled, path, title=""):
         a2.set_axis_off()
     fig.suptitle(title, fontsize=10)
     _adjust(fig, hspace=0.3, top_in=0.7)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90, tight=False)
 
 
 def joint_angles(time, angles_deg, path, title=""):
@@ -125,9 +121,7 @@ def joint_angles(time, angles_deg, path, title=""):
     ax[-1].set_xlabel("time [s]")
     fig.suptitle(title, fontsize=10)
     _adjust(fig)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90, tight=False)
 
 
 def deck_pose(time, x, y, pitch, residual, path, title=""):
@@ -153,6 +147,4 @@ def deck_pose(time, x, y, pitch, residual, path, title=""):
     ax[-1].set_xlabel("time [s]")
     fig.suptitle(title, fontsize=10)
     _adjust(fig)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90, tight=False)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS, MUSCLES
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def simulation(result, path, title="forward simulation"):
@@ -39,10 +39,7 @@ def simulation(result, path, title="forward simulation"):
     ax[k].set_xlabel("time [s]")
     ax[k].legend(loc="upper right", fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def deck_axes(ax, time, deck):
