@@ -3,7 +3,7 @@
 * :func:`read_deck_log` -- a motion-base log CSV (``time, x, y, pitch``) as a :class:`DeckLog`.
 * :func:`read_imu_csv` -- an IMU CSV (``time, acc_x, acc_y, gyro``) in SI units.
 
-Both check the time column (uniform, see :func:`.readers.check_uniform_time`) and
+Both check the time column (uniform, see :func:`.readers.read_timed_csv`) and
 every value; :mod:`.deck_pose` turns them into the deck's pose.
 
 Example
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DataError
-from .readers import check_uniform_time, length_scale, read_csv_columns
+from .readers import length_scale, read_timed_csv
 
 
 @dataclass(frozen=True)
@@ -64,26 +64,13 @@ def read_deck_log(path, pitch_unit: str = "rad", length_unit: str = "m") -> Deck
     --------
     >>> log = read_deck_log("moog.csv", pitch_unit="deg")          # doctest: +SKIP
     """
-    where, header, data = read_csv_columns(path, "motion-base log")
-    missing = [c for c in ("x", "y", "pitch") if c not in header]
-    if missing:
-        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; a motion-base log has "
-                        "time [s], x [m], y [m], pitch [rad or deg]")
-    t = data[:, header.index("time")]
-    check_uniform_time(t, where)
+    where, header, data, t, _ = read_timed_csv(path, "motion-base log", ("x", "y", "pitch"),
+                                               "a motion-base log has time [s], x [m], y [m], pitch [rad or deg]")
     if pitch_unit not in ("rad", "deg"):
         raise DataError(f"{where}: pitch_unit must be 'rad' or 'deg', got {pitch_unit!r}")
     ls = length_scale(length_unit, where)
-    cols = {}
-    for c in ("x", "y", "pitch"):
-        v = data[:, header.index(c)]
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            raise DataError(f"{where}: column '{c}', data row {bad[0] + 1} (t = {t[bad[0]]:.6g} s): empty "
-                            "or not a number")
-        cols[c] = v
-    pitch = np.radians(cols["pitch"]) if pitch_unit == "deg" else cols["pitch"]
-    return DeckLog(t, cols["x"] * ls, cols["y"] * ls, pitch, where)
+    x, y, pitch = (data[:, header.index(c)] for c in ("x", "y", "pitch"))
+    return DeckLog(t, x * ls, y * ls, np.radians(pitch) if pitch_unit == "deg" else pitch, where)
 
 
 def read_imu_csv(path, acc_unit: str = "m/s2", gyro_unit: str = "rad/s"):
@@ -101,22 +88,11 @@ def read_imu_csv(path, acc_unit: str = "m/s2", gyro_unit: str = "rad/s"):
     --------
     >>> t, ax, ay, gz = read_imu_csv("deck_imu.csv", gyro_unit="deg/s")   # doctest: +SKIP
     """
-    where, header, data = read_csv_columns(path, "IMU")
-    missing = [c for c in ("acc_x", "acc_y", "gyro") if c not in header]
-    if missing:
-        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; an IMU file has time, acc_x, "
-                        "acc_y, gyro")
-    t = data[:, header.index("time")]
-    check_uniform_time(t, where)
+    where, header, data, t, _ = read_timed_csv(path, "IMU", ("acc_x", "acc_y", "gyro"),
+                                               "an IMU file has time, acc_x, acc_y, gyro")
     acc_scale = {"m/s2": 1.0, "g": 9.80665}.get(acc_unit)
     gyro_scale = {"rad/s": 1.0, "deg/s": np.pi / 180.0}.get(gyro_unit)
     if acc_scale is None or gyro_scale is None:
         raise DataError(f"{where}: acc_unit must be m/s2 or g and gyro_unit rad/s or deg/s")
-    out = []
-    for c, s in (("acc_x", acc_scale), ("acc_y", acc_scale), ("gyro", gyro_scale)):
-        v = data[:, header.index(c)]
-        bad = np.flatnonzero(~np.isfinite(v))
-        if bad.size:
-            raise DataError(f"{where}: column '{c}', data row {bad[0] + 1}: empty or not a number")
-        out.append(v * s)
-    return (t, *out)
+    return (t, *(data[:, header.index(c)] * s
+                 for c, s in (("acc_x", acc_scale), ("acc_y", acc_scale), ("gyro", gyro_scale))))

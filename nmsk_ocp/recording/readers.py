@@ -15,7 +15,7 @@ stages (:mod:`.markers`, :mod:`.emg`, :mod:`.deck_pose`) do that and say so.
 
 The motion-base log and deck IMU readers are in :mod:`.deck_logs`, the C3D and
 TRC writers in :mod:`.writers`; both use the unit and CSV helpers here
-(:func:`length_scale`, :func:`voltage_scale`, :func:`read_csv_columns`).
+(:func:`length_scale`, :func:`voltage_scale`, :func:`read_csv_columns`, :func:`read_timed_csv`).
 
 Times: a C3D frame ``i`` (0-based in the file) is at ``(first_frame + i) /
 point_rate`` s, where ``first_frame`` is the header's first frame counted from
@@ -159,6 +159,17 @@ class JointAngles:
 # ---------------------------------------------------------------------------- helpers
 
 
+def _c3d_labels(group, n, where, notes):
+    """The first ``n`` labels of a C3D parameter group (``LABELS``, then ``LABELS2``, ``LABELS3``...
+    where more than 255 are stored), made unique."""
+    labels = list(group["LABELS"]["value"])
+    k = 2
+    while f"LABELS{k}" in group:
+        labels += list(group[f"LABELS{k}"]["value"])
+        k += 1
+    return _unique_labels(labels[:n], where, notes)
+
+
 def _unique_labels(labels, where, notes):
     """Labels stripped, duplicates made unique as 'label (2)', with a note."""
     out, seen = [], {}
@@ -295,12 +306,7 @@ def read_c3d(path, frames=None) -> Recording:
                         "truncated or its header is wrong")
     point_labels = []
     if n_points:
-        point_labels = list(params["POINT"]["LABELS"]["value"])
-        k = 2
-        while f"LABELS{k}" in params["POINT"]:
-            point_labels += list(params["POINT"][f"LABELS{k}"]["value"])
-            k += 1
-        point_labels = _unique_labels(point_labels[:n_points], where, notes)
+        point_labels = _c3d_labels(params["POINT"], n_points, where, notes)
     unit = ""
     if n_points and "UNITS" in params["POINT"] and len(params["POINT"]["UNITS"]["value"]):
         unit = str(params["POINT"]["UNITS"]["value"][0]).strip()
@@ -313,12 +319,7 @@ def read_c3d(path, frames=None) -> Recording:
     analog_rate = float(header["analogs"]["frame_rate"]) if n_channels else None
     analog_labels, units = [], {}
     if n_channels:
-        analog_labels = list(params["ANALOG"]["LABELS"]["value"])
-        k = 2
-        while f"LABELS{k}" in params["ANALOG"]:
-            analog_labels += list(params["ANALOG"][f"LABELS{k}"]["value"])
-            k += 1
-        analog_labels = _unique_labels(analog_labels[:n_channels], where, notes)
+        analog_labels = _c3d_labels(params["ANALOG"], n_channels, where, notes)
         file_units = list(params["ANALOG"]["UNITS"]["value"]) if "UNITS" in params["ANALOG"] else []
         file_units += [""] * (n_channels - len(file_units))
         per_frame = analog_rate / point_rate if (n_points and point_rate > 0) else None
@@ -478,6 +479,29 @@ def read_csv_columns(path, what):
     return where, header, data
 
 
+def read_timed_csv(path, what, columns=(), layout=""):
+    """``(path, header, data, time, rate)``: :func:`read_csv_columns`, its ``time`` [s] checked
+    uniform (``rate`` in Hz), and each of ``columns`` present (``layout``, what such a file holds,
+    ends the error) with a number in every row.
+
+    Examples
+    --------
+    >>> where, header, data, t, rate = read_timed_csv("imu.csv", "IMU", ("gyro",))   # doctest: +SKIP
+    """
+    where, header, data = read_csv_columns(path, what)
+    missing = [c for c in columns if c not in header]
+    if missing:
+        raise DataError(f"{where}: missing column(s) {', '.join(missing)}; {layout}")
+    t = data[:, header.index("time")]
+    rate = check_uniform_time(t, where)
+    for c in columns:
+        bad = np.flatnonzero(~np.isfinite(data[:, header.index(c)]))
+        if bad.size:
+            raise DataError(f"{where}: column '{c}', data row {bad[0] + 1} (t = {t[bad[0]]:.6g} s): empty "
+                            "or not a number")
+    return where, header, data, t, rate
+
+
 def read_csv_markers(path, unit: str = "mm") -> Recording:
     """Markers from a CSV: ``time`` [s] and ``<label>_x, <label>_y, <label>_z`` in ``unit``.
 
@@ -485,9 +509,7 @@ def read_csv_markers(path, unit: str = "mm") -> Recording:
     --------
     >>> rec = read_csv_markers("markers.csv", unit="mm")          # doctest: +SKIP
     """
-    where, header, data = read_csv_columns(path, "marker")
-    t = data[:, header.index("time")]
-    rate = check_uniform_time(t, where)
+    where, header, data, t, rate = read_timed_csv(path, "marker")
     scale = length_scale(unit, where)
     groups = {}
     for c, name in enumerate(header):
@@ -514,9 +536,7 @@ def read_csv_analogs(path, unit: str = "V") -> Recording:
     --------
     >>> rec = read_csv_analogs("emg.csv", unit="mV")              # doctest: +SKIP
     """
-    where, header, data = read_csv_columns(path, "analog")
-    t = data[:, header.index("time")]
-    rate = check_uniform_time(t, where)
+    where, header, data, t, rate = read_timed_csv(path, "analog")
     s = voltage_scale(unit)
     analogs, units = {}, {}
     for c, name in enumerate(header):
