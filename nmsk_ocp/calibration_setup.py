@@ -246,6 +246,10 @@ def specialized(model, name, base, A):
     return model.cached(("specialized", name, base.tobytes(), A.tobytes()), build)
 
 
+#: A trial at least this long has its per-sample residual compiled (in the background) for later runs.
+COMPILE_PAYS_FROM_SAMPLES = 3000
+
+
 def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=False):
     """Torque residual (target minus model, 3 x N, MX) of one trial as a function of the free
     parameters ``x`` (MX), with ``p = base + A x``, and its transposed Jacobian (nx x 3N).
@@ -301,8 +305,12 @@ def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=Fal
             # the fast core: the per-sample residual and Jacobian as compiled C, independent of the
             # trial data, so one cached library serves every trial of this model
             from .codegen import compiled
+            # compile only where it pays: a short trial solves on the virtual machine in well under a
+            # second, less than the compiler takes; a long one has its residual compiled in the
+            # background for the next run (NMSK_COMPILE=wait compiles first, whatever the length)
             f = model.cached(key + ("compiled",), lambda: compiled(f, {"flags": ("-O1",), "derivatives": 1},
-                                                                   background=True))
+                                                                   background=True,
+                                                                   spawn=n >= COMPILE_PAYS_FROM_SAMPLES))
         f = f.map(n)
         if target_mode == "measured":
             target = ca.DM(trial.measured_torque)

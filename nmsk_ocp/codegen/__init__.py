@@ -51,7 +51,15 @@ Example
 
 from .config import CONFIG_KEYS, MODEL_KEYS, CodegenConfig, load_codegen_config
 from .export import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS, ExportedCode, export_c, load_external
-from .fastcore import FAST_CORE_ENV, compiled, compiled_map, compiled_nlpsol, fast_core_enabled, fast_evaluator
+from .fastcore import (
+    FAST_CORE_ENV,
+    compiled,
+    compiled_map,
+    compiled_nlpsol,
+    fast_core_enabled,
+    fast_evaluator,
+    nlpsol_cached,
+)
 from .toolchain import (
     CACHE_ENV,
     CACHE_FORMAT,
@@ -76,7 +84,8 @@ from .toolchain import (
 )
 from .verify import CHECK_RTOL, compare_functions, format_check_table, random_inputs, reference_inputs, verify_exported
 
-__all__ = ["compiled", "compiled_map", "compiled_nlpsol", "fast_evaluator", "fast_core_enabled", "export_c",
+__all__ = ["compiled", "compiled_map", "compiled_nlpsol", "nlpsol_cached", "fast_evaluator", "fast_core_enabled",
+           "export_c",
            "ExportedCode", "load_external", "reference_inputs", "random_inputs", "compare_functions",
            "verify_exported", "format_check_table", "CodegenConfig", "load_codegen_config", "find_compiler",
            "cache_dir", "content_hash", "cached_build", "compile_options", "compile_shared", "run_compiler",

@@ -40,6 +40,7 @@ from .toolchain import (
     content_hash,
     find_compiler,
     notice_vm,
+    read_manifest,
     rename_function,
     same_signature,
 )
@@ -70,7 +71,8 @@ def fast_core_enabled() -> bool:
     return os.environ.get(FAST_CORE_ENV, "1").strip().lower() not in ("0", "false", "no", "off")
 
 
-def compiled(f: ca.Function, options: dict | None = None, background: bool = False) -> ca.Function:
+def compiled(f: ca.Function, options: dict | None = None, background: bool = False,
+             spawn: bool = True) -> ca.Function:
     """``f`` as compiled C, loaded with ``casadi.external`` from the cache.
 
     Parameters
@@ -121,7 +123,7 @@ def compiled(f: ca.Function, options: dict | None = None, background: bool = Fal
 
     return cached_build(root, name, key, build, lambda lib: ca.external(name, str(lib)),
                         lambda ext: same_signature(ext, f), background=defer if background else None,
-                        compiler=compiler, flags=flags)
+                        compiler=compiler, flags=flags, spawn=spawn)
 
 
 _MAP_TEMPLATE = r"""
@@ -299,7 +301,7 @@ _NLP_OUTPUTS = {"nlp": ["f", "g"], "nlp_f": ["f"], "nlp_g": ["g"], "nlp_grad_f":
 
 def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
                     flags=DEFAULT_FLAGS, cache_dir: str | os.PathLike | None = None,
-                    background: bool = False) -> ca.Function:
+                    background: bool = False, spawn: bool = True) -> ca.Function:
     """A drop-in for ``casadi.nlpsol`` whose NLP functions run as compiled C.
 
     How (CasADi 3.8): a virtual-machine solver is built once; its functions
@@ -337,6 +339,8 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
         solver not yet in the cache is the virtual machine's for this run while the
         library compiles in a detached process for the next (a first solve does not
         wait for the compiler). With ``NMSK_COMPILE=wait``, or False here, it waits.
+        ``spawn=False`` returns the virtual machine's solver without compiling (call
+        again with ``spawn=True`` when a solve showed that compiling pays).
 
     Returns
     -------
@@ -358,14 +362,7 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
     if compiler is None:
         notice_vm()
         return ca.nlpsol(name, solver, nlp, opts)
-    oracle = nlp if isinstance(nlp, ca.Function) else _nlp_oracle(nlp)
-    code_opts = {k: v for k, v in opts.items()
-                 if k != solver and not k.startswith(f"{solver}.") and k not in _RUNTIME_OPTIONS}
-    nested = opts.get(solver) if isinstance(opts.get(solver), Mapping) else {}
-    hess = opts.get(f"{solver}.hessian_approximation", nested.get("hessian_approximation"))
-    if hess is not None:                                 # decides whether a Hessian is generated
-        code_opts["hessian_approximation"] = hess
-    key = content_hash([oracle], {"kind": "nlpsol", "solver": solver, "flags": tuple(flags), **code_opts})
+    oracle, key = _nlpsol_key(solver, nlp, opts, flags)
     run_opts = {k: v for k, v in opts.items() if k != "expand" and k not in _CUSTOM_DERIVATIVES}
 
     def generate(folder):
@@ -390,7 +387,8 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
 
     root = Path(cache_dir).expanduser() if cache_dir else default_cache_dir()
     return cached_build(root, f"nlpsol_{name}", key, build, lambda lib: ca.nlpsol(name, solver, str(lib), run_opts),
-                        background=defer if background else None, compiler=compiler, flags=tuple(flags))
+                        background=defer if background else None, compiler=compiler, flags=tuple(flags),
+                        spawn=spawn)
 
 
 def generate_function_sources(folder, f: ca.Function, derivatives: int = 0) -> list:
@@ -439,6 +437,35 @@ def generate_saved(folder) -> list:
     opts = dict(spec["options"], **{k: v for k, v in fns.items() if k != "oracle"})
     vm = ca.nlpsol(spec["name"], spec["solver"], fns["oracle"], opts)
     return generate_nlpsol_sources(folder, spec["name"], vm)
+
+
+def _nlpsol_key(solver: str, nlp, opts: dict, flags) -> tuple:
+    """(the NLP's oracle Function, the cache key of its compiled library)."""
+    oracle = nlp if isinstance(nlp, ca.Function) else _nlp_oracle(nlp)
+    code_opts = {k: v for k, v in opts.items()
+                 if k != solver and not k.startswith(f"{solver}.") and k not in _RUNTIME_OPTIONS}
+    nested = opts.get(solver) if isinstance(opts.get(solver), Mapping) else {}
+    hess = opts.get(f"{solver}.hessian_approximation", nested.get("hessian_approximation"))
+    if hess is not None:                                 # decides whether a Hessian is generated
+        code_opts["hessian_approximation"] = hess
+    return oracle, content_hash([oracle], {"kind": "nlpsol", "solver": solver, "flags": tuple(flags), **code_opts})
+
+
+def nlpsol_cached(name: str, solver: str, nlp, opts: dict | None = None, *, flags=DEFAULT_FLAGS,
+                  cache_dir: str | os.PathLike | None = None) -> bool:
+    """Whether :func:`compiled_nlpsol` with these arguments would load a cached library.
+
+    Example
+    -------
+    >>> x = ca.MX.sym("x"); nlpsol_cached("never_built", "ipopt", {"x": x, "f": x**2})
+    False
+    """
+    if find_compiler() is None:
+        return False
+    _, key = _nlpsol_key(solver, nlp, dict(opts or {}), flags)
+    root = Path(cache_dir).expanduser() if cache_dir else default_cache_dir()
+    manifest = read_manifest(root / f"nlpsol_{name}-{key[:24]}")
+    return bool(manifest and manifest.get("key") == key)
 
 
 def _as_nlp_function(fn: ca.Function, fname: str, oracle: ca.Function) -> ca.Function:

@@ -203,7 +203,33 @@ def compile_policy() -> str:
     return value
 
 
-def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background):
+def load_entry(entry: Path, key: str, load, check=lambda obj: True):
+    """The object of a complete, undamaged cache entry for ``key``, or None."""
+    manifest = read_manifest(entry)
+    if not (manifest and manifest.get("key") == key and manifest.get("format") == CACHE_FORMAT):
+        return None
+    lib = entry / str(manifest.get("library", ""))
+    if not (lib.is_file() and sha256_file(lib) == manifest.get("library_sha256")):
+        return None
+    try:
+        obj = load(lib)
+    except Exception:       # a library that does not load is rebuilt
+        return None
+    return obj if obj is not None and check(obj) else None
+
+
+def _other_compile_running(root: Path, mine: Path) -> bool:
+    now = time.time()
+    for p in root.glob(".pending-*"):
+        try:
+            if p != mine and now - p.stat().st_mtime < PENDING_TIMEOUT_S:
+                return True
+        except OSError:
+            continue
+    return False
+
+
+def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background, spawn=True):
     """Generate sources now, compile them in a detached process; returns the fallback object."""
     pending = root / f".pending-{label}-{key[:24]}"
     root.mkdir(parents=True, exist_ok=True)
@@ -211,7 +237,10 @@ def _start_background(root: Path, label: str, key: str, entry: Path, compiler, f
         fresh = pending.exists() and (time.time() - pending.stat().st_mtime) < PENDING_TIMEOUT_S
     except OSError:
         fresh = False
-    if fresh:                       # another process is compiling this entry already
+    if fresh or not spawn or _other_compile_running(root, pending):
+        # another process compiles this entry already, the caller only wants the fallback now
+        # (it decides later whether compiling pays), or one compile is running: one at a time,
+        # so background compiles never take more than one core from the work in front of them
         return background(None)[1]
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{label}-", dir=root))
     sources, fallback = background(tmp)
@@ -230,7 +259,7 @@ def _start_background(root: Path, label: str, key: str, entry: Path, compiler, f
 
 
 def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj: True, background=None,
-                 compiler=None, flags=()):
+                 compiler=None, flags=(), spawn=True):
     """Load the cache entry ``label-key`` or (re)build it; a damaged entry is never used.
 
     ``build(folder, libname)`` writes sources into ``folder`` and compiles them
@@ -244,21 +273,16 @@ def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj
     None it only returns ``(None, fallback)``) and the ``background`` compile policy, a
     missing entry is not waited for: a detached process generates and compiles, and
     the fallback (the virtual machine's Function) is returned now; the next run finds
-    the library in the cache.
+    the library in the cache. With ``spawn=False`` nothing is started (the caller
+    asks again with ``spawn=True`` once it knows compiling pays); at most one
+    background compile runs at a time per cache.
     """
     entry = root / f"{label}-{key[:24]}"
-    manifest = read_manifest(entry)
-    if manifest and manifest.get("key") == key and manifest.get("format") == CACHE_FORMAT:
-        lib = entry / str(manifest.get("library", ""))
-        if lib.is_file() and sha256_file(lib) == manifest.get("library_sha256"):
-            try:
-                obj = load(lib)
-            except Exception:       # a library that does not load is rebuilt below
-                obj = None
-            if obj is not None and check(obj):
-                return obj
+    obj = load_entry(entry, key, load, check)
+    if obj is not None:
+        return obj
     if background is not None and compile_policy() == "background":
-        return _start_background(root, label, key, entry, compiler, flags, background)
+        return _start_background(root, label, key, entry, compiler, flags, background, spawn)
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{label}-", dir=root))
     try:

@@ -253,18 +253,35 @@ def _solver(tr, options: IpoptOptions):
                 # the fast core: the NLP's functions as compiled C, cached by content (-O1 compiles
                 # large NLPs twice as fast as -O2 for a few percent of run time)
                 # a first solve of a new problem does not wait for the compiler: the virtual machine
-                # solves it while the library compiles for the next run (NMSK_COMPILE=wait waits)
+                # solves it, and compile_if_it_pays() compiles for the next run when that solve was slow
+                # (NMSK_COMPILE=wait compiles first and waits)
                 solver = compiled_nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr), flags=("-O1",),
-                                         background=True)
+                                         background=True, spawn=False)
             else:
                 solver = ca.nlpsol("ocp", "ipopt", tr.nlp, options.nlpsol_options(tr))
         except RuntimeError as e:
             msg = str(e)
             if "IPOPT option" in msg or "option" in msg.lower():
-                raise DataError(f"solver options rejected by Ipopt: {msg.splitlines()[-1].split(': ', 1)[-1]}") from None
+                reason = msg.splitlines()[-1].split(": ", 1)[-1]
+                raise DataError(f"solver options rejected by Ipopt: {reason}") from None
             raise
         cache[key] = (solver, _time.perf_counter() - t)
     return cache[key]
+
+
+#: A solve on the virtual machine slower than this [s] has the NLP compiled for the next run.
+COMPILE_PAYS_AFTER_S = 2.0
+
+
+def compile_if_it_pays(tr, options: IpoptOptions, solve_s: float) -> None:
+    """Start the background compile of a transcript's NLP when its solve took longer than
+    :data:`COMPILE_PAYS_AFTER_S` (a no-op when it is cached already, or compiled code is off)."""
+    from ..codegen import compiled_nlpsol, fast_core_enabled, nlpsol_cached
+    if solve_s < COMPILE_PAYS_AFTER_S or not fast_core_enabled():
+        return
+    opts = options.nlpsol_options(tr)
+    if not nlpsol_cached("ocp", "ipopt", tr.nlp, opts, flags=("-O1",)):
+        compiled_nlpsol("ocp", "ipopt", tr.nlp, opts, flags=("-O1",), background=True, spawn=True)
 
 
 def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool = False,
@@ -315,6 +332,7 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     t0 = _time.perf_counter()
     sol = solver(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
     solve_s = _time.perf_counter() - t0
+    compile_if_it_pays(tr, options, solve_s)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     if status == "Invalid_Option":
