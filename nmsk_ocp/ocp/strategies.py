@@ -89,7 +89,10 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
     for p in problems.values():
         p.validate()
     results, failed = {}, []
-    for name, ocp in problems.items():
+    for k, (name, ocp) in enumerate(problems.items()):
+        # a line before each solve: a long solve is never a silent minute
+        echo(f"[{k + 1}/{len(problems)}] {name}: solving ({ocp.transcription.scheme}, "
+             f"{ocp.transcription.n_intervals} intervals, {ocp.duration:g} s horizon)")
         res = solve(ocp, cfg.solver, guess=guess)
         folder = out_dir if len(problems) == 1 and not cfg.strategies else os.path.join(out_dir, name)
         if cfg.strategies and runs[name].get("description"):
