@@ -39,3 +39,26 @@ def check_keys(d: object, known: Iterable[str], where: str) -> None:
     for key in d:
         if key not in known:
             raise DataError(f"{where}: unknown key '{key}'{nearest_hint(key, known)}")
+
+
+def check_names(names, known: Iterable[str], kind: str, where: str) -> list:
+    """The names picked from ``known``: all of them for None, a list of one for a string.
+
+    An unknown name is a :class:`DataError` naming ``where``, the ``kind`` of
+    name and the nearest known one.
+
+    Examples
+    --------
+    >>> check_names("VAS", ["TA", "VAS"], "muscle", "Effort")
+    ['VAS']
+    >>> check_names(None, ["ankle", "knee"], "joint", "PostureTracking")
+    ['ankle', 'knee']
+    """
+    known = list(known)
+    if names is None:
+        return known
+    names = [names] if isinstance(names, str) else list(names)
+    for n in names:
+        if n not in known:
+            raise DataError(f"{where}: unknown {kind} '{n}'{nearest_hint(n, known)}")
+    return names

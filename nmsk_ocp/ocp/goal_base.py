@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config.keys import nearest_hint
+from ..config.keys import check_names
 from ..errors import DataError
 from ..names import JOINTS, MUSCLES
 
@@ -88,20 +88,10 @@ class Goal:
 
 
 def check_muscles(muscles, where):
-    if muscles is None:
-        return list(MUSCLES)
-    muscles = [muscles] if isinstance(muscles, str) else list(muscles)
-    for m in muscles:
-        if m not in MUSCLES:
-            raise DataError(f"{where}: unknown muscle '{m}'{nearest_hint(m, MUSCLES)}")
-    return muscles
+    """The muscles named (all for None); an unknown one is a DataError (see :func:`check_names`)."""
+    return check_names(muscles, MUSCLES, "muscle", where)
 
 
 def check_joints(joints, where):
-    if joints is None:
-        return list(JOINTS)
-    joints = [joints] if isinstance(joints, str) else list(joints)
-    for j in joints:
-        if j not in JOINTS:
-            raise DataError(f"{where}: unknown joint '{j}'{nearest_hint(j, JOINTS)}")
-    return joints
+    """The joints named (all for None); an unknown one is a DataError (see :func:`check_names`)."""
+    return check_names(joints, JOINTS, "joint", where)

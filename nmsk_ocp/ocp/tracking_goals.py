@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config.keys import nearest_hint
 from ..errors import DataError
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from .goal_base import Goal, check_joints, check_muscles
@@ -16,9 +15,7 @@ def _posture(reference, where):
     if reference is None:
         return np.radians([REFERENCE_POSTURE_DEG[j] for j in JOINTS])
     if isinstance(reference, dict):
-        for k in reference:
-            if k not in JOINTS:
-                raise DataError(f"{where}: unknown joint '{k}'{nearest_hint(k, JOINTS)}")
+        check_joints(list(reference), where)
         default = np.radians([REFERENCE_POSTURE_DEG[j] for j in JOINTS])
         return np.array([float(reference.get(j, default[i])) for i, j in enumerate(JOINTS)])
     q = np.asarray(reference, float).ravel()
