@@ -460,10 +460,8 @@ def snr_db(env, fs: float, t0: float, rest_window_s=None, window_s: float = 0.5)
 
     Parameters
     ----------
-    env : array (m,)
-        Un-normalized envelope, V.
-    fs : float
-        Hz.
+    env, fs
+        As :func:`mvc_peak`: the un-normalized envelope (m,) [V] and its rate [Hz].
     t0 : float
         Time of sample 0, s (the clock of ``rest_window_s``).
     rest_window_s : (float, float), optional

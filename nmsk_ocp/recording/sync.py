@@ -101,20 +101,11 @@ def trigger_time(x, fs: float, t0: float, threshold: float | None = None, edge: 
 
 
 def stomp_lag(t_kin, knee_deg, t_emg, envelopes, window=(0.0, 15.0), max_lag: float = 5.0) -> SyncResult:
-    """The foot-stomp lag (thesis 3.7) from the knee angle and the EMG envelopes.
+    """The foot-stomp lag (thesis 3.7) from the knee angle and the EMG envelopes, as a :class:`SyncResult`.
 
-    Parameters
-    ----------
-    t_kin : array (N,)
-        Kinematics times, s.
-    knee_deg : array (N,)
-        Knee angle, degrees.
-    t_emg : array (L,)
-        EMG envelope times (own clock), s.
-    envelopes : array (7, L)
-        Envelopes in names.MUSCLES order (VAS and RF are used).
-    window, max_lag
-        As :func:`nmsk_ocp.alignment.align_by_stomp`.
+    The arguments are those of :func:`nmsk_ocp.alignment.align_by_stomp`
+    (times in s, the knee angle in degrees, ``t_emg`` on the EMG's own clock,
+    ``envelopes`` (7, L) in names.MUSCLES order).
 
     Examples
     --------
