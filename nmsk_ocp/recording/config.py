@@ -44,6 +44,28 @@ def _is_path_like(value) -> bool:
     return isinstance(value, (str, os.PathLike))
 
 
+def _resolve_paths(section: dict, keys, folder: str, where: str, prefix: str = "") -> None:
+    """Resolve the file paths ``section[key]`` given (not None) against ``folder``, in place
+    (``prefix`` names the section in errors: ``'deck.'``)."""
+    for key in keys:
+        if section.get(key) is not None:
+            if not _is_path_like(section[key]):
+                raise DataError(f"{where}: '{prefix}{key}' must be a file path, got {section[key]!r}")
+            section[key] = resolve_path(section[key], folder)
+
+
+def _section(out: dict, name: str, keys, defaults: dict, where: str, choice: tuple | None = None) -> dict:
+    """The mapping ``out[name]`` (absent or null: empty), its keys checked, over ``defaults``;
+    ``choice = (key, allowed)`` also checks one of its values."""
+    section = dict(out.get(name) or {})
+    check_keys(section, keys, f"{where}: {name}")
+    section = {**defaults, **section}
+    if choice is not None and section[choice[0]] not in choice[1]:
+        raise DataError(f"{where}: {name}.{choice[0]} must be one of {', '.join(choice[1])}, "
+                        f"got {section[choice[0]]!r}")
+    return section
+
+
 def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import config") -> dict:
     """Check the keys, resolve the paths against ``folder``, fill the defaults; a new dict.
 
@@ -65,11 +87,7 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
         if not out.get(key):
             raise DataError(f"{where}: '{key}' is missing; an import needs c3d (the recording), map (the "
                             "channel map) and out (the trial .csv.gz to write)")
-    for key in ("c3d", "kinematics", "subject", "out"):
-        if out.get(key) is not None:
-            if not _is_path_like(out[key]):
-                raise DataError(f"{where}: '{key}' must be a file path, got {out[key]!r}")
-            out[key] = resolve_path(out[key], folder)
+    _resolve_paths(out, ("c3d", "kinematics", "subject", "out"), folder, where)
     if not str(out["out"]).endswith((".csv", ".csv.gz")):
         raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
     if isinstance(out["map"], dict):
@@ -86,9 +104,7 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
     if "/" in str(ms) or str(ms).endswith((".yaml", ".yml")):
         ms = resolve_path(ms, folder)
     out["markerset"] = ms
-    units = dict(out.get("csv_units") or {})
-    check_keys(units, tuple(CSV_UNIT_DEFAULTS), f"{where}: csv_units")
-    out["csv_units"] = {**CSV_UNIT_DEFAULTS, **units}
+    out["csv_units"] = _section(out, "csv_units", tuple(CSV_UNIT_DEFAULTS), CSV_UNIT_DEFAULTS, where)
 
     emg = dict(out.get("emg") or {})
     given_normalize = "normalize" in emg
@@ -112,28 +128,15 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
         raise DataError(f"{where}: markers.max_gap_s must be >= 0 s")
     out["markers"] = mk
 
-    deck = dict(out.get("deck") or {})
-    check_keys(deck, DECK_KEYS, f"{where}: deck")
-    deck = {**DECK_DEFAULTS, **deck}
-    if deck["source"] not in SOURCES:
-        raise DataError(f"{where}: deck.source must be one of {', '.join(SOURCES)}, got {deck['source']!r}")
-    for key in ("file", "static"):
-        if deck[key] is not None:
-            if not _is_path_like(deck[key]):
-                raise DataError(f"{where}: deck.{key} must be a file path, got {deck[key]!r}")
-            deck[key] = resolve_path(deck[key], folder)
+    deck = _section(out, "deck", DECK_KEYS, DECK_DEFAULTS, where, ("source", SOURCES))
+    _resolve_paths(deck, ("file", "static"), folder, where, "deck.")
     if deck["source"] == "log" and not deck["file"]:
         raise DataError(f"{where}: deck.source 'log' needs deck.file (the motion-base log CSV)")
     if deck["source"] == "imu" and not (deck["file"] or deck["imu_channels"]):
         raise DataError(f"{where}: deck.source 'imu' needs deck.file (an IMU CSV) or deck.imu_channels")
     out["deck"] = deck
 
-    sync = dict(out.get("sync") or {})
-    check_keys(sync, SYNC_KEYS, f"{where}: sync")
-    sync = {**SYNC_DEFAULTS, **sync}
-    if sync["method"] not in METHODS:
-        raise DataError(f"{where}: sync.method must be one of {', '.join(METHODS)}, got {sync['method']!r}")
-    out["sync"] = sync
+    out["sync"] = _section(out, "sync", SYNC_KEYS, SYNC_DEFAULTS, where, ("method", METHODS))
     out["figures"] = bool(out.get("figures", True))
     return out
 
