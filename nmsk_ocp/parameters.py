@@ -290,19 +290,15 @@ def parameters_from_dict(d: dict, where: str = "<dict>", _seen=(), folder=".") -
         for k, val in sd.items():
             if k in GLOBAL_SECTIONS[sec]:
                 values[f"{sec}.{k}"] = specs[f"{sec}.{k}"].check(val, f"{where}: {sec}.{k}")
-    mus = d.get("muscles", {}) or {}
-    check_keys(mus, MUSCLES, f"{where}: muscles")
-    for m, md in mus.items():
-        check_keys(md, MUSCLE_KEYS, f"{where}: muscles.{m}")
-        for k, val in md.items():
-            values[f"{m}.{k}"] = specs[f"{m}.{k}"].check(val, f"{where}: muscles.{m}.{k}")
-    an = d.get("anthropometry", {}) or {}
-    check_keys(an, SEGMENTS, f"{where}: anthropometry")
-    for s, sd in an.items():
-        check_keys(sd, ANTHROPOMETRY_KEYS, f"{where}: anthropometry.{s}")
-        for k, val in sd.items():
-            name = f"anthropometry.{s}.{k}"
-            values[name] = specs[name].check(val, f"{where}: anthropometry.{s}.{k}")
+    # sections of groups (a muscle, a segment) of values; the value's name is prefix + group.key
+    for sec, groups, keys, prefix in (("muscles", MUSCLES, MUSCLE_KEYS, ""),
+                                      ("anthropometry", SEGMENTS, ANTHROPOMETRY_KEYS, "anthropometry.")):
+        section = d.get(sec, {}) or {}
+        check_keys(section, groups, f"{where}: {sec}")
+        for g, gd in section.items():
+            check_keys(gd, keys, f"{where}: {sec}.{g}")
+            for k, val in gd.items():
+                values[f"{prefix}{g}.{k}"] = specs[f"{prefix}{g}.{k}"].check(val, f"{where}: {sec}.{g}.{k}")
     geo = d.get("geometry", {}) or {}
     check_keys(geo, GEOMETRY_OPTIONS, f"{where}: geometry")
     for k, val in geo.items():
