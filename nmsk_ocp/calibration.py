@@ -40,6 +40,8 @@ from .calibration_report import (
     independent_samples,
     pooled_rmse,
     rmse_table,
+    target_torques,
+    torque_series,
     trial_series,
 )
 from .calibration_setup import (
@@ -59,7 +61,8 @@ from .names import JOINTS
 
 __all__ = ["Calibration", "CalibrationResult", "CalibrationTrial", "FreeParameter", "FREE_KEYS", "calibrate",
            "free_parameters", "identifiability", "initial_values", "load_calibration_trial", "parameter_map",
-           "pooled_rmse", "prepare_trial", "rmse_table", "specialized", "trial_residual", "trial_series"]
+           "pooled_rmse", "prepare_trial", "rmse_table", "specialized", "target_torques", "torque_series",
+           "trial_residual", "trial_series"]
 
 #: Former private names, kept for scripts that import them from here.
 _parameter_map, _initial, _identifiability, _Progress = parameter_map, initial_values, identifiability, ProgressCallback

@@ -2,7 +2,8 @@
 
 :func:`trial_series` evaluates a trial through the model at a parameter
 vector (target and model torques, activations, musculotendon forces,
-energetics, joint power); :func:`rmse_table` and :func:`pooled_rmse` the
+energetics, joint power), :func:`torque_series` only its target and model
+torques; :func:`rmse_table` and :func:`pooled_rmse` the
 torque errors; :class:`CalibrationResult` is what a calibration returns;
 :func:`identifiability` names parameters at their bounds or not determined
 by the data; :class:`ProgressCallback` prints Ipopt's iterations.
@@ -20,23 +21,57 @@ from .names import JOINTS, MUSCLES
 from .statistics import effective_sample_size
 
 
+def _muscle_inputs(model, trial: CalibrationTrial, p, a) -> dict:
+    """The inputs of the model's muscle Functions on a trial at activations ``a`` (7, N):
+    ``q``, ``qdot``, ``a`` and, for a compliant tendon, the fibre lengths ``LM``."""
+    args = {"q": trial.q, "qdot": trial.qdot, "a": a}
+    if model.compliant:
+        from .series import compliant_fibre_series
+        args["LM"] = compliant_fibre_series(model, trial.q, trial.qdot, a, trial.dt, p)
+    return args
+
+
+def target_torques(model, trial: CalibrationTrial, p=None) -> np.ndarray:
+    """The joint torques (3, N) [N m] a calibration fits on a trial: the measured ones
+    (``trial.target == "measured"``), else inverse dynamics at ``p`` (default ``p0``).
+
+    Examples
+    --------
+    >>> target_torques(model, trial).shape                 # doctest: +SKIP
+    (3, 2001)
+    """
+    if trial.target == "measured":
+        return np.asarray(trial.measured_torque, float)
+    p = model.p0 if p is None else np.asarray(p, float)
+    return model.evaluate("inverse_dynamics", p=p, q=trial.q, qdot=trial.qdot, qddot=trial.qddot,
+                          deck=trial.deck)["tau"]
+
+
+def torque_series(model, trial: CalibrationTrial, p=None):
+    """``(target, model)`` joint torques (3, N) [N m] of a trial at ``p`` (default ``p0``):
+    only what the torque error needs (cheaper than :func:`trial_series`).
+
+    Examples
+    --------
+    >>> target, tau = torque_series(model, trial)          # doctest: +SKIP
+    >>> float(np.sqrt(np.mean((target - tau) ** 2)))       # doctest: +SKIP
+    4.2
+    """
+    p = model.p0 if p is None else np.asarray(p, float)
+    a = np.array(model.activation_series(trial.n, trial.dt)(trial.emg, p)[2])
+    tau_model = model.evaluate("joint_torques", p=p, **_muscle_inputs(model, trial, p, a))["tau"]
+    return target_torques(model, trial, p), tau_model
+
+
 def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
     """Numeric time series of a trial at ``p`` (default ``p0``): target and model torques,
     activations, musculotendon forces and energetics. Arrays have samples as columns."""
     p = model.p0 if p is None else np.asarray(p, float)
-    n = trial.n
-    Ed, U, A = (np.array(v) for v in model.activation_series(n, trial.dt)(trial.emg, p))
-    args = {"q": trial.q, "qdot": trial.qdot, "a": A}
-    if model.compliant:
-        from .series import compliant_fibre_series
-        args["LM"] = compliant_fibre_series(model, trial.q, trial.qdot, A, trial.dt, p)
+    Ed, U, A = (np.array(v) for v in model.activation_series(trial.n, trial.dt)(trial.emg, p))
+    args = _muscle_inputs(model, trial, p, A)
     mt = model.evaluate("musculotendon", p=p, **args)
     tau_model = model.evaluate("joint_torques", p=p, **args)["tau"]
-    if trial.target == "measured":
-        tau_target = np.asarray(trial.measured_torque, float)
-    else:
-        tau_target = model.evaluate("inverse_dynamics", p=p, q=trial.q, qdot=trial.qdot, qddot=trial.qddot,
-                                    deck=trial.deck)["tau"]
+    tau_target = target_torques(model, trial, p)
     ener = model.evaluate("energetics", p=p, **{**args, "u": U})
     joint_power = model.evaluate("joint_power", p=p, tau=tau_target, qdot=trial.qdot)["power"].ravel()
     return {"time": trial.time, "tau_target": tau_target, "tau_model": tau_model, "activation": A,
@@ -49,8 +84,8 @@ def rmse_table(model, trials, p=None) -> dict:
     """Per trial and joint RMSE [N m] between target and model torques: ``{trial: {joint: value}}``."""
     out = {}
     for tr in trials:
-        s = trial_series(model, tr, p)
-        r = np.sqrt(np.mean((s["tau_target"] - s["tau_model"]) ** 2, axis=1))
+        target, tau = torque_series(model, tr, p)
+        r = np.sqrt(np.mean((target - tau) ** 2, axis=1))
         out[tr.name] = dict(zip(JOINTS, map(float, r)))
     return out
 
@@ -59,8 +94,8 @@ def pooled_rmse(model, trials, p=None) -> dict:
     """Per joint RMSE [N m] pooling every sample of ``trials``, and its norm: ``{joint: value, "norm": ..}``."""
     ss, n = np.zeros(3), 0
     for tr in trials:
-        s = trial_series(model, tr, p)
-        ss += np.sum((s["tau_target"] - s["tau_model"]) ** 2, axis=1)
+        target, tau = torque_series(model, tr, p)
+        ss += np.sum((target - tau) ** 2, axis=1)
         n += tr.n
     r = np.sqrt(ss / n)
     return {**dict(zip(JOINTS, map(float, r))), "norm": float(np.linalg.norm(r))}
