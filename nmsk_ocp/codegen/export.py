@@ -33,9 +33,8 @@ from .toolchain import (
     COMPILE_RECIPE,
     DEFAULT_FLAGS,
     compile_shared,
+    compiler_or_vm,
     content_hash,
-    find_compiler,
-    notice_vm,
     read_manifest,
     rename_function,
     sha256_file,
@@ -234,10 +233,8 @@ def export_c(model_or_functions, functions=None, directory="build/c/nmsk", prefi
     library_sha = None
     compiled_ok = False
     if compile:
-        compiler = find_compiler()
-        if compiler is None:
-            notice_vm()
-        else:
+        compiler = compiler_or_vm()
+        if compiler is not None:
             paths["library"].unlink(missing_ok=True)
             compile_shared(compiler, [paths["source"].name], paths["library"].name, flags, directory)
             library_sha = sha256_file(paths["library"])

@@ -37,9 +37,9 @@ from .toolchain import (
     cached_build,
     compile_options,
     compile_shared,
+    compiler_or_vm,
     content_hash,
     find_compiler,
-    notice_vm,
     read_manifest,
     rename_function,
     same_signature,
@@ -101,9 +101,8 @@ def compiled(f: ca.Function, options: dict | None = None, background: bool = Fal
     >>> tau(q=q, qdot=qd, a=a, p=model.p0)["tau"]                  # doctest: +SKIP
     """
     flags, derivatives, root = compile_options(options)
-    compiler = find_compiler()
+    compiler = compiler_or_vm()
     if compiler is None:
-        notice_vm()
         return f
     name = f.name()
     key = content_hash([f], {"kind": "function", "flags": flags, "derivatives": derivatives})
@@ -227,9 +226,8 @@ def compiled_map(f: ca.Function, n: int, broadcast=("p",), threads: int = 1,
     if threads > 1 and not f.is_a("SXFunction"):
         raise DataError("compiled_map(threads > 1) needs an SXFunction (thread-safe without memory objects)")
     name = f"{f.name()}_map{n}"
-    compiler = find_compiler()
+    compiler = compiler_or_vm()
     if compiler is None:
-        notice_vm()
         return f.map(name, "serial", n, shared, [])
     reference = f.map(name, "serial", n, shared, [])
     key = content_hash([f], {"kind": "map", "n": n, "shared": shared, "threads": threads, "flags": flags})
@@ -358,9 +356,8 @@ def compiled_nlpsol(name: str, solver: str, nlp, opts: dict | None = None, *,
     DM([1, 1])
     """
     opts = dict(opts or {})
-    compiler = find_compiler()
+    compiler = compiler_or_vm()
     if compiler is None:
-        notice_vm()
         return ca.nlpsol(name, solver, nlp, opts)
     oracle, key = _nlpsol_key(solver, nlp, opts, flags)
     run_opts = {k: v for k, v in opts.items() if k != "expand" and k not in _CUSTOM_DERIVATIVES}

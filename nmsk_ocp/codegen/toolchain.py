@@ -97,6 +97,22 @@ def notice_vm() -> None:
               file=sys.stderr)
 
 
+def compiler_or_vm() -> list[str] | None:
+    """The C compiler command (:func:`find_compiler`), or None after the once-per-process
+    notice that CasADi's virtual machine is used instead (:func:`notice_vm`).
+
+    Examples
+    --------
+    >>> compiler = compiler_or_vm()
+    >>> compiler is None or isinstance(compiler, list)
+    True
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        notice_vm()
+    return compiler
+
+
 def run_compiler(argv: list[str], cwd: Path) -> None:
     """Run one compiler command; raise :class:`CompileError` with its output on failure."""
     proc = subprocess.run(argv, cwd=cwd, capture_output=True, text=True)
