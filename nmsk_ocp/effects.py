@@ -50,7 +50,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import DataError
-from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from .names import JOINTS, MUSCLES
 from .parameters import ParameterSpec
 
 
@@ -181,29 +181,47 @@ class Fatigue(Effect):
         return A
 
 
-#: Neutral angle [rad] of each joint's passive elastic moment (middle of the geometry's range).
-_NEUTRAL = [np.radians(np.mean(JOINT_RANGES_DEG[j])) for j in JOINTS]
+#: Angles [deg] where each joint's passive moment reaches its lower / upper amplitude (the
+#: thresholds ``q1``, ``q2`` of the double exponential), inside the geometry's range: the
+#: passive structures take up slack toward plantarflexion / dorsiflexion, deep flexion /
+#: full extension, extension / deep flexion (Riener and Edrich 1999, Fig. 3-5).
+PASSIVE_THRESHOLDS_DEG = {"ankle": (-20.0, 20.0), "knee": (-100.0, -10.0), "hip": (0.0, 80.0)}
 
 
 class PassiveJointMoment(Effect):
-    """Passive elastic joint moments (ligaments, capsule), stiffening away from neutral.
+    """Passive elastic joint moments (ligaments, capsule, passive tissue), the double
+    exponential of Audu and Davy (1985) and Riener and Edrich (1999), per joint:
 
-    ``tau_j = -K_j w sinh((q_j - q_n,j) / w)`` with ``w = 0.5 rad`` and the
-    neutral angle ``q_n`` at the middle of the joint's range: stiffness ``K_j``
-    near neutral, growing exponentially toward the limits. Whole-body values.
+    ``tau_j = k1 exp(-k2 (q_j - q1)) - k3 exp(-k4 (q2 - q_j))``
+
+    with ``q1``, ``q2`` the joint's thresholds (:data:`PASSIVE_THRESHOLDS_DEG`), ``k1``,
+    ``k3`` the moments there [N m] and ``k2``, ``k4`` the rates [1/rad] at which they
+    grow beyond them, all four free. Riener and Edrich's exponents (0.03-0.2 per degree)
+    put the rates between 1.7 and 11 1/rad. Whole-body values. (Their two-joint terms,
+    the knee moment's dependence on ankle and hip angle through the biarticular muscles'
+    passive tissue, are left out: in this model those muscles' passive force already
+    carries them.)
     """
 
     name = "passive_joint_moment"
-    description = "passive elastic joint moments, nonlinear in angle, per joint"
-    parameters = tuple((f"{j}_stiffness", 0.0, 0.0, 150.0, "N m/rad", f"{j} passive stiffness near neutral")
-                       for j in JOINTS)
-    truth_range = {f"{j}_stiffness": (25.0, 45.0) for j in JOINTS}
+    description = "passive elastic joint moments, a double exponential per joint (Audu and Davy; Riener and Edrich)"
+    parameters = tuple(p for j in JOINTS for p in (
+        (f"{j}_lower_moment", 0.0, 0.0, 60.0, "N m", f"{j} passive moment at the lower threshold"),
+        (f"{j}_lower_rate", 5.0, 1.5, 12.0, "1/rad", f"{j} growth rate of the passive moment below it"),
+        (f"{j}_upper_moment", 0.0, 0.0, 60.0, "N m", f"{j} passive moment (negative) at the upper threshold"),
+        (f"{j}_upper_rate", 5.0, 1.5, 12.0, "1/rad", f"{j} growth rate of the passive moment above it")))
+    truth_range = {**{f"{j}_{s}_moment": (8.0, 15.0) for j in JOINTS for s in ("lower", "upper")},
+                   **{f"{j}_{s}_rate": (3.0, 6.0) for j in JOINTS for s in ("lower", "upper")}}
     signature = "angle"
-    width = 0.5
 
     def joint_torque(self, model, q, qdot, a):
-        return ca.vertcat(*[-model.P(f"{self.name}.{j}_stiffness") * self.width
-                            * ca.sinh((q[i] - _NEUTRAL[i]) / self.width) for i, j in enumerate(JOINTS)])
+        out = []
+        for i, j in enumerate(JOINTS):
+            q1, q2 = (np.radians(v) for v in PASSIVE_THRESHOLDS_DEG[j])
+            P = lambda s: model.P(f"{self.name}.{j}_{s}")   # noqa: E731
+            out.append(P("lower_moment") * ca.exp(-P("lower_rate") * (q[i] - q1))
+                       - P("upper_moment") * ca.exp(-P("upper_rate") * (q2 - q[i])))
+        return ca.vertcat(*out)
 
 
 class JointDamping(Effect):
@@ -265,20 +283,31 @@ class MuscleGeometry(Effect):
 
 
 class UnmodelledMuscle(Effect):
-    """An extra hip flexor (iliopsoas) with no EMG of its own, driven by RF's activation:
-    ``tau_hip += legs * strength * a_RF`` (per leg, a constant moment arm)."""
+    """An extra hip flexor (iliopsoas) with no EMG of its own, driven by RF's activation, its
+    moment arm varying with the hip angle:
+    ``tau_hip += legs * strength * a_RF * (1 + slope (q_hip - q_ref))`` (per leg).
+
+    ``strength`` is the moment at full activation at the reference angle ``q_ref`` (30 deg, the
+    reference semi-squat), ``slope`` [1/rad] its relative change per radian: iliopsoas's
+    flexion moment arm shrinks with hip flexion (about -0.4/rad, Blemker and Delp 2005), and a
+    constant moment arm (slope 0) is the special case.
+    """
 
     name = "unmodelled_muscle"
     description = "an additional actuator with no EMG (iliopsoas at the hip, driven by RF's channel)"
-    parameters = (("strength", 0.0, 0.0, 500.0, "N m", "hip-flexion torque per leg at full RF activation"),)
+    parameters = (("strength", 0.0, 0.0, 500.0, "N m", "hip-flexion torque per leg at full RF activation"),
+                  ("slope", 0.0, -0.8, 0.8, "1/rad", "relative change of that torque per radian of hip flexion"))
     truth_range = {"strength": (300.0, 400.0)}
     signature = "channel"
     driver = "RF"
     joint = "hip"
+    reference_deg = 30.0
 
     def joint_torque(self, model, q, qdot, a):
         tau = [0, 0, 0]
-        tau[JOINTS.index(self.joint)] = model.legs * model.P(f"{self.name}.strength") * a[MUSCLES.index(self.driver)]
+        i = JOINTS.index(self.joint)
+        arm = 1 + model.P(f"{self.name}.slope") * (q[i] - np.radians(self.reference_deg))
+        tau[i] = model.legs * model.P(f"{self.name}.strength") * a[MUSCLES.index(self.driver)] * arm
         return ca.vertcat(*tau)
 
 
