@@ -83,12 +83,15 @@ class TrialSpec:
 class NoiseSpec:
     """Measurement noise: ``emg`` relative (low-passed at 6 Hz, std as a fraction
     of the envelope), ``angle_deg`` white angle noise [deg], ``torque`` white
-    torque noise [N m] (only if torques are written), ``metabolic`` relative."""
+    torque noise [N m] (only if torques are written), ``metabolic`` relative,
+    ``angle_drift_deg`` the largest slow drift of each angle [deg] (a random
+    wander below 0.2 Hz, e.g. of the markers on the skin; 0: none)."""
 
     emg: float = 0.05
     angle_deg: float = 0.02
     torque: float = 0.0
     metabolic: float = 0.05
+    angle_drift_deg: float = 0.0
 
 
 #: Forward distance [m] of the centre of mass from the ankle in the generated squats (over the mid-foot).
@@ -394,6 +397,13 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     for name in D.get("deck_position").names:
         derivatives[f"{name}_vel"] = np.round(deck[D.index(f"{name}_vel"), keep], 7)
         derivatives[f"{name}_acc"] = np.round(deck[D.index(f"{name}_acc"), keep], 6)
+    if noise.angle_drift_deg > 0:
+        # drawn after every other random number, so data without drift are as before
+        drift = np.cumsum(rng.standard_normal(q_deg.shape), axis=1)
+        drift = butter_lowpass(drift - drift.mean(axis=1, keepdims=True), rate, 0.2)
+        drift -= drift.mean(axis=1, keepdims=True)
+        q_noisy = q_noisy + noise.angle_drift_deg * drift / np.maximum(np.abs(drift).max(axis=1, keepdims=True),
+                                                                      1e-12)
     lo = np.array([JOINT_RANGES_DEG[j][0] for j in JOINTS])[:, None]
     hi = np.array([JOINT_RANGES_DEG[j][1] for j in JOINTS])[:, None]
     trial = Trial.from_arrays(np.round(time, 9), np.round(deck[:3, keep], 8),
@@ -478,6 +488,72 @@ def hidden_effect_truth(effect: str, seed: int, parameters="consistent", fiso_ra
     truth = truth_model(subject, parameters, effects=effects,
                         fiso_scale={m: float(rng.uniform(*fiso_range)) for m in MUSCLES})
     return subject, truth, effects
+
+
+#: Moderate magnitudes of hidden effects, inside realistic ranges (the diagnosis tests' and
+#: benchmark's truths; smaller than the effects' own ``truth_range``). The delay is against the
+#: base model's 40 ms.
+MODERATE_RANGES = {
+    "electromechanical_delay": {"delay": (0.06, 0.10)},
+    "activation_nonlinearity": {"G": (-2.6, -1.8)},
+    "activation_dynamics": {"tau_act": (0.025, 0.04), "tau_deact": (0.10, 0.15)},
+    "tendon_compliance": {"e0T": (0.05, 0.07)},
+    "fatigue": {"F": (0.02, 0.04), "R": (0.001, 0.003)},
+    "passive_joint_moment": {**{f"{j}_{s}_moment": (6.0, 12.0) for j in JOINTS for s in ("lower", "upper")},
+                             **{f"{j}_{s}_rate": (3.0, 6.0) for j in JOINTS for s in ("lower", "upper")}},
+    "joint_damping": {j: (3.0, 6.0) for j in JOINTS},
+    "segment_inertia": {"com": (0.6, 0.65), "com_forward": (0.02, 0.04), "gyration": (0.47, 0.53)},
+    "muscle_geometry": {**{f"{m}_L0_scale": (0.85, 0.92) for m in MUSCLES},
+                        **{f"{m}_Ls_shift": (0.008, 0.015) for m in MUSCLES}},
+    "unmodelled_muscle": {"strength": (200.0, 300.0), "slope": (-0.5, -0.2)},
+}
+
+#: Realistic ranges of parameter-level truths (a base parameter off its nominal value).
+PARAMETER_RANGES = {"curves.vmax": (5.0, 8.0), "curves.gammaL": (0.3, 0.45), "curves.e0": (0.4, 0.55)}
+
+#: The moderate noise level of the diagnosis's tests and benchmark: 0.01 deg white and at most
+#: 0.1 deg drift on the angles, 3% EMG noise.
+MODERATE_NOISE = NoiseSpec(emg=0.03, angle_deg=0.01, metabolic=0.0, angle_drift_deg=0.1)
+
+
+def hidden_truth(effects=(), parameters=(), seed: int = 0, model="consistent", fiso_range=(0.8, 1.2),
+                 ranges=None):
+    """A truth model hiding any effects and parameter-level truths at once (none: a control).
+
+    ``effects``: names, each drawn from :data:`MODERATE_RANGES` (or ``ranges``:
+    ``"truth"`` for the effects' own ``truth_range``, or a mapping name -> {parameter:
+    (low, high)}); ``parameters``: flat base-parameter names drawn from
+    :data:`PARAMETER_RANGES`, or a mapping name -> value or (low, high). A thesis subject
+    (``S1``..``S7`` by seed) and random Fiso scales in ``fiso_range``, all seeded. Returns
+    ``(subject, truth, record)`` with ``record = {"effects": {name: {parameter: value}},
+    "parameters": {name: value}}``.
+
+    Example
+    -------
+    >>> subject, truth, rec = hidden_truth(["joint_damping"], ["curves.vmax"], seed=2)
+    >>> sorted(rec["effects"]["joint_damping"]), 5.0 <= rec["parameters"]["curves.vmax"] <= 8.0
+    (['ankle', 'hip', 'knee'], True)
+    """
+    from .effects import get_effect
+    from .subject import THESIS_SUBJECTS
+    rng = np.random.default_rng(seed)
+    subject = THESIS_SUBJECTS[f"S{1 + seed % 7}"]
+    rec = {"effects": {}, "parameters": {}}
+    for name in effects:
+        eff = get_effect(name)
+        if ranges == "truth":
+            r = eff.truth_range
+        elif isinstance(ranges, dict) and name in ranges:
+            r = ranges[name]
+        else:
+            r = MODERATE_RANGES.get(eff.name, eff.truth_range)
+        rec["effects"][eff.name] = {k: float(rng.uniform(*v)) for k, v in r.items()}
+    items = parameters.items() if isinstance(parameters, dict) else ((p, PARAMETER_RANGES[p]) for p in parameters)
+    for name, v in items:
+        rec["parameters"][name] = float(rng.uniform(*v)) if isinstance(v, (tuple, list)) else float(v)
+    truth = truth_model(subject, model, effects=rec["effects"], parameters=rec["parameters"],
+                        fiso_scale={m: float(rng.uniform(*fiso_range)) for m in MUSCLES})
+    return subject, truth, rec
 
 
 def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
