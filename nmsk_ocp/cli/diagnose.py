@@ -1,4 +1,4 @@
-"""``nmsk diagnose CONFIG.yaml`` (or the flags form): rank the effects the model is missing."""
+"""``nmsk diagnose CONFIG.yaml`` (or the flags form): rank what the model is missing (effects, parameters)."""
 
 from __future__ import annotations
 
@@ -8,30 +8,53 @@ from .common import add_config_command, command_config, config_from_flags
 
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
-    from ..diagnosis import format_ranking, load_config, normalize_config, run_diagnosis
+    from ..diagnosis import _check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
 
     def from_flags():
         if not (args.calibration and args.validation):
             raise DataError("nmsk diagnose needs CONFIG.yaml, or --calibration C.csv --validation V.csv [...] "
                             "--out DIR")
-        return config_from_flags(args, {"calibration": args.calibration, "validation": args.validation,
-                                        "out": args.out or "results/diagnose"},
-                                 {"subject": "subject", "model": "model", "greedy": "greedy"})
+        cfg = config_from_flags(args, {"calibration": args.calibration, "validation": args.validation,
+                                       "out": args.out or "results/diagnose"},
+                                {"subject": "subject", "model": "model", "greedy": "greedy", "workers": "workers"})
+        if args.effects or args.parameters:
+            cfg["candidates"] = _candidates(args)
+        return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
-    if args.config and args.greedy:
-        cfg["greedy"] = True
+    if args.config:
+        if args.greedy:
+            cfg["greedy"] = True
+        if args.effects or args.parameters:
+            cfg["candidates"] = _check_candidates({**(cfg.get("candidates") or {}), **_candidates(args)}, None,
+                                                  "command line")
+        if args.workers:
+            cfg["workers"] = args.workers
     d = run_diagnosis(cfg)
     print(format_ranking(d))
     print(f"wrote {cfg['out']}/diagnosis.json and report.md ({d['seconds']:.1f} s)")
     return 0
 
 
+def _candidates(args) -> dict:
+    """``--effects a,b`` / ``--parameters x,y`` (or ``all`` / ``none``) as a ``candidates`` mapping."""
+    out = {}
+    for key in ("effects", "parameters"):
+        v = getattr(args, key)
+        if v:
+            out[key] = v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
+    return out
+
+
 def register(sub) -> None:
     """Add ``nmsk diagnose`` to the ``nmsk`` subparsers."""
-    s = add_config_command(sub, "diagnose", "rank the effects the model is missing, by held-out error",
+    s = add_config_command(sub, "diagnose", "rank what the model is missing (effects and parameters) by held-out error",
                            "diagnosis YAML (or use the flags)")
     s.add_argument("--calibration", nargs="+", help="calibration trial CSV(s)")
     s.add_argument("--validation", nargs="+", help="validation trial CSV(s), never fitted")
     s.add_argument("--greedy", action="store_true", help="also run greedy forward selection")
+    s.add_argument("--effects", help="candidate effects: all (default), none, or name,name")
+    s.add_argument("--parameters", help="parameter hypotheses: none, or name,name (e.g. curves.vmax,L0); "
+                                        "default the built-in list")
+    s.add_argument("--workers", type=int, help="worker processes for the fits (default: the cores, at most 4)")
     s.set_defaults(func=run)

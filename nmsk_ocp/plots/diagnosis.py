@@ -51,19 +51,28 @@ def residual_spectrum(spec, path):
     return path
 
 
-def residual_state(res, regression, path):
-    """Binned mean residual against each state variable, per joint (with the quadratic-fit R^2)."""
+#: The state regressors drawn by :func:`residual_state` (then the EMG channel with the largest R^2).
+STATE_KEYS = ("joint_angle", "angular_velocity", "time_into_trial", "activation_level", "musculotendon_velocity",
+              "deck_acceleration", "deck_velocity", "RF_activation")
+
+
+def residual_state(residual, regressors, regression, path, title="residual against state (binned means)"):
+    """Binned mean residual against each state variable, per joint (with the quadratic-fit R^2).
+
+    ``residual`` (3, N) [N m], all validation samples; ``regressors``: per joint, the
+    regressor name -> values (N,) (the diagnosis's ``state_regressors``); ``regression``:
+    per joint, regressor -> R^2. The data are passed in: this module computes nothing.
+    """
     plt = pyplot()
-    from ..diagnosis import state_regressors
-    keys = ["joint_angle", "angular_velocity", "time_into_trial", "activation_level", "musculotendon_velocity",
-            "deck_acceleration", "RF_activation"]
+    R = np.asarray(residual, float)
+    emg = sorted({k for j in JOINTS for k in regressors[j] if k.startswith("EMG_")},
+                 key=lambda k: -max(regression[j].get(k, 0.0) for j in JOINTS))
+    keys = [k for k in STATE_KEYS if k in regressors[JOINTS[0]]] + emg[:1]
     fig, ax = plt.subplots(3, len(keys), figsize=(2.6 * len(keys), 6.5), squeeze=False)
-    R = np.hstack([r["residual"] for r in res.values()])
-    regs = state_regressors(res)
     for i, j in enumerate(JOINTS):
-        xs = dict(regs[j], joint_angle=np.degrees(regs[j]["joint_angle"]))
+        xs = dict(regressors[j], joint_angle=np.degrees(regressors[j]["joint_angle"]))
         for c, k in enumerate(keys):
-            x = xs[k]
+            x = np.asarray(xs[k], float)
             a = ax[i, c]
             if np.ptp(x) > 1e-12:
                 edges = np.quantile(x, np.linspace(0, 1, 13))
@@ -75,13 +84,13 @@ def residual_state(res, regression, path):
                         mean.append(R[i, sel].mean())
                 a.plot(mid, mean, "o-", ms=3, lw=1)
             a.axhline(0, color="k", lw=0.5)
-            a.set_title(f"R^2 {regression[j][k]:.2f}", fontsize=8)
+            a.set_title(f"R^2 {regression[j].get(k, 0.0):.2f}", fontsize=8)
             if c == 0:
                 a.set_ylabel(f"{j} residual [N m]")
             if i == 2:
                 a.set_xlabel(k.replace("_", " "), fontsize=8)
             a.tick_params(labelsize=7)
-    fig.suptitle("residual against state (binned means)", fontsize=10)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -89,7 +98,7 @@ def residual_state(res, regression, path):
 
 
 def ranking(d, path):
-    """Held-out improvement of each candidate effect (significant ones highlighted)."""
+    """Held-out improvement of each candidate hypothesis (significant ones highlighted)."""
     plt = pyplot()
     rows = [e for e in d["ranking"] if e.get("improvement") is not None]
     fig, ax = plt.subplots(1, 1, figsize=(8, 0.45 * len(rows) + 1.5))
@@ -99,7 +108,7 @@ def ranking(d, path):
     ax.barh(names, vals, color=colors)
     ax.axvline(100 * d["criterion"]["min_improvement"], color="k", lw=0.8, ls="--")
     ax.set_xlabel("fall of the held-out error norm [%] (green: significant)")
-    ax.set_title(f"which effect is missing? verdict: {d['verdict']}", fontsize=10)
+    ax.set_title(f"what is the model missing? verdict: {d['verdict']}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
