@@ -53,7 +53,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .calibration import Calibration, CalibrationTrial, FreeParameter, free_parameters, prepare_trial, trial_series
-from .calibration_report import torque_series
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
 from .names import JOINTS, MUSCLES
@@ -199,18 +198,29 @@ def _enters(model, names) -> list[str]:
     return [n for n in names if n in used]
 
 
+def mapped_function(model, name, n):
+    """``model.function(name)`` over ``n`` samples with ``p`` shared: with the fast core on, the
+    compiled C from the cache (a missing library compiles in the background for the next run,
+    the virtual machine serves meanwhile); else the virtual machine's map. ``p`` is an input, so
+    one library serves every subject, parameter value and parameter hypothesis of a model."""
+    def build():
+        f = model.function(name)
+        F = f.map(f"{name}_map{n}", "serial", n, [f.index_in("p")], [])
+        from .codegen import compiled, fast_core_enabled
+        return compiled(F, {"flags": ("-O1",)}, background=True) if fast_core_enabled() else F
+    return model.cached(("diagnosis_map", name, int(n)), build)
+
+
 def held_out_torques(model, trial, p, activation=None, target=None):
     """``(target, model)`` torques (3, N) [N m] of one trial at ``p``, reusing the activations
     and the target torques when given (when the free parameters do not change them)."""
-    if activation is None and target is None:
-        return torque_series(model, trial, p)
     p = np.asarray(p, float)
     A = np.array(model.activation_series(trial.n, trial.dt)(trial.emg, p)[2]) if activation is None else activation
-    args = {"q": trial.q, "qdot": trial.qdot, "a": A}
+    args = [trial.q, trial.qdot, A]
     if model.compliant:
         from .series import compliant_fibre_series
-        args["LM"] = compliant_fibre_series(model, trial.q, trial.qdot, A, trial.dt, p)
-    tau = model.evaluate("joint_torques", p=p, **args)["tau"]
+        args.append(compliant_fibre_series(model, trial.q, trial.qdot, A, trial.dt, p))
+    tau = np.array(mapped_function(model, "joint_torques", trial.n)(*args, p))
     if target is None:
         from .calibration_report import target_torques
         target = target_torques(model, trial, p)
