@@ -1,17 +1,30 @@
-"""Diagnosis accuracy and speed on data with hidden effects.
+"""Diagnosis accuracy and speed on data with hidden truths: effects, pairs, parameters, none.
 
-For each effect of the library (and for no effect), over several seeds: data
-from a truth model hiding that effect (random magnitude inside its realistic
-range, a different thesis subject per seed), a 10 s squat to calibrate on and
-two 60 s validation trials (a slower squat; a semi-squat on the combined 3DOF
-deck). Prints the confusion matrix (truth x verdict), the share of correct
-verdicts, the mean fraction of the base-to-truth gap that the verdict's fit
-closes on the held-out trials, and the time per whole ranking (target: under
-60 s on this machine).
+For each effect of the library, each parameter-level truth (curves.vmax,
+curves.gammaL, curves.e0 off nominal), a few pairs of simultaneous causes, and
+no truth at all (the control), over several seeds: data from a truth model
+hiding that truth (fresh random magnitudes inside the realistic, moderate
+ranges of ``nmsk_ocp.synth.MODERATE_RANGES`` and ``PARAMETER_RANGES``, a
+different thesis subject per seed, the moderate noise of
+``synth.MODERATE_NOISE``: 0.01 deg white and 0.1 deg drift on the angles, 3%
+EMG), a 10 s squat to calibrate on and two 60 s validation trials (a slower
+squat; a semi-squat on the combined 3DOF deck). Every case ranks the 10
+effects and the default parameter hypotheses; pairs run the greedy selection.
 
-    python benchmarks/bench_diagnosis.py [--seeds 2] [--effects a,b]
+Prints the machine, one line per case, the confusion matrix (truth x
+verdict), the pairs' greedy sets, and as its last line
 
-Last line: {"cases": ..., "accuracy": ..., "mean_gap_closed": ..., "seconds_per_case": ...}
+    {"cases", "accuracy", "pair_accuracy", "parameter_accuracy", "control_false_alarms",
+     "mean_gap_closed", "seconds_per_case"}
+
+``accuracy`` is over all cases (a pair is right when the greedy set is exactly
+the pair); ``mean_gap_closed`` the mean fraction of the base-to-truth gap of the
+held-out norm that the verdict (pairs: the greedy set) closes; ``seconds_per_case``
+the mean wall time of one whole ranking (target: under 60 s on this machine),
+greedy selection timed apart.
+
+    python benchmarks/bench_diagnosis.py [--seeds 3] [--kinds single,parameter,pair,control]
+                                         [--effects a,b] [--workers 2]
 """
 
 import argparse
@@ -26,64 +39,105 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
 from nmsk_ocp.calibration import prepare_trial  # noqa: E402
-from nmsk_ocp.diagnosis import diagnose, pooled, residuals  # noqa: E402
+from nmsk_ocp.diagnosis import PARAMETER_PREFIX, diagnose, pooled, residuals  # noqa: E402
 from nmsk_ocp.effects import LIBRARY  # noqa: E402
-from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_effect_truth  # noqa: E402
+from nmsk_ocp.synth import MODERATE_NOISE, PARAMETER_RANGES, TrialSpec, generate_trial, hidden_truth  # noqa: E402
 
-NOISE = NoiseSpec(emg=0.03, angle_deg=0.01, metabolic=0.0)
+#: Pairs of simultaneous causes (effects or parameters).
+PAIRS = (("electromechanical_delay", "joint_damping"), ("passive_joint_moment", "unmodelled_muscle"),
+         ("joint_damping", "curves.gammaL"))
 
 
-def case(effect, seed):
-    subject, truth, _ = hidden_effect_truth(effect, 1000 + seed)
+def _label(name):
+    return PARAMETER_PREFIX + name if name in PARAMETER_RANGES else name
+
+
+def case(truths, seed, greedy, workers):
+    effects = [t for t in truths if t not in PARAMETER_RANGES]
+    params = [t for t in truths if t in PARAMETER_RANGES]
+    subject, truth, _ = hidden_truth(effects, params, 1000 + seed * 7 + len(truths))
     specs = [TrialSpec("cal_squat", "squat", duration=10.0),
              TrialSpec("val_squat", "squat", duration=60.0, period=3.0),
              TrialSpec("val_combined", "sway", duration=60.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=NOISE, seed=seed * 10 + i)[0], truth)
+    trials = [prepare_trial(generate_trial(truth, s, noise=MODERATE_NOISE, seed=seed * 10 + i)[0], truth)
               for i, s in enumerate(specs)]
-    t0 = time.perf_counter()
-    d = diagnose("consistent", subject, trials[:1], trials[1:], progress=None)
-    secs = time.perf_counter() - t0
+    d = diagnose("consistent", subject, trials[:1], trials[1:], greedy=greedy, progress=None, workers=workers)
+    found = d["greedy"]["selected"] if greedy and "greedy" in d else ([d["verdict"]] if d["verdict"] != "none" else [])
     gap = None
-    if effect != "none":
+    if truths:
         truth_norm = pooled(residuals(truth, trials[1:]))["norm"]
-        e = next(x for x in d["ranking"] if x["effect"] == effect)
-        if e.get("norm") is not None and d["baseline"]["norm"] > truth_norm:
-            gap = (d["baseline"]["norm"] - e["norm"]) / (d["baseline"]["norm"] - truth_norm)
-    return d["verdict"], gap, secs
+        after = d["greedy"]["norm"] if greedy and "greedy" in d else d["unexplained"]["norm"]
+        if d["baseline"]["norm"] > truth_norm:
+            gap = (d["baseline"]["norm"] - after) / (d["baseline"]["norm"] - truth_norm)
+    return d, found, gap
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=2)
-    ap.add_argument("--effects", default="")
+    ap.add_argument("--kinds", default="single,parameter,pair,control")
+    ap.add_argument("--effects", default="", help="only these single effects (comma-separated)")
+    ap.add_argument("--workers", type=int, default=None)
     args = ap.parse_args()
     print_machine()
-    names = [c.name for c in LIBRARY] + ["none"]
-    if args.effects:
-        names = [n for n in names if n in args.effects.split(",")]
-    labels = [c.name for c in LIBRARY] + ["none"]
-    confusion = {n: {m: 0 for m in labels} for n in names}
-    gaps, times, correct, total = [], [], 0, 0
-    for n in names:
-        for s in range(args.seeds):
-            verdict, gap, secs = case(n, s)
-            confusion[n][verdict] = confusion[n].get(verdict, 0) + 1
-            correct += verdict == n
-            total += 1
-            times.append(secs)
+    kinds = args.kinds.split(",")
+    cases = []
+    if "single" in kinds:
+        names = [c.name for c in LIBRARY]
+        if args.effects:
+            names = [n for n in names if n in args.effects.split(",")]
+        cases += [("single", (n,)) for n in names]
+    if "parameter" in kinds:
+        cases += [("parameter", (p,)) for p in PARAMETER_RANGES]
+    if "pair" in kinds:
+        cases += [("pair", p) for p in PAIRS]
+    if "control" in kinds:
+        cases += [("control", ())]
+    rows = {}
+    pair_lines = []
+    score = {"single": [], "parameter": [], "pair": [], "control": []}
+    gaps, times = [], []
+    for s in range(args.seeds):
+        for kind, truths in cases:
+            t0 = time.perf_counter()
+            d, found, gap = case(truths, s, kind == "pair", args.workers)
+            want = sorted(_label(t) for t in truths)
+            ok = sorted(found) == want
+            score[kind].append(ok)
+            times.append(d["ranking_seconds"])
             if gap is not None:
                 gaps.append(gap)
-            print(f"truth {n:24s} seed {s}: verdict {verdict:24s} gap closed "
-                  f"{'-' if gap is None else f'{gap:.2f}'}  ({secs:.1f} s)", flush=True)
-    short = {m: "".join(w[0] for w in m.split("_")) for m in labels}
-    print("\nconfusion matrix (rows: hidden effect, columns: verdict)")
-    print(" " * 25 + " ".join(f"{short[m]:>4s}" for m in labels))
-    for n in names:
-        print(f"{n:25s}" + " ".join(f"{confusion[n][m]:4d}" for m in labels))
-    print("columns: " + ", ".join(f"{short[m]} = {m}" for m in labels))
-    print(json.dumps({"cases": total, "accuracy": correct / total,
-                      "mean_gap_closed": float(np.mean(gaps)) if gaps else None,
-                      "seconds_per_case": float(np.mean(times))}))
+            label = " + ".join(want) or "none"
+            shown = " + ".join(found) or "none"
+            if kind == "pair":
+                pair_lines.append(f"{label:50s} -> {shown}")
+            else:
+                rows.setdefault(label, {}).setdefault(d["verdict"], 0)
+                rows[label][d["verdict"]] += 1
+            extra = f" + greedy {d['greedy']['seconds']:.1f} s" if "greedy" in d else ""
+            print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {'right' if ok else 'WRONG'}  gap closed "
+                  f"{'-' if gap is None else f'{gap:.2f}'}  ranking {d['ranking_seconds']:.1f} s{extra} "
+                  f"(case {time.perf_counter() - t0:.0f} s with the data)", flush=True)
+    if rows:
+        cols = sorted({v for r in rows.values() for v in r} | {r for r in rows})
+        short = {m: "".join(w[0] for w in m.replace(PARAMETER_PREFIX, "p_").replace(".", "_").split("_") if w)
+                 for m in cols}
+        print("\nconfusion matrix (rows: hidden truth, columns: verdict)")
+        print(" " * 37 + " ".join(f"{short[m]:>5s}" for m in cols))
+        for r in rows:
+            print(f"{r:37s}" + " ".join(f"{rows[r].get(m, 0):5d}" for m in cols))
+        print("columns: " + ", ".join(f"{short[m]} = {m}" for m in cols))
+    if pair_lines:
+        print("\npairs (truth -> greedy set)")
+        print("\n".join(pair_lines))
+    allc = [v for k in score for v in score[k]]
+
+    def frac(v):
+        return float(np.mean(v)) if v else None
+    print(json.dumps({"cases": len(allc), "accuracy": frac(allc), "single_accuracy": frac(score["single"]),
+                      "pair_accuracy": frac(score["pair"]), "parameter_accuracy": frac(score["parameter"]),
+                      "control_false_alarms": int(sum(not v for v in score["control"])),
+                      "mean_gap_closed": frac(gaps), "seconds_per_case": frac(times)}))
 
 
 if __name__ == "__main__":

@@ -51,3 +51,170 @@ def test_hidden_effect_is_found_and_closes_the_gap(effect, tmp_path):
     assert gap > 0
     assert (d["baseline"]["norm"] - entry["norm"]) >= 0.5 * gap, (entry["norm"], d["baseline"]["norm"], truth_norm)
     assert entry["evidence"].startswith(f"adding {effect} cuts the held-out error by")
+
+
+# ----------------------------------------------------------------------------- the open vocabulary
+# One small case per kind (a single effect, a pair of simultaneous causes, a parameter-level truth,
+# a control), at the moderate noise level and magnitudes of nmsk_ocp.synth (MODERATE_NOISE,
+# MODERATE_RANGES, PARAMETER_RANGES): short trials and a few candidates of both kinds each.
+
+FEW_EFFECTS = ["electromechanical_delay", "activation_dynamics", "joint_damping", "passive_joint_moment"]
+FEW_PARAMETERS = ["curves.vmax", "curves.gammaL", "curves.e0", "L0"]
+
+
+def moderate_data(effects, parameters, seed, duration=6.0):
+    """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine
+    held out, of a thesis subject whose truth hides ``effects`` and ``parameters``."""
+    from nmsk_ocp.synth import MODERATE_NOISE, hidden_truth
+    subject, truth, record = hidden_truth(effects, parameters, seed)
+    specs = [TrialSpec("cal_squat", "squat", duration=duration),
+             TrialSpec("cal_sway", "sway", duration=duration, deck={"profile": "surge_chirp"}, deck_start=60.0),
+             TrialSpec("val_squat", "squat", duration=duration, period=3.0),
+             TrialSpec("val_sway", "sway", duration=2 * duration, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=MODERATE_NOISE, seed=seed * 10 + i)[0], truth)
+              for i, s in enumerate(specs)]
+    return subject, truth, record, trials[:2], trials[2:]
+
+
+def gap_closed(d, truth, val, norm):
+    truth_norm = pooled(residuals(truth, val))["norm"]
+    gap = d["baseline"]["norm"] - truth_norm
+    assert gap > 0
+    return (d["baseline"]["norm"] - norm) / gap
+
+
+@pytest.mark.slow
+def test_single_effect_among_effects_and_parameters(tmp_path):
+    subject, truth, record, cal, val = moderate_data(["joint_damping"], [], seed=21)
+    d = diagnose("consistent", subject, cal, val, effects=FEW_EFFECTS, candidate_parameters=FEW_PARAMETERS,
+                 progress=None, out=str(tmp_path), workers=2)
+    assert d["verdict"] == "joint_damping", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
+    kinds = {e["kind"] for e in d["ranking"]}
+    assert kinds == {"effect", "parameter"} and len(d["ranking"]) == len(FEW_EFFECTS) + len(FEW_PARAMETERS)
+    entry = next(e for e in d["ranking"] if e["effect"] == "joint_damping")
+    assert gap_closed(d, truth, val, entry["norm"]) >= 0.5
+    assert set(entry["nominal"]) == set(entry["parameters"]) == {"ankle", "knee", "hip"}
+    un = d["unexplained"]
+    assert un["after"] == ["joint_damping"] and un["norm"] == pytest.approx(entry["norm"], rel=1e-3)
+    assert 0 < un["fraction_of_baseline"] < 1 and un["joint"] in ("ankle", "knee", "hip") and un["hint"]
+    report = (tmp_path / "report.md").read_text()
+    assert report.splitlines()[2].startswith("**What stays unexplained:**")
+    assert (tmp_path / "unexplained_state.png").exists()
+
+
+@pytest.mark.slow
+def test_greedy_finds_two_simultaneous_causes():
+    subject, truth, record, cal, val = moderate_data(["passive_joint_moment", "joint_damping"], [], seed=22)
+    d = diagnose("consistent", subject, cal, val, effects=["electromechanical_delay", "joint_damping",
+                                                           "passive_joint_moment"],
+                 candidate_parameters=["L0"], greedy=True, progress=None, workers=2)
+    g = d["greedy"]
+    assert sorted(g["selected"]) == ["joint_damping", "passive_joint_moment"], (g, d["rank_together"])
+    assert g["steps"][0]["added"] == d["verdict"] and all(s["significant"] for s in g["steps"])
+    assert g["steps"][-1]["norm"] == g["norm"] and g["steps"][-1]["effects"] == g["selected"]
+    assert gap_closed(d, truth, val, g["norm"]) >= 0.5
+    assert d["unexplained"]["after"] == g["selected"]
+
+
+@pytest.mark.slow
+def test_parameter_level_truth_is_a_parameter_verdict():
+    subject, truth, record, cal, val = moderate_data([], ["curves.vmax"], seed=23)
+    d = diagnose("consistent", subject, cal, val, effects=["joint_damping", "passive_joint_moment"],
+                 candidate_parameters=FEW_PARAMETERS, progress=None, workers=2)
+    assert d["verdict"] == "parameter:curves.vmax", [(e["effect"], e["improvement"], e["significant"])
+                                                     for e in d["ranking"]]
+    entry = next(e for e in d["ranking"] if e["effect"] == d["verdict"])
+    assert entry["kind"] == "parameter" and entry["nominal"]["curves.vmax"] == 10.0
+    assert gap_closed(d, truth, val, entry["norm"]) >= 0.5
+    # the calibrated value moves from nominal toward the truth
+    assert abs(entry["parameters"]["curves.vmax"] - record["parameters"]["curves.vmax"]) < \
+        abs(10.0 - record["parameters"]["curves.vmax"])
+
+
+@pytest.mark.slow
+def test_control_without_a_hidden_cause_says_none():
+    subject, truth, record, cal, val = moderate_data([], [], seed=24)
+    d = diagnose("consistent", subject, cal, val, effects=FEW_EFFECTS, candidate_parameters=FEW_PARAMETERS,
+                 greedy=True, progress=None, workers=2)
+    assert d["verdict"] == "none", [(e["effect"], e["improvement"], e.get("delta_bic")) for e in d["ranking"]]
+    assert "greedy" not in d and d["unexplained"]["after"] == []
+    assert d["unexplained"]["fraction_of_baseline"] == pytest.approx(1.0)
+
+
+def test_parameter_hypotheses_are_named_and_bounded_by_the_specs():
+    import nmsk_ocp as nm
+    from nmsk_ocp.diagnosis import parameter_hypothesis
+    from nmsk_ocp.errors import DataError
+    from nmsk_ocp.parameters import base_specs
+    model = nm.build_model("consistent")
+    h = parameter_hypothesis(model, "parameter:curves.vmax")
+    spec = base_specs()["curves.vmax"]
+    assert h.name == "parameter:curves.vmax" and h.kind == "parameter"
+    assert [(f.targets, f.lower, f.upper, f.scale) for f in h.free] == [(("curves.vmax",), spec.lower, spec.upper,
+                                                                         False)]
+    ls = parameter_hypothesis(model, "Ls")
+    assert len(ls.free) == 7 and all(f.upper - f.lower == pytest.approx(0.06) or f.lower == -0.5 for f in ls.free)
+    hat = parameter_hypothesis(model, "anthropometry.hat")
+    assert {f.name for f in hat.free} == {f"anthropometry.hat.{k}" for k in ("mass", "length", "com", "gyration")}
+    with pytest.raises(DataError, match="unknown parameter hypothesis 'curves.vmx'.*curves.vmax"):
+        parameter_hypothesis(model, "curves.vmx")
+
+
+def test_candidates_config_key(tmp_path):
+    from nmsk_ocp.diagnosis import DEFAULT_PARAMETERS, normalize_config
+    from nmsk_ocp.errors import DataError
+    t = tmp_path / "t.csv"
+    t.write_text("x")
+    base = {"calibration": [str(t)], "validation": [str(t)]}
+    cfg = normalize_config(dict(base), str(tmp_path))
+    assert cfg["candidates"] == {"effects": "all", "parameters": list(DEFAULT_PARAMETERS)} and cfg["workers"] is None
+    cfg = normalize_config({**base, "effects": ["joint_damping"], "candidates": {"parameters": ["curves.vmax"]},
+                            "workers": 2}, str(tmp_path))
+    assert cfg["candidates"] == {"effects": ["joint_damping"], "parameters": ["curves.vmax"]} and cfg["workers"] == 2
+    assert normalize_config({**base, "candidates": {"parameters": "none"}}, str(tmp_path))["candidates"][
+        "parameters"] == []
+    with pytest.raises(DataError, match="unknown parameter 'curves.vmx'"):
+        normalize_config({**base, "candidates": {"parameters": ["curves.vmx"]}}, str(tmp_path))
+    with pytest.raises(DataError, match="candidates"):
+        normalize_config({**base, "candidates": {"effect": "all"}}, str(tmp_path))
+
+
+def test_unexplained_names_the_regressor_the_rest_follows():
+    import numpy as np
+
+    from nmsk_ocp.diagnosis import analyse_unexplained, rank_together
+    rng = np.random.default_rng(0)
+    n = 4000
+    vel = np.sin(np.linspace(0, 40, n))
+    R = 0.1 * rng.standard_normal((3, n))
+    R[1] += 2.0 * vel
+    regs = {j: {"joint_angle": rng.standard_normal(n), "angular_velocity": vel if j == "knee" else
+                rng.standard_normal(n)} for j in ("ankle", "knee", "hip")}
+    u = analyse_unexplained({"t": R}, regs, baseline_norm=4.0)
+    assert (u["joint"], u["follows"]) == ("knee", "angular_velocity") and u["r2"] > 0.9
+    assert "damping" in u["hint"] and "knee" in u["hint"]
+    noise = analyse_unexplained({"t": 0.1 * rng.standard_normal((3, n))}, regs, baseline_norm=4.0)
+    assert "noise" in noise["hint"]
+    e = [{"effect": "a", "improvement": 0.2}, {"effect": "b", "improvement": 0.1}, {"effect": "c", "improvement": 0.1}]
+    together = rank_together({"a": vel, "b": 0.5 * vel + 0.01 * rng.standard_normal(n), "c": np.cos(vel * 9)}, e)
+    assert [x[:2] for x in together] == [["a", "b"]]
+
+
+def test_diagnose_flags_set_the_candidates_and_workers(tmp_path, monkeypatch):
+    from nmsk_ocp import diagnosis
+    from nmsk_ocp.cli import build_parser
+    t = tmp_path / "t.csv"
+    t.write_text("x")
+    seen = {}
+
+    def fake(cfg, progress=print):
+        seen.update(cfg)
+        raise SystemExit(0)
+    monkeypatch.setattr(diagnosis, "run_diagnosis", fake)
+    args = build_parser().parse_args(["diagnose", "--calibration", str(t), "--validation", str(t), "--effects",
+                                      "joint_damping,fatigue", "--parameters", "curves.vmax,L0", "--workers", "1",
+                                      "--out", str(tmp_path / "o")])
+    with pytest.raises(SystemExit):
+        args.func(args)
+    assert seen["candidates"] == {"effects": ["joint_damping", "fatigue"], "parameters": ["curves.vmax", "L0"]}
+    assert seen["workers"] == 1
