@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import casadi as ca
 import numpy as np
@@ -45,53 +45,32 @@ from . import activation as act
 from . import contraction as con
 from .errors import DataError
 from .layout import DECK_LAYOUT, Layout
-from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from .processing import butter_lowpass, spline_derivatives
+from .synth_specs import NoiseSpec, TrialSpec
+from .synth_truths import (
+    MODERATE_NOISE,
+    MODERATE_RANGES,
+    PARAMETER_RANGES,
+    hidden_effect_truth,
+    hidden_truth,
+    subject_from,
+    truth_model,
+)
+
+#: the generator's public names, whichever of its modules defines them
+__all__ = ["TrialSpec", "NoiseSpec", "generate_trial", "static_optimization", "invert_activation_chain",
+           "synthesize", "truth_model", "hidden_effect_truth", "hidden_truth", "MODERATE_NOISE", "MODERATE_RANGES",
+           "PARAMETER_RANGES", "SYNTH_KEYS", "SUBJECT_KEYS", "TRIAL_KEYS", "NOISE_KEYS", "PAD", "SMOOTHNESS",
+           "INVERSE_TOL", "SQUAT_COM_FORWARD", "subject_from"]
 
 #: Seconds generated before and after each trial and cropped, so the filters'
 #: start-up and the delay's look-ahead leave no trace in the data.
 PAD = 1.0
 
 
-@dataclass
-class TrialSpec:
-    """One synthetic trial.
-
-    ``kind`` is ``squat`` (body-weight squats: knee from -5 deg to
-    ``depth_deg`` and back every ``period`` s, the ankle following and the hip
-    keeping the centre of mass over the mid-foot) or
-    ``sway`` (holding ``posture_deg`` while swaying with the deck: the
-    angles respond to the deck's accelerations with ``sway_gain`` deg per
-    m/s^2 and follow its pitch, plus slow postural wander). ``deck`` is a
-    :meth:`DeckMotion.from_config` mapping (None: still), ``deck_start`` the
-    time [s] within the deck profile where the trial starts.
-    """
-
-    name: str
-    kind: str = "squat"
-    duration: float = 10.0
-    period: float = 2.5
-    depth_deg: float = -65.0
-    posture_deg: tuple = tuple(REFERENCE_POSTURE_DEG[j] for j in JOINTS)
-    sway_gain: float = 1.5
-    deck: dict | None = None
-    deck_start: float = 0.0
-    kinematics_cutoff_hz: float = 6.0
 
 
-@dataclass
-class NoiseSpec:
-    """Measurement noise: ``emg`` relative (low-passed at 6 Hz, std as a fraction
-    of the envelope), ``angle_deg`` white angle noise [deg], ``torque`` white
-    torque noise [N m] (only if torques are written), ``metabolic`` relative,
-    ``angle_drift_deg`` the largest slow drift of each angle [deg] (a random
-    wander below 0.2 Hz, e.g. of the markers on the skin; 0: none)."""
-
-    emg: float = 0.05
-    angle_deg: float = 0.02
-    torque: float = 0.0
-    metabolic: float = 0.05
-    angle_drift_deg: float = 0.0
 
 
 #: Forward distance [m] of the centre of mass from the ankle in the generated squats (over the mid-foot).
@@ -437,125 +416,6 @@ TRIAL_KEYS = tuple(TrialSpec.__dataclass_fields__)
 NOISE_KEYS = tuple(NoiseSpec.__dataclass_fields__)
 
 
-def _subject_from(entry, folder):
-    from .subject import THESIS_SUBJECTS, Subject, load_subject
-    if isinstance(entry, dict):
-        return Subject(**entry)
-    if entry in THESIS_SUBJECTS:
-        return THESIS_SUBJECTS[entry]
-    path = entry if os.path.isabs(entry) else os.path.join(folder, entry)
-    return load_subject(path)
-
-
-def truth_model(subject, model="consistent", effects=None, fiso_scale=None, parameters=None):
-    """The truth model of a synthetic subject: a parameter set, per-muscle ``Fiso`` scales,
-    flat parameter overrides and truth-side effects (a mapping name -> parameter values)."""
-    from .model import build_model
-    from .parameters import load_parameters
-    P = load_parameters(model).with_subject(subject.height, subject.mass)
-    changes = dict(parameters or {})
-    for m, sc in (fiso_scale or {}).items():
-        if m not in MUSCLES:
-            raise DataError(f"fiso_scale: unknown muscle '{m}'; muscles: {', '.join(MUSCLES)}")
-        changes[f"{m}.Fiso"] = P[f"{m}.Fiso"] * float(sc)
-    base_changes = {k: v for k, v in changes.items() if k in P.values}
-    P = P.copy(**base_changes)
-    P.effects = {k: dict(v or {}) for k, v in (effects or {}).items()}
-    return build_model(P)
-
-
-def hidden_effect_truth(effect: str, seed: int, parameters="consistent", fiso_range=(0.8, 1.2)):
-    """A truth model hiding ``effect`` (or ``"none"``) for tests and benchmarks of the diagnosis.
-
-    A thesis subject (``S1``..``S7`` by seed), random Fiso scales in ``fiso_range`` and the
-    effect's parameters drawn from its ``truth_range``, all seeded. Returns ``(subject, truth,
-    effect_values)``.
-
-    Example
-    -------
-    >>> subject, truth, values = hidden_effect_truth("joint_damping", seed=3)
-    >>> sorted(values["joint_damping"])
-    ['ankle', 'hip', 'knee']
-    """
-    from .effects import get_effect
-    from .subject import THESIS_SUBJECTS
-    rng = np.random.default_rng(seed)
-    subject = THESIS_SUBJECTS[f"S{1 + seed % 7}"]
-    effects = {}
-    if effect != "none":
-        eff = get_effect(effect)
-        effects = {effect: {k: float(rng.uniform(*r)) for k, r in eff.truth_range.items()}}
-    truth = truth_model(subject, parameters, effects=effects,
-                        fiso_scale={m: float(rng.uniform(*fiso_range)) for m in MUSCLES})
-    return subject, truth, effects
-
-
-#: Moderate magnitudes of hidden effects, inside realistic ranges (the diagnosis tests' and
-#: benchmark's truths; smaller than the effects' own ``truth_range``). The delay is against the
-#: base model's 40 ms.
-MODERATE_RANGES = {
-    "electromechanical_delay": {"delay": (0.06, 0.10)},
-    "activation_nonlinearity": {"G": (-2.6, -1.8)},
-    "activation_dynamics": {"tau_act": (0.025, 0.04), "tau_deact": (0.10, 0.15)},
-    "tendon_compliance": {"e0T": (0.05, 0.07)},
-    "fatigue": {"F": (0.02, 0.04), "R": (0.001, 0.003)},
-    "passive_joint_moment": {**{f"{j}_{s}_moment": (6.0, 12.0) for j in JOINTS for s in ("lower", "upper")},
-                             **{f"{j}_{s}_rate": (3.0, 6.0) for j in JOINTS for s in ("lower", "upper")}},
-    "joint_damping": {j: (3.0, 6.0) for j in JOINTS},
-    "segment_inertia": {"com": (0.6, 0.65), "com_forward": (0.02, 0.04), "gyration": (0.47, 0.53)},
-    "muscle_geometry": {**{f"{m}_L0_scale": (0.85, 0.92) for m in MUSCLES},
-                        **{f"{m}_Ls_shift": (0.008, 0.015) for m in MUSCLES}},
-    "unmodelled_muscle": {"strength": (200.0, 300.0), "slope": (-0.5, -0.2)},
-}
-
-#: Realistic ranges of parameter-level truths (a base parameter off its nominal value).
-PARAMETER_RANGES = {"curves.vmax": (5.0, 8.0), "curves.gammaL": (0.3, 0.45), "curves.e0": (0.4, 0.55)}
-
-#: The moderate noise level of the diagnosis's tests and benchmark: 0.01 deg white and at most
-#: 0.1 deg drift on the angles, 3% EMG noise.
-MODERATE_NOISE = NoiseSpec(emg=0.03, angle_deg=0.01, metabolic=0.0, angle_drift_deg=0.1)
-
-
-def hidden_truth(effects=(), parameters=(), seed: int = 0, model="consistent", fiso_range=(0.8, 1.2),
-                 ranges=None):
-    """A truth model hiding any effects and parameter-level truths at once (none: a control).
-
-    ``effects``: names, each drawn from :data:`MODERATE_RANGES` (or ``ranges``:
-    ``"truth"`` for the effects' own ``truth_range``, or a mapping name -> {parameter:
-    (low, high)}); ``parameters``: flat base-parameter names drawn from
-    :data:`PARAMETER_RANGES`, or a mapping name -> value or (low, high). A thesis subject
-    (``S1``..``S7`` by seed) and random Fiso scales in ``fiso_range``, all seeded. Returns
-    ``(subject, truth, record)`` with ``record = {"effects": {name: {parameter: value}},
-    "parameters": {name: value}}``.
-
-    Example
-    -------
-    >>> subject, truth, rec = hidden_truth(["joint_damping"], ["curves.vmax"], seed=2)
-    >>> sorted(rec["effects"]["joint_damping"]), 5.0 <= rec["parameters"]["curves.vmax"] <= 8.0
-    (['ankle', 'hip', 'knee'], True)
-    """
-    from .effects import get_effect
-    from .subject import THESIS_SUBJECTS
-    rng = np.random.default_rng(seed)
-    subject = THESIS_SUBJECTS[f"S{1 + seed % 7}"]
-    rec = {"effects": {}, "parameters": {}}
-    for name in effects:
-        eff = get_effect(name)
-        if ranges == "truth":
-            r = eff.truth_range
-        elif isinstance(ranges, dict) and name in ranges:
-            r = ranges[name]
-        else:
-            r = MODERATE_RANGES.get(eff.name, eff.truth_range)
-        rec["effects"][eff.name] = {k: float(rng.uniform(*v)) for k, v in r.items()}
-    items = parameters.items() if isinstance(parameters, dict) else ((p, PARAMETER_RANGES[p]) for p in parameters)
-    for name, v in items:
-        rec["parameters"][name] = float(rng.uniform(*v)) if isinstance(v, (tuple, list)) else float(v)
-    truth = truth_model(subject, model, effects=rec["effects"], parameters=rec["parameters"],
-                        fiso_scale={m: float(rng.uniform(*fiso_range)) for m in MUSCLES})
-    return subject, truth, rec
-
-
 def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     """Generate a data set from a synth config (the ``nmsk synth`` YAML as a dict).
 
@@ -563,9 +423,9 @@ def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     with their ``.truth.json`` records, and the truth model
     ``<S>_truth_model.yaml``; returns (and writes) ``<out>/synth_summary.json``.
     """
+    from .config.keys import check_keys
     from .subject import save_subject
     from .trial import save_trial
-    from .config.keys import check_keys
     check_keys(config, SYNTH_KEYS, "synth config")
     out = config.get("out", "synth_out")
     out = out if os.path.isabs(out) else os.path.join(folder, out)
@@ -585,7 +445,7 @@ def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
     for si, entry in enumerate(subjects):
         entry = {"subject": entry} if isinstance(entry, str) else dict(entry)
         check_keys(entry, SUBJECT_KEYS, f"synth config: subjects[{si}]")
-        subject = _subject_from(entry["subject"], folder)
+        subject = subject_from(entry["subject"], folder)
         fs = entry.get("fiso_scale")
         if fs == "random":
             lo, hi = entry.get("fiso_scale_range", (0.75, 1.25))

@@ -41,7 +41,8 @@ def check_synth_config(cfg: dict, where: str = "synth config", allow_large: bool
     from .config import check_keys
     from .synth import NOISE_KEYS, SUBJECT_KEYS, SYNTH_KEYS, TRIAL_KEYS
     check_keys(cfg, SYNTH_KEYS, where)
-    rate = Field(float, 100.0, lo=0.0, lo_open=True, hi=MAX_RATE_HZ, unit="Hz").check(cfg.get("rate", 100.0), "rate", where)
+    rate = Field(float, 100.0, lo=0.0, lo_open=True, hi=MAX_RATE_HZ, unit="Hz").check(cfg.get("rate", 100.0),
+                                                                                     "rate", where)
     Field(int, 0, lo=0, hi=2**32 - 1).check(cfg.get("seed", 0), "seed", where)
     Field(float, 0.02, lo=0.0, hi=0.5, unit="(activation)").check(cfg.get("cocontraction_floor", 0.02),
                                                              "cocontraction_floor", where)

@@ -8,7 +8,7 @@ from .common import add_config_command, command_config, config_from_flags
 
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
-    from ..diagnosis import _check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
+    from ..diagnosis import check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
 
     def from_flags():
         if not (args.calibration and args.validation):
@@ -26,7 +26,7 @@ def run(args) -> int:
         if args.greedy:
             cfg["greedy"] = True
         if args.effects or args.parameters:
-            cfg["candidates"] = _check_candidates({**(cfg.get("candidates") or {}), **_candidates(args)}, None,
+            cfg["candidates"] = check_candidates({**(cfg.get("candidates") or {}), **_candidates(args)}, None,
                                                   "command line")
         if args.workers:
             cfg["workers"] = args.workers

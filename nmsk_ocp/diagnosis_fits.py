@@ -1,0 +1,167 @@
+"""The diagnosis's calibrations of candidates, in worker processes that reuse the compiled code."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .calibration import Calibration, free_parameters
+from .diagnosis_analysis import bic, held_out_torques
+from .diagnosis_hypotheses import Criterion, dependence, enters
+from .effects import get_effect
+from .errors import DataError, SolverError
+from .names import JOINTS
+
+# ----------------------------------------------------------------------------- fits, in worker processes
+
+
+@dataclass
+class FitContext:
+    """What every fit needs; set once per worker process."""
+
+    base: object
+    P: object
+    subject: object
+    cal: list
+    val: list
+    free: object
+    solver: dict
+    criterion: Criterion
+    n_eff: float
+    #: per validation trial, the base fit's activations and target torques (reused by fits that
+    #: free nothing they depend on)
+    val_activation: dict = dataclasses.field(default_factory=dict)
+    val_target: dict = dataclasses.field(default_factory=dict)
+
+
+_CTX: FitContext | None = None
+
+
+def set_fit_context(ctx):
+    global _CTX
+    _CTX = ctx
+
+
+def fit_in_worker(hyps):
+    return fit_hypotheses(_CTX, hyps)
+
+
+def fit_hypotheses(ctx: FitContext, hyps) -> dict:
+    """Calibrate base + the hypotheses ``hyps`` on the calibration trials; the held-out error.
+
+    Returns ``norm``, ``rmse``, ``x``, ``p``, ``bic``, ``k``, ``nominal`` (the free
+    variables' starting values), ``series`` (per validation trial: target and model torques,
+    float32) and ``seconds``; or ``error``.
+    """
+    t0 = time.perf_counter()
+    try:
+        effects = tuple(dict.fromkeys(e for h in hyps for e in h.effects))
+        model = ctx.base.with_effects(*effects).build(ctx.P, ctx.subject)
+        free = free_parameters(model, ctx.free)
+        taken = {t: f.name for f in free for t in f.targets}
+        overridden = set(getattr(model, "_overrides", {}))
+        extra = [f for h in hyps for f in h.free]
+        for f in extra:
+            for t in f.targets:
+                if t in taken:
+                    raise DataError(f"{t} is freed twice (by '{taken[t]}' and '{f.name}')")
+                if t in overridden:
+                    raise DataError(f"{t} is re-expressed by an effect of the combination")
+                taken[t] = f.name
+        if extra:
+            unused = sorted(set(t for f in extra for t in f.targets) - set(enters(model, [t for f in extra
+                                                                                    for t in f.targets])))
+            if unused:
+                raise DataError(f"{', '.join(unused)} does not enter the model (the base model has no part "
+                                f"that uses it)")
+        free = free + extra
+        from .calibration import initial_values
+        x0 = initial_values(model, free)
+        r = Calibration(model, ctx.cal, free, **ctx.solver).solve(check=False)
+        if not r.success:
+            raise SolverError(f"Ipopt status '{r.status}'")
+        # what the freed parameters change: the activations and the target are the base fit's otherwise
+        freed = [t for f in free for t in f.targets]
+        dep = dependence(model, freed)
+        series, ss, n = {}, np.zeros(3), 0
+        for tr in ctx.val:
+            tg, md = held_out_torques(model, tr, r.p,
+                                      None if dep["activation"] else ctx.val_activation.get(tr.name),
+                                      None if dep["target"] else ctx.val_target.get(tr.name))
+            ss += np.sum((tg - md) ** 2, axis=1)
+            n += tr.n
+            series[tr.name] = (tg.astype(np.float32), md.astype(np.float32))
+        rm = np.sqrt(ss / n)
+        return {"norm": float(np.linalg.norm(rm)), "rmse": dict(zip(JOINTS, map(float, rm))), "x": r.x,
+                "p": np.asarray(r.p, float), "bic": bic(r, ctx.cal, ctx.criterion, ctx.n_eff), "k": len(free),
+                "nominal": {f.name: float(v) for f, v in zip(free, x0)}, "series": series,
+                "iterations": r.iterations, "seconds": time.perf_counter() - t0}
+    except (SolverError, DataError, RuntimeError, ValueError) as e:
+        return {"error": f"{type(e).__name__}: {e}", "seconds": time.perf_counter() - t0}
+
+
+def cost_rank(hyps) -> int:
+    """Expected cost of a fit, highest first (so the slow ones start first)."""
+    score = 0
+    for h in hyps:
+        for e in h.effects:
+            eff = get_effect(e)
+            score += 100 if getattr(eff, "tendon", None) == "compliant" else 0
+            score += 10 if (getattr(eff, "activation_dynamics", False) or hasattr(eff, "activation_series")
+                            or hasattr(eff, "overrides")) else 1
+            score += len(eff.parameters)
+        score += len(h.free)
+    return score
+
+
+def default_workers() -> int:
+    """Worker processes for the fits: ``$NMSK_DIAGNOSE_WORKERS``, else the machine's cores (at most 4)."""
+    env = os.environ.get("NMSK_DIAGNOSE_WORKERS", "").strip()
+    if env:
+        return max(1, int(env))
+    return max(1, min(4, os.cpu_count() or 1))
+
+
+class FitRunner:
+    """Runs fits in a pool of worker processes (or in this process with one worker)."""
+
+    def __init__(self, ctx, workers):
+        self.ctx, self.workers, self.pool = ctx, int(workers), None
+
+    def map(self, jobs, done=None):
+        results = [None] * len(jobs)
+        order = sorted(range(len(jobs)), key=lambda i: -cost_rank(jobs[i]))
+        if self.workers > 1 and len(jobs) > 1:
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from concurrent.futures.process import BrokenProcessPool
+            try:
+                if self.pool is None:
+                    import multiprocessing as mp
+                    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+                    self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method),
+                                                    initializer=set_fit_context, initargs=(self.ctx,))
+                futures = {self.pool.submit(fit_in_worker, jobs[i]): i for i in order}
+                for fut in as_completed(futures):
+                    i = futures[fut]
+                    results[i] = fut.result()
+                    if done:
+                        done(i, results[i])
+                return results
+            except (BrokenProcessPool, OSError):
+                self.close()
+                self.workers = 1                 # a worker died: finish in this process
+        for i in order:
+            if results[i] is None:
+                results[i] = fit_hypotheses(self.ctx, jobs[i])
+                if done:
+                    done(i, results[i])
+        return results
+
+    def close(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None

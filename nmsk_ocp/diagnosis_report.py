@@ -1,0 +1,137 @@
+"""The diagnosis's outputs: the terminal ranking, diagnosis.json, report.md and its figures."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .diagnosis_analysis import state_regressors
+from .names import JOINTS
+
+
+def format_ranking(d) -> str:
+    """The short ranked table printed on the terminal."""
+    lines = ["baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
+             + f"  (norm {d['baseline']['norm']:.2f} N m)",
+             f"{'rank':>4s}  {'hypothesis':34s} {'norm [N m]':>10s} {'improvement':>11s} {'dBIC':>8s}  significant"]
+    for i, e in enumerate(d["ranking"], 1):
+        if e.get("norm") is None:
+            lines.append(f"{i:4d}  {e['effect']:34s} {'failed':>10s}")
+            continue
+        lines.append(f"{i:4d}  {e['effect']:34s} {e['norm']:10.2f} {100 * e['improvement']:10.1f}% "
+                     f"{e['delta_bic']:8.1f}  {'yes' if e['significant'] else 'no'}")
+    lines.append(f"verdict: {d['verdict']}")
+    top = next((e for e in d["ranking"] if e["effect"] == d["verdict"]), None)
+    if top is not None:
+        lines.append("evidence: " + top["evidence"])
+        if top.get("ranks_with"):
+            lines.append(f"ranks together with {', '.join(top['ranks_with'])}: they explain the same residual")
+    if "greedy" in d:
+        lines.append(f"greedy selection: {' + '.join(d['greedy']['selected'])} "
+                     f"({100 * d['greedy']['improvement']:.0f}% below the baseline)")
+    if "unexplained" in d:
+        lines.append("unexplained: " + d["unexplained"]["hint"])
+    return "\n".join(x for x in lines if x)
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base_val, regressors=None,
+                  final_residual=None):
+    """diagnosis.json, report.md and the figures. ``verdict_fit``: per validation trial the verdict's
+    ``(target, model)`` torques (or None); ``final_residual``: per trial the residual left after the
+    verdict or the greedy set."""
+    from . import plots
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "diagnosis.json"), "w") as f:
+        json.dump(d, f, indent=1)
+    regressors = state_regressors(base_val) if regressors is None else regressors
+    base_R = np.hstack([r["residual"] for r in base_val.values()])
+    figs = [plots.residual_time(base_val, analysis["windows"], os.path.join(out, "residual_time.png")),
+            plots.residual_spectrum(analysis["spectrum"], os.path.join(out, "residual_spectrum.png")),
+            plots.residual_state(base_R, regressors, analysis["regression"], os.path.join(out, "residual_state.png")),
+            plots.ranking(d, os.path.join(out, "ranking.png"))]
+    un = d.get("unexplained")
+    if final_residual is not None and un is not None and un.get("after"):
+        figs.append(plots.residual_state(np.hstack([np.asarray(final_residual[t], float) for t in base_val]),
+                                         regressors, un["regression"], os.path.join(out, "unexplained_state.png"),
+                                         title=f"residual left after {' + '.join(un['after'])} (binned means)"))
+    if verdict_fit is not None:
+        for tr in val:
+            figs.append(plots.before_after(tr.time, base_val[tr.name]["target"], base_val[tr.name]["model"],
+                                           np.asarray(verdict_fit[tr.name][1], float), d["verdict"],
+                                           os.path.join(out, f"before_after_{tr.name}.png")))
+    with open(os.path.join(out, "report.md"), "w") as f:
+        b = d["baseline"]
+        f.write("# Diagnosis\n\n")
+        if un is not None:
+            f.write(f"**What stays unexplained:** {un['hint']}.\n\n")
+        f.write(f"Calibrated on {', '.join(d['calibration_trials'])}; errors on the held-out "
+                f"{', '.join(d['validation_trials'])}.\n\n**Verdict: {d['verdict']}**\n\n")
+        if "greedy" in d:
+            g = d["greedy"]
+            f.write(f"Greedy selection: **{' + '.join(g['selected'])}**, held-out norm {g['norm']:.2f} N m "
+                    f"({100 * g['improvement']:.0f}% below the baseline).\n\n")
+            for s in g["steps"]:
+                f.write(f"- + {s['added']}: norm {s['norm']:.2f} N m ({100 * s['improvement']:+.1f}%)\n")
+            if g.get("rejected"):
+                r = g["rejected"]
+                f.write(f"- not added: {r['added']} ({r['why_not']})\n")
+            f.write("\n")
+        for a, bb, s in d.get("rank_together", []):
+            if d["verdict"] in (a, bb):
+                other = bb if a == d["verdict"] else a
+                f.write(f"{d['verdict']} and {other} rank together: their fits explain the same residual "
+                        f"(similarity {s:.2f}); the verdict is the one that explains more.\n\n")
+        f.write("| rank | hypothesis | ankle | knee | hip | norm [N m] | improvement | significant |\n"
+                "|---|---|---|---|---|---|---|---|\n")
+        f.write(f"| - | baseline | {b['rmse']['ankle']:.2f} | {b['rmse']['knee']:.2f} | {b['rmse']['hip']:.2f} | "
+                f"{b['norm']:.2f} | | |\n")
+        for i, e in enumerate(d["ranking"], 1):
+            if e.get("norm") is None:
+                f.write(f"| {i} | {e['effect']} | failed | | | | | |\n")
+                continue
+            f.write(f"| {i} | {e['effect']} | {e['rmse']['ankle']:.2f} | {e['rmse']['knee']:.2f} | "
+                    f"{e['rmse']['hip']:.2f} | {e['norm']:.2f} | {100 * e['improvement']:.1f}% | "
+                    f"{'yes' if e['significant'] else 'no'} |\n")
+        shown = [e for e in d["ranking"] if e.get("norm") is not None and (e["significant"] or e["effect"] ==
+                                                                             d["verdict"])]
+        if shown:
+            f.write("\n## Calibrated values against nominal\n\n| hypothesis | parameter | nominal | calibrated |\n"
+                    "|---|---|---|---|\n")
+            for e in shown:
+                for k, v in e["parameters"].items():
+                    nom = e.get("nominal", {}).get(k)
+                    f.write(f"| {e['effect']} | {k} | {'' if nom is None else f'{nom:.4g}'} | {v:.4g} |\n")
+        if d.get("rank_together"):
+            f.write("\n## Hypotheses that rank together\n\n")
+            for a, bb, s in d["rank_together"]:
+                f.write(f"- {a} and {bb}: their fits explain the same residual (similarity {s:.2f})\n")
+        f.write("\n## Evidence\n\n")
+        for e in d["ranking"]:
+            f.write(f"- **{e['effect']}**: {e['evidence']}\n")
+        f.write("\n## Where the base model fails\n\n")
+        for w in analysis["windows"][:3]:
+            f.write(f"- {w['trial']} {w['start_s']:.1f}-{w['end_s']:.1f} s: residual RMS "
+                    + ", ".join(f"{j} {w['rms'][j]:.1f}" for j in JOINTS) + " N m\n")
+        sp = d["spectrum_summary"]
+        f.write(f"- deck excitation band {sp['deck_band_hz'][0]:.2f}-{sp['deck_band_hz'][1]:.2f} Hz holds "
+                + ", ".join(f"{j} {100 * v:.0f}%" for j, v in sp["fraction_in_deck_band"].items())
+                + " of the residual power\n")
+        for j in JOINTS:
+            lg = d["analysis"]["lag"][j]
+            top = max(d["analysis"]["regression"][j].items(), key=lambda kv: kv[1])
+            f.write(f"- {j}: best alignment at {1000 * lg['lag_s']:.0f} ms ({100 * lg['explained']:.0f}% of the "
+                    f"residual); strongest state regressor {top[0].replace('_', ' ')} (R^2 {top[1]:.2f})\n")
+        if un is not None:
+            f.write(f"\n## What stays unexplained\n\nAfter {' + '.join(un['after']) or 'the base model'}: "
+                    f"held-out norm {un['norm']:.2f} N m ({100 * un['fraction_of_baseline']:.0f}% of the "
+                    f"baseline); per joint " + ", ".join(f"{j} {un['rmse'][j]:.2f}" for j in JOINTS)
+                    + f" N m. Strongest pattern: the {un['joint']} residual follows "
+                    f"{(un['follows'] or 'nothing').replace('_', ' ')} (R^2 {un['r2']:.2f}).\n\n{un['hint']}.\n")
+        f.write("\n## Figures\n\n")
+        for p in figs:
+            f.write(f"![{os.path.basename(p)}]({os.path.basename(p)})\n\n")
