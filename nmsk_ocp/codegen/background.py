@@ -1,7 +1,8 @@
 """Finish a cache entry in a detached process: compile generated C, write the manifest, and
 rename the build folder into place (the entry appears whole or not at all).
 
-Run by path: ``python background.py SPEC.json``. When the build folder holds saved
+Run by path: ``python background.py SPEC.json`` (the package is found through the spec's
+``package_root``). When the build folder holds saved
 Functions (``generate.json``), their C is generated here first, by
 :func:`nmsk_ocp.codegen.fastcore.generate_saved`, so the process that asked for the
 library never waits for code generation either. The spec names the compiler, the flags and
@@ -12,7 +13,6 @@ starts this script when the compile policy is ``background``.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -21,21 +21,14 @@ import sys
 import uuid
 
 
-def _sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def finish(spec: dict) -> int:
     """Compile and install the entry ``spec`` describes; returns 0 when the entry is in place."""
     tmp, entry, lib = spec["tmp"], spec["entry"], spec["library"]
+    sys.path.insert(0, spec["package_root"])
+    from nmsk_ocp.codegen.toolchain import sha256_file
     try:
         sources = spec["sources"]
         if os.path.exists(os.path.join(tmp, "generate.json")):
-            sys.path.insert(0, spec["package_root"])
             from nmsk_ocp.codegen.fastcore import generate_saved
             sources = generate_saved(tmp)
         tail = ["-fPIC", "-shared", *sources, "-o", lib, "-lm"]
@@ -45,7 +38,7 @@ def finish(spec: dict) -> int:
                 break
         else:
             return 1
-        manifest = dict(spec["manifest"], library=lib, library_sha256=_sha256(os.path.join(tmp, lib)))
+        manifest = dict(spec["manifest"], library=lib, library_sha256=sha256_file(os.path.join(tmp, lib)))
         with open(os.path.join(tmp, "manifest.json"), "w", encoding="utf-8") as f:
             json.dump(manifest, f, indent=1)
         if os.path.exists(entry):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def residual_time(res, windows, path):
@@ -24,10 +24,7 @@ def residual_time(res, windows, path):
             ax[i, c].set_ylabel(f"{j} residual [N m]")
         ax[0, c].set_title(f"{name}: residual of the calibrated base model\n(shaded: worst windows)", fontsize=9)
         ax[-1, c].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def residual_spectrum(spec, path):
@@ -45,10 +42,7 @@ def residual_spectrum(spec, path):
     ax.set_ylabel("residual PSD [(N m)^2/Hz]")
     ax.legend(fontsize=8)
     ax.set_title("where in frequency the model fails", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 #: The state regressors drawn by :func:`residual_state` (then the EMG channel with the largest R^2).
@@ -91,10 +85,7 @@ def residual_state(residual, regressors, regression, path, title="residual again
                 a.set_xlabel(k.replace("_", " "), fontsize=8)
             a.tick_params(labelsize=7)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def ranking(d, path):
@@ -109,10 +100,7 @@ def ranking(d, path):
     ax.axvline(100 * d["criterion"]["min_improvement"], color="k", lw=0.8, ls="--")
     ax.set_xlabel("fall of the held-out error norm [%] (green: significant)")
     ax.set_title(f"what is the model missing? verdict: {d['verdict']}", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def before_after(time, target, before, after, label, path):
@@ -129,7 +117,4 @@ def before_after(time, target, before, after, label, path):
         ax[i].set_title(f"{j}: RMSE {r0:.2f} -> {r1:.2f} N m", fontsize=9, loc="left")
     ax[0].legend(fontsize=8, ncol=3, loc="upper right")
     ax[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)
