@@ -148,6 +148,18 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     return result, summary
 
 
+def save_calibrated_model(result, train, path) -> str:
+    """Write ``model_calibrated.yaml``: the calibrated parameters, effects and structure, with the
+    training trials' EMG rate (``structure.emg_rate_hz``, the rate the twitch filter's coefficients
+    belong to, docs/model.md section 1) when they share one. Returns the path."""
+    P = result.calibrated_parameters()
+    rates = {round(1.0 / t.dt, 9) for t in train}
+    if len(rates) == 1:
+        P.structure["emg_rate_hz"] = float(rates.pop())
+    P.save(path)
+    return path
+
+
 def write_outputs(result, train, val, cfg, subject=None) -> dict:
     """Tables, figures, .sto files, the calibrated model and the summary dict."""
     from . import plots
@@ -156,8 +168,7 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
     os.makedirs(out, exist_ok=True)
     model = result.model
     mass = model.values()["subject.mass"]
-    model_path = os.path.join(out, "model_calibrated.yaml")
-    result.calibrated_parameters().save(model_path)
+    model_path = save_calibrated_model(result, train, os.path.join(out, "model_calibrated.yaml"))
     nominal = {m: float(model.p0[model.index[f"{m}.Fiso"]]) for m in MUSCLES}
     # Table 4.1
     with open(os.path.join(out, "table_4_1_fiso.csv"), "w", newline="") as f:

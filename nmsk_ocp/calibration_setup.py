@@ -277,10 +277,17 @@ def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=Fal
         act = ca.DM(ca.Function("c", [x], [act])(x0))      # (depends_on through mapaccum is conservative)
     lm = None
     if model.compliant:
-        from .series import fibre_series_function
+        from .model_tendon import EQUILIBRIUM_TOL
+        from .series import check_fibre_series, fibre_series_function
         guess = model.function("fibre_length_guess")(trial.q[:, 0], model.p0)
-        LM0 = model.function("compliant_equilibrium")(ca.DM(trial.q[:, 0]), act[:, 0], guess, p)
-        lm = constant_if_free_of_x(fibre_series_function(model, n, trial.dt)(LM0, ca.DM(trial.q), act, p))
+        LM0, r0 = model.function("compliant_equilibrium")(ca.DM(trial.q[:, 0]), act[:, 0], guess, p)
+        lm, res = fibre_series_function(model, n, trial.dt)(LM0, ca.DM(trial.q), act, p)
+        # both rootfinders checked at the start point (once: with the fibre lengths when they are constant)
+        lm_r = ca.Function("fibres", [x], [lm, r0, res])(x0)
+        check_fibre_series(np.array(lm_r[2]), trial.dt, float(trial.time[0]), f"trial {trial.name}: fibre lengths")
+        check_fibre_series(np.array(lm_r[1]), trial.dt, float(trial.time[0]),
+                           f"trial {trial.name}: initial static equilibrium", tol=EQUILIBRIUM_TOL)
+        lm = lm if ca.depends_on(lm, x) else ca.DM(lm_r[0])
     jt = specialized(model, "joint_torques", base, A)
     idf = specialized(model, "inverse_dynamics", base, A)
     series_const = isinstance(act, ca.DM) and (lm is None or isinstance(lm, ca.DM))

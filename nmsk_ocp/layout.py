@@ -3,7 +3,9 @@
 A :class:`Layout` says which rows of a vector are what: the ODE states
 ``x = [q; qdot; a (; LM)]`` of ``ode_excitation``, its controls, the implicit
 compliant tendon's algebraic variables, the deck's 9-vector, or any stack of
-named blocks. Code cuts vectors through it (``x[lay.q]``, ``lay.split(x)``)
+named blocks. (With the thesis's muscle, ``ode_excitation``'s activation rows
+are the EMG-to-activation chain's states instead: ``x = [q; qdot; twitch1;
+twitch2 (; activation_dynamics) (; fatigue) (; LM)]``.) Code cuts vectors through it (``x[lay.q]``, ``lay.split(x)``)
 instead of by bare positions, so a change of a state vector changes one
 place (docs/model.md section 0).
 
@@ -59,6 +61,12 @@ GROUPS = {
     # the twitch filter's state of the sampled EMG-to-activation chain: u[k-1], u[k-2]
     "twitch": GroupSpec("twitch", "twitch", "twitch_{}", MUSCLES),
     "twitch_lag": GroupSpec("twitch_lag", "twitch_lag", "twitch_lag_{}", MUSCLES),
+    # the EMG-to-activation chain in continuous time (optimal control, docs/model.md section 1.5):
+    # the twitch filter's two first-order lags, the activation dynamics' state, the fatigued fraction
+    "twitch1": GroupSpec("twitch1", "twitch1", "twitch1_{}", MUSCLES),
+    "twitch2": GroupSpec("twitch2", "twitch2", "twitch2_{}", MUSCLES),
+    "activation_dynamics": GroupSpec("ad", "activation_dynamics", "activation_dynamics_{}", MUSCLES),
+    "fatigue": GroupSpec("MF", "fatigue", "fatigue_{}", MUSCLES),
     "excitations": GroupSpec("u", "excitation", "excitation_{}", MUSCLES),
     "torques": GroupSpec("tau", "torque", "torque_{}", JOINTS),
     "fibre_velocities": GroupSpec("vM", "fibre_velocity", "fibre_velocity_{}", MUSCLES),

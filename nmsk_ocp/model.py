@@ -19,7 +19,9 @@ name                    inputs                                      outputs
 ``forward_dynamics``    q, qdot, tau, deck, p                       qddot
 ``ode_torque``          x = [q; qdot], tau, deck, p                 xdot
 ``ode_activation``      x = [q; qdot (; LM)], a, deck, p            xdot
-``ode_excitation``      x = [q; qdot; a (; LM)], u, deck, p         xdot (activation dynamics)
+``ode_excitation``      x = [q; qdot; chain (; LM)], u, deck, p     xdot (the EMG-to-activation
+                                                                    chain, docs/model.md 1.5)
+``excitation_chain``    x = chain, u, p                             xdot, a, u_neural
 ``energetics``          q, qdot, a, u [, LM], p                     hAM, hSL, Wdot, Edot, total
 ``energy``              q, qdot, deck, p                            kinetic, potential
 ``mass_matrix``         q, deck, p                                  M (absolute coordinates)
@@ -54,13 +56,13 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from . import activation as act
 from . import contraction as con
 from . import energetics as en
 from .errors import DataError
 from .geometry import Geometry
 from .layout import DECK_LAYOUT, GROUPS, Layout
 from .model_activation import MAX_DELAY, ActivationSeries
+from .model_chain import ExcitationChain
 from .model_skeleton import SkeletonFunctions
 from .model_tendon import DEG, TendonFunctions
 from .names import DECK, MUSCLES, N_JOINTS, N_MUSCLES
@@ -73,10 +75,11 @@ MIN_COMPLIANT_LS = 0.01
 #: Selectable muscle-curve families (see ``Model.muscle_model``).
 MUSCLE_MODELS = ("thesis", "degroote2016")
 #: The ODE Functions whose state vectors :meth:`Model.layout` names, and their controls.
-ODE_CONTROLS = {"ode_torque": "torques", "ode_activation": "activations", "ode_excitation": "excitations"}
+ODE_CONTROLS = {"ode_torque": "torques", "ode_activation": "activations", "ode_excitation": "excitations",
+                "excitation_chain": "excitations"}
 
 
-class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
+class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChain):
     """The neuromusculoskeletal model: parameters + structure + cached Functions.
 
     Build it with :func:`build_model`. Attributes: ``names`` (the parameter
@@ -98,6 +101,8 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         #: "thesis" (the curves of docs/model.md sections 2-3) or "degroote2016" (De Groote et al. 2016, Moco's muscle)
         self.muscle_model = muscle_model
         self.activation_smoothing = activation_smoothing
+        #: the EMG rate [Hz] the twitch filter's coefficients belong to, when the model file gives it
+        self.emg_rate_hz = parameters.structure.get("emg_rate_hz")
         specs = dict(base_specs())
         values = dict(parameters.values)
         for eff in self.effects:
@@ -197,6 +202,8 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
             effects[e.name] = {s.name.split(".", 1)[1]: vals[s.name] for s in e.parameter_specs()}
         structure = {"muscle_model": self.muscle_model, "fibre_velocity": self.fibre_velocity_form,
                      "activation_smoothing": self.activation_smoothing}
+        if self.emg_rate_hz is not None:
+            structure["emg_rate_hz"] = float(self.emg_rate_hz)
         return ModelParameters(base, dict(self.parameters.options), effects, self.parameters.name,
                                self.parameters.source, structure)
 
@@ -213,8 +220,10 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         """Symbolic musculotendon quantities at one sample: a dict of 7x1 SX by name.
 
         The outputs of ``musculotendon`` (LMT, VMT, LM, VM, alpha, lM, vM, fL,
-        fV, fPE, FM, FT) plus the moment arms ``R`` (7x3) and ``Fiso``, as
-        expressions of the given symbols (``LM`` with the compliant tendon).
+        fV, fPE, FM, FT) plus the moment arms ``R`` (7x3), ``Fiso`` and ``a``, the
+        activation each fibre uses (``max(a, 0.01)`` for a compliant muscle, as
+        its fibre velocity, force and work rate all take it), as expressions of
+        the given symbols (``LM`` with the compliant tendon).
         """
         return self._muscles(q, qdot, a, LM)
 
@@ -234,6 +243,10 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         Fiso = self.fiso_vector()
         c = self.curves
         out = {"LMT": LMT, "VMT": VMT}
+        # the activation each fibre uses: a, floored at MIN_ACTIVATION for the compliant muscles, whose
+        # fibre velocity divides by it; velocity, force and work rate all use the same one, so that
+        # FM cos(alpha) = FT holds at every activation
+        a_used = [a[i] for i in range(N_MUSCLES)]
         if LM is None:
             LMv, alpha, VM = [], [], []
             for i in range(N_MUSCLES):
@@ -253,7 +266,8 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
                     continue
                 lm = ca.fmax(LM[i], L0[i] * ca.sin(alpha0[i]))
                 _, _, al, ft = con.compliant_tendon_state(lm, LMT[i], L0[i], Ls[i], alpha0[i], Fiso[i], c["e0T"])
-                vm = con.compliant_fibre_velocity(lm, LMT[i], a[i], L0[i], Ls[i], alpha0[i], Fiso[i], c,
+                a_used[i] = ca.fmax(a[i], con.MIN_ACTIVATION)
+                vm = con.compliant_fibre_velocity(lm, LMT[i], a_used[i], L0[i], Ls[i], alpha0[i], Fiso[i], c,
                                                   self.fibre_velocity_form)
                 LMv.append(lm), alpha.append(al), VM.append(vm), FTc.append(ft)
             LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
@@ -262,16 +276,16 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         FM, fL, fV, fPE = [], [], [], []
         for i in range(N_MUSCLES):
             if self.muscle_model == "degroote2016":
-                fm, fl, fv, fpe = dg.muscle_force(a[i], lM[i], vM[i], Fiso[i], c["kPE"], c["e0"])
+                fm, fl, fv, fpe = dg.muscle_force(a_used[i], lM[i], vM[i], Fiso[i], c["kPE"], c["e0"])
             else:
-                fm, fl, fv, fpe = con.muscle_force(a[i], lM[i], vM[i], Fiso[i], c)
+                fm, fl, fv, fpe = con.muscle_force(a_used[i], lM[i], vM[i], Fiso[i], c)
             FM.append(fm), fL.append(fl), fV.append(fv), fPE.append(fpe)
         FM = ca.vertcat(*FM)
         FT = FM * ca.cos(alpha)
         if LM is not None:
             FT = ca.vertcat(*[FT[i] if FTc[i] is None else FTc[i] for i in range(N_MUSCLES)])
         out.update(LM=LM_, VM=VM, alpha=alpha, lM=lM, vM=vM, fL=ca.vertcat(*fL), fV=ca.vertcat(*fV),
-                   fPE=ca.vertcat(*fPE), FM=FM, FT=FT, R=R, Fiso=Fiso)
+                   fPE=ca.vertcat(*fPE), FM=FM, FT=FT, R=R, Fiso=Fiso, a=ca.vertcat(*a_used))
         return out
 
     def _muscle_torque_expr(self, mus):
@@ -289,7 +303,8 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         return {"q": ca.SX.sym("q", N_JOINTS), "qdot": ca.SX.sym("qdot", N_JOINTS),
                 "qddot": ca.SX.sym("qddot", N_JOINTS), "a": ca.SX.sym("a", N_MUSCLES),
                 "u": ca.SX.sym("u", N_MUSCLES), "LM": ca.SX.sym("LM", N_MUSCLES),
-                "tau": ca.SX.sym("tau", N_JOINTS), "deck": ca.SX.sym("deck", len(DECK))}
+                "tau": ca.SX.sym("tau", N_JOINTS), "deck": ca.SX.sym("deck", len(DECK)),
+                **{k: ca.SX.sym(k, N_MUSCLES) for k in ("twitch1", "twitch2", "ad", "MF")}}
 
     @property
     def muscle_inputs(self) -> list[str]:
@@ -305,8 +320,10 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
     def layout(self, kind: str, part: str = "x") -> Layout:
         """The named rows of a vector of ODE Function ``kind`` (a :class:`~nmsk_ocp.layout.Layout`).
 
-        ``part``: ``"x"`` the states (``.q``, ``.qdot``, ``.activations`` of
-        ``ode_excitation``, ``.fibre_lengths`` when compliant), ``"u"`` the
+        ``part``: ``"x"`` the states (``.q``, ``.qdot``, the EMG-to-activation
+        chain's ``.twitch1``, ``.twitch2`` (``.activation_dynamics``, ``.fatigue``
+        with those effects) of ``ode_excitation`` and ``excitation_chain``, or
+        ``.activations`` with De Groote's muscle, and ``.fibre_lengths`` when compliant), ``"u"`` the
         controls (``.torques``, ``.activations`` or ``.excitations``), ``"v"``
         the implicit compliant tendon's algebraic variables (``.fibre_velocities``
         of the compliant muscles; empty without them), ``"z"`` all three
@@ -317,8 +334,8 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         -------
         >>> m = build_model("consistent", effects=["tendon_compliance"])
         >>> lay = m.layout("ode_excitation")
-        >>> lay.q, lay.activations, lay.fibre_lengths, lay.size
-        (slice(0, 3, None), slice(6, 13, None), slice(13, 20, None), 20)
+        >>> lay.q, lay.twitch1, lay.twitch2, lay.fibre_lengths, lay.size
+        (slice(0, 3, None), slice(6, 13, None), slice(13, 20, None), slice(20, 27, None), 27)
         """
         if kind == "deck":
             return DECK_LAYOUT
@@ -326,8 +343,10 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
             raise KeyError(f"no layout '{kind}'; available: deck, {', '.join(ODE_CONTROLS)}")
         key = (kind, part)
         if key not in self._layouts:
-            if part == "x":
-                groups = ["q", "qdot"] + (["activations"] if kind == "ode_excitation" else []) \
+            if part == "x" and kind == "excitation_chain":
+                lay = Layout.of(kind, *self.chain_groups)
+            elif part == "x":
+                groups = ["q", "qdot"] + (self.chain_groups if kind == "ode_excitation" else []) \
                     + (["fibre_lengths"] if self.compliant and kind != "ode_torque" else [])
                 lay = Layout.of(kind, *groups)
             elif part == "u":
@@ -429,7 +448,7 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
     def _muscle_ode_parts(self, s, a):
         """qddot and (compliant) LMdot driven by activations ``a``."""
         mus = self._muscles(s["q"], s["qdot"], a, s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
+        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], a)
         qdd = self.forward_dynamics_expression(s["q"], s["qdot"], tau, s["deck"])
         return qdd, (mus["VM"] if self.compliant else None)
 
@@ -439,26 +458,21 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries):
         return self._ode_function("ode_activation", s, {"q": s["qdot"], "qdot": qdd, "fibre_lengths": LMdot})
 
     def _build_ode_excitation(self):
+        """The excitation-driven ODE: the EMG-to-activation chain (:mod:`nmsk_ocp.model_chain`) driving
+        the muscles and the skeleton; De Groote's muscle keeps its own activation dynamics."""
         s = self._sym()
-        from . import degroote as dg
-        qdd, LMdot = self._muscle_ode_parts(s, s["a"])
-        if self.muscle_model == "degroote2016":
-            # De Groote 2016 blends the rates with tanh(b (u - a)); a given smoothing width w is b = 1/w
-            b = dg.SMOOTHING if self.activation_smoothing is None else 1.0 / self.activation_smoothing
-            adot = dg.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
-                                            self.P("activation.tau_deact"), b)
-        else:
-            adot = act.activation_derivative(s["a"], s["u"], self.P("activation.tau_act"),
-                                             self.P("activation.tau_deact"), self.activation_smoothing)
-        return self._ode_function("ode_excitation", s, {"q": s["qdot"], "qdot": qdd, "activations": adot,
-                                                        "fibre_lengths": LMdot})
+        rates, a, _ = self.chain_expressions({g: s[GROUPS[g].symbol] for g in self.chain_groups}, s["u"])
+        qdd, LMdot = self._muscle_ode_parts(s, a)
+        return self._ode_function("ode_excitation", s, {"q": s["qdot"], "qdot": qdd, "fibre_lengths": LMdot,
+                                                        **rates})
 
     def _build_energetics(self):
         s = self._sym()
         mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
         L0, fFT = self.muscle_vector("L0"), self.muscle_vector("fFT")
         zeta = self.P("energetics.zeta")
-        rows = [en.umberger_rates(s["u"][i], s["a"][i], mus["lM"][i], mus["VM"][i], mus["fL"][i], mus["fV"][i],
+        # the activation the fibre uses (floored with the compliant tendon, as its velocity and force)
+        rows = [en.umberger_rates(s["u"][i], mus["a"][i], mus["lM"][i], mus["VM"][i], mus["fL"][i], mus["fV"][i],
                                   L0[i], mus["Fiso"][i], fFT[i], zeta) for i in range(N_MUSCLES)]
         hAM, hSL, Wdot, Edot = (ca.vertcat(*[r[k] for r in rows]) for k in range(4))
         total = self.legs * ca.sum1(Edot)

@@ -49,7 +49,10 @@ class TendonFunctions:
             res = []
             for i, m in enumerate(MUSCLES):
                 if m in self.compliant_muscles:
-                    res.append(con.compliant_equilibrium_residual(LM[i], LMT[i], a[i], L0[i], Ls[i], alpha0[i],
+                    # the activation floored as the fibre's velocity and force floor it (model.py), so the
+                    # equilibrium is the model's rest at every activation
+                    af = ca.fmax(a[i], con.MIN_ACTIVATION)
+                    res.append(con.compliant_equilibrium_residual(LM[i], LMT[i], af, L0[i], Ls[i], alpha0[i],
                                                                   Fiso[i], self.curves) / Fiso[i])
                 else:   # a rigid tendon: the fibre length follows the path
                     lm, _, _ = con.rigid_tendon_kinematics(LMT[i], 0, L0[i], Ls[i], alpha0[i])
@@ -59,11 +62,14 @@ class TendonFunctions:
         return self.cached(("compliant_equilibrium_newton",), build)
 
     def _build_compliant_equilibrium(self):
-        """Fibre lengths [m] in static equilibrium (zero fibre velocity) at q, a: a rootfinder."""
+        """Fibre lengths [m] in static equilibrium (zero fibre velocity) at q, a: a rootfinder, with
+        its residual (per Fiso, per L0 for rigid muscles) for the caller to check against
+        ``EQUILIBRIUM_TOL`` (:meth:`equilibrium_fibre_length` does)."""
         q, a, p = ca.MX.sym("q", N_JOINTS), ca.MX.sym("a", N_MUSCLES), ca.MX.sym("p", self.p.numel())
         LM0 = ca.MX.sym("LM0", N_MUSCLES)
-        LM, _ = self._equilibrium_solver()(LM0, ca.vertcat(q, a, p))
-        return ca.Function("compliant_equilibrium", [q, a, LM0, p], [LM], ["q", "a", "LM_guess", "p"], ["LM"])
+        LM, r = self._equilibrium_solver()(LM0, ca.vertcat(q, a, p))
+        return ca.Function("compliant_equilibrium", [q, a, LM0, p], [LM, r], ["q", "a", "LM_guess", "p"],
+                           ["LM", "residual"])
 
     def equilibrium_fibre_length(self, q, a, p=None):
         """Static-equilibrium fibre lengths [m] (7,) at joint angles q [rad] and activations a.
@@ -117,9 +123,9 @@ class TendonFunctions:
         tendon-fibre equilibrium ``Fiso fT(eps) - FM(a, lM, vM) cos(alpha)``
         divided by Fiso, ``FM = Fiso (a fL fV(vM) + fPE)``, for the compliant
         muscles, 0 for the rigid ones; ``tau`` (3,) the joint torques (muscles +
-        joint effects, as ``joint_torques``). No activation floor: for ``a >=
-        0.01`` (the explicit form's floor) a zero residual is exactly the
-        explicit fibre velocity. fV's kink at ``vM = 0`` (slope ``1 + 1/Sf``
+        joint effects, as ``joint_torques``). The activation is floored at 0.01
+        as in the explicit form (its fibre velocity, force and work rate), so a
+        zero residual is exactly the explicit fibre velocity. fV's kink at ``vM = 0`` (slope ``1 + 1/Sf``
         shortening, twice that lengthening) is rounded over ``|vM| ~ 1e-3``
         (:func:`~nmsk_ocp.contraction.force_velocity_rounded`): C1, ``fV(0) = 1``
         kept, ``fV`` changed by less than 7e-4; a Newton method cannot settle
@@ -134,7 +140,7 @@ class TendonFunctions:
             if m not in self.compliant_muscles:
                 res.append(ca.SX(0))
                 continue
-            fM, _, _, _ = con.muscle_force(a[i], mus["lM"][i], vM[i], 1.0, self.curves, kink_width=1e-3)
+            fM, _, _, _ = con.muscle_force(mus["a"][i], mus["lM"][i], vM[i], 1.0, self.curves, kink_width=1e-3)
             res.append(mus["FT"][i] / mus["Fiso"][i] - fM * ca.cos(mus["alpha"][i]))
         return ca.Function("compliant_implicit", [q, qdot, a, LM, vM, self.p], [ca.vertcat(*res), tau],
                            ["q", "qdot", "a", "LM", "vM", "p"], ["residual", "tau"])

@@ -112,9 +112,10 @@ TOP_KEYS = ("name", "base", "legs", "gravity", "muscles", "curves", "activation"
             "energetics", "anthropometry", "geometry", "effects", "subject", "structure")
 GEOMETRY_OPTIONS = {"moment_arms": ("polynomial", "length_gradient")}
 #: Structural choices a model file may fix, so that a model written by one command is the same
-#: model in every other: the muscle curves, the compliant fibre velocity, the activation switch.
+#: model in every other: the muscle curves, the compliant fibre velocity, the activation switch, and
+#: the EMG sampling rate [Hz] the twitch filter's coefficients belong to (the calibration's trials').
 STRUCTURE_OPTIONS = {"muscle_model": ("thesis", "degroote2016"), "fibre_velocity": ("inverse", "thelen"),
-                     "activation_smoothing": None}
+                     "activation_smoothing": None, "emg_rate_hz": None}
 
 
 def base_specs() -> dict[str, ParameterSpec]:

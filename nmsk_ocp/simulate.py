@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .errors import DataError
+from .errors import DataError, SolverError
 from .geometry import out_of_range
 from .names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
@@ -191,8 +191,15 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     dae = {"x": x, "u": u, "t": t, "ode": rhs}
     F = ca.integrator("sim", "cvodes", dae, 0.0, time[1:],
                       {"reltol": rtol, "abstol": atol, "max_num_steps": 200000})
-    sol = F(x0=x0, u=U[:, :-1])
+    try:                                  # an integrator's failure is a SolverError with its time
+        sol = F(x0=x0, u=U[:, :-1])
+    except RuntimeError as e:
+        raise SolverError(f"simulation: CVODES failed over [0, {duration:g}] s: "
+                          f"{str(e).strip().splitlines()[-1][:200]}") from None
     X = np.hstack([x0.reshape(-1, 1), np.array(sol["xf"])])
+    if not np.all(np.isfinite(X)):
+        k = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
+        raise SolverError(f"simulation: the state is not finite from t = {time[k]:g} s")
     dfun = ca.Function("deck", [t], [dk])
     D = np.array(dfun.map(n)(time.reshape(1, -1)))
     q, qdot = X[L.q], X[L.qdot]

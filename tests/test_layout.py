@@ -20,15 +20,22 @@ def compliant():
 
 def test_ode_excitation_layout(compliant):
     lay = compliant.layout("ode_excitation")
-    assert (lay.q, lay.qdot, lay.activations, lay.fibre_lengths) == (slice(0, 3), slice(3, 6), slice(6, 13),
-                                                                      slice(13, 20))
-    assert lay.size == 20 and lay.twitch is None
-    assert lay["activations"] == lay.slice("activations") == lay.activations
-    assert lay.slice("knee") == slice(1, 2) and lay.index("fibre_length_SOL") == 19
-    x = np.arange(20.0)
+    assert (lay.q, lay.qdot, lay.twitch1, lay.twitch2, lay.fibre_lengths) == (
+        slice(0, 3), slice(3, 6), slice(6, 13), slice(13, 20), slice(20, 27))
+    assert lay.size == 27 and lay.twitch is None and lay.activations is None
+    assert lay["twitch2"] == lay.slice("twitch2") == lay.twitch2
+    assert lay.slice("knee") == slice(1, 2) and lay.index("fibre_length_SOL") == 26
+    assert lay.index("twitch1_GLU") == 6 and lay.index("twitch2_SOL") == 19
+    x = np.arange(27.0)
     parts = lay.split(x)
-    assert list(parts) == ["q", "qdot", "activations", "fibre_lengths"]
-    np.testing.assert_array_equal(parts["fibre_lengths"], x[13:20])
+    assert list(parts) == ["q", "qdot", "twitch1", "twitch2", "fibre_lengths"]
+    np.testing.assert_array_equal(parts["fibre_lengths"], x[20:27])
+    # the chain alone, and its states with the effects that add some; De Groote's muscle keeps a
+    chain = nm.build_model("consistent", effects=["activation_dynamics", "fatigue"]).layout("excitation_chain")
+    assert chain.group_names == ("twitch1", "twitch2", "activation_dynamics", "fatigue")
+    assert chain.names[14] == "activation_dynamics_GLU" and chain.labels[21] == "MF_GLU"
+    dg = nm.build_model("consistent", muscle_model="degroote2016").layout("ode_excitation")
+    assert dg.activations == slice(6, 13) and dg.twitch1 is None
     with pytest.raises(dataclasses.FrozenInstanceError):
         lay.kind = "other"
     with pytest.raises(AttributeError):
@@ -46,7 +53,7 @@ def test_rigid_layouts_and_controls():
 def test_state_names_and_problem_names_come_from_the_layout(compliant):
     lay = compliant.layout("ode_excitation")
     assert compliant.state_names["ode_excitation"] == list(lay.labels)
-    assert compliant.state_names["ode_excitation"][6] == "a_GLU"
+    assert compliant.state_names["ode_excitation"][6] == "twitch1_GLU"
     states, controls = variable_names(compliant)
     assert states == list(lay.names) and controls == list(compliant.layout("ode_excitation", "u").names)
     ocp = OptimalControlProblem(compliant, duration=0.2, goals=[goals.Effort()])
@@ -56,9 +63,9 @@ def test_state_names_and_problem_names_come_from_the_layout(compliant):
 
 
 def test_layouts_cut_casadi_columns(compliant):
-    x = ca.SX.sym("x", 20)
+    x = ca.SX.sym("x", 27)
     lay = compliant.layout("ode_excitation")
-    assert ca.is_equal(x[lay.activations][0], x[6])
+    assert ca.is_equal(x[lay.twitch1][0], x[6])
     d = ca.SX.sym("d", 9)
     assert ca.is_equal(d[DECK_LAYOUT.span("platform_x_vel", "platform_y_vel")][1], d[4])
     assert DECK_LAYOUT.names == DECK

@@ -86,12 +86,24 @@ def test_ode_activation_is_forward_dynamics_of_joint_torques(model, rng):
 
 
 def test_ode_excitation_activation_rows(model):
+    """The chain's rows: the twitch filter's two lags (rate -100 ln 0.5 = 69.3 1/s at 100 Hz), the
+    activation dynamics on the filter's output, the same rows as the chain alone."""
     m = nm.build_model("consistent", effects=["activation_dynamics"])
-    x = np.concatenate([np.radians([20, -40, 30]), np.zeros(3), np.full(7, 0.2)])
-    u = np.full(7, 0.6)
+    lay = m.layout("ode_excitation")
+    x = np.zeros(lay.size)
+    x[lay.q] = np.radians([20, -40, 30])
+    x[lay.twitch1], x[lay.twitch2], x[lay.activation_dynamics] = 0.3, 0.6, 0.2
+    u = np.full(7, 0.5)
     xdot = m.evaluate("ode_excitation", x=x, u=u, deck=np.zeros(9))["xdot"].ravel()
+    lam = -100.0 * np.log(0.5)
+    np.testing.assert_allclose(xdot[lay.twitch1], lam * (0.5 - 0.3), rtol=1e-12)
+    np.testing.assert_allclose(xdot[lay.twitch2], lam * (0.3 - 0.6), rtol=1e-12)
     tau = 0.010 * (0.5 + 1.5 * 0.2)
-    np.testing.assert_allclose(xdot[6:], (0.6 - 0.2) / tau, rtol=1e-12)
+    np.testing.assert_allclose(xdot[lay.activation_dynamics], (0.6 - 0.2) / tau, rtol=1e-12)
+    rows = slice(lay.twitch1.start, lay.activation_dynamics.stop)
+    chain = m.evaluate("excitation_chain", x=x[rows], u=u)
+    np.testing.assert_allclose(xdot[rows], chain["xdot"].ravel(), rtol=1e-14)
+    np.testing.assert_allclose(chain["a"].ravel(), (np.exp(-0.2) - 1) / (np.exp(-1) - 1), rtol=1e-12)
 
 
 def test_energetics_total_is_legs_times_sum(model, rng):

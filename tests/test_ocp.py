@@ -48,12 +48,10 @@ def smooth_thesis():
 
 
 def test_holding_the_static_posture_is_the_static_optimization(smooth_thesis):
-    """Posture held on a still deck, least squared activation: the activations (and the
-    excitations, activation dynamics at rest) are constant and equal the static-optimization
-    solution (least sum of squares that produce the holding torques), solved independently.
-
-    (With the cost on the excitations instead, the asymmetric activation dynamics reward
-    chattering the excitation about the activation, so there is no such closed answer.)"""
+    """Posture held on a still deck, least squared activation: the activations are constant and
+    equal the static-optimization solution (least sum of squares that produce the holding
+    torques), solved independently; the excitations hold the activation chain at rest there
+    (Lloyd's nonlinearity inverted: the twitch filter's DC gain is 1)."""
     model = smooth_thesis
     ocp = OptimalControlProblem(model, duration=0.3, goals=[goals.Effort(exponent=2, target="activation")],
                                 transcription=DirectCollocation("hermite-simpson", 6))
@@ -71,8 +69,9 @@ def test_holding_the_static_posture_is_the_static_optimization(smooth_thesis):
     assert so.success
     for i, m in enumerate(nm.MUSCLES):
         np.testing.assert_allclose(res.trajectory(f"activation_{m}"), so.x[i], atol=2e-5)
-        # u = a + tau da/dt: the excitations follow the activations' last small wiggles
-        np.testing.assert_allclose(res.trajectory(f"excitation_{m}"), so.x[i], atol=2e-3)
+        # the chain at rest: e = Lloyd^-1(a), G = -1
+        np.testing.assert_allclose(res.trajectory(f"excitation_{m}"), np.log1p(so.x[i] * np.expm1(-1.0)) / -1.0,
+                                   atol=2e-3)
     assert res.objective == pytest.approx(0.3 * so.x @ so.x, rel=1e-4)
 
 
@@ -485,7 +484,7 @@ def test_compliant_transcription_derivatives_against_finite_differences(complian
     ocp.set_periodic(["fibre_velocity_SOL"])
     ocp.add_path_constraint(lambda s: s.fibre_velocity[1:3] * s["knee"], -10.0, 10.0, name="user")
     tr = ocp.transcript
-    assert tr.nv == 6 and tr.nlp["x"].numel() == 20 * 5 + 7 * 3 + 6 * 5
+    assert tr.nv == 6 and tr.nlp["x"].numel() == 27 * 5 + 7 * 3 + 6 * 5
     assert set(tr.blocks) >= {"dynamics", "periodic_and_start", "path:user", "path:tendon_equilibrium"}
     P = tr.parameter_values()
     w = initial_guess(ocp)

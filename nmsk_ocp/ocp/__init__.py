@@ -23,7 +23,7 @@ Example: hold the semi-squat for a second with the least squared excitation
 
 from __future__ import annotations
 
-from . import goals
+from . import chain, goals
 from .config import OCPConfig, build_problem, load_config, make_goal
 from .goals import Goal, Sample
 from .problem import OptimalControlProblem, variable_names
@@ -32,6 +32,6 @@ from .solve import IpoptOptions, deck_expression, dynamics_error, initial_guess,
 from .strategies import run_config
 from .transcription import DirectCollocation, Transcript
 
-__all__ = ["goals", "Goal", "Sample", "OptimalControlProblem", "DirectCollocation", "Transcript", "IpoptOptions",
-           "solve", "initial_guess", "dynamics_error", "deck_expression", "Result", "OCPConfig", "load_config",
-           "build_problem", "make_goal", "run_config", "variable_names"]
+__all__ = ["chain", "goals", "Goal", "Sample", "OptimalControlProblem", "DirectCollocation", "Transcript",
+           "IpoptOptions", "solve", "initial_guess", "dynamics_error", "deck_expression", "Result", "OCPConfig",
+           "load_config", "build_problem", "make_goal", "run_config", "variable_names"]

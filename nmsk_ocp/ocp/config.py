@@ -367,8 +367,13 @@ def estimate_size(cfg: OCPConfig, model=None) -> dict:
     >>> estimate_size(load_config("configs/ocp_hold_posture.yaml"))["variables"]   # doctest: +SKIP
     """
     tr = {"scheme": "hermite-simpson", "n_intervals": 50, "degree": 3, **cfg.transcription}
-    compliant = "tendon_compliance" in tuple((cfg.model or {}).get("effects") or ())
-    n_x = (6 + 7 + (7 if compliant else 0)) if cfg.actuation == "muscle" else 6
+    effects = tuple((cfg.model or {}).get("effects") or ())
+    compliant = "tendon_compliance" in effects
+    # the activation chain: De Groote's activation, or the twitch filter's two lags (and the activation
+    # dynamics' and fatigue's states with those effects), per muscle (docs/model.md section 1.5)
+    chain = 1 if (cfg.model or {}).get("muscle_model") == "degroote2016" else \
+        2 + sum(e in effects for e in ("activation_dynamics", "fatigue"))
+    n_x = (6 + 7 * chain + (7 if compliant else 0)) if cfg.actuation == "muscle" else 6
     n_u = 7 if cfg.actuation == "muscle" else 3
     points = {"trapezoidal": 1, "hermite-simpson": 2, "radau": int(tr["degree"])}[tr["scheme"]]
     n_z = 7 if compliant and cfg.actuation == "muscle" else 0       # fibre velocities (implicit tendon)

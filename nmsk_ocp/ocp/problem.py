@@ -17,9 +17,14 @@ name                   meaning                                     group
 =====================  ==========================================  =========
 ``ankle, knee, hip``   joint angles [rad]                          angle
 ``<joint>_vel``        joint angular velocities [rad/s]            velocity
-``activation_<M>``     muscle activations [1] (muscle actuation)   activation
+``twitch1_<M>``,       the EMG-to-activation chain's states [1]    twitch1,
+``twitch2_<M>``        (thesis muscle; ``activation_dynamics_<M>``  twitch2, ...
+                       and ``fatigue_<M>`` with those effects)
+``activation_<M>``     muscle activations [1]: the chain's output   activation
+                       (De Groote's muscle: a state)
 ``fibre_length_<M>``   fibre lengths [m] (``tendon_compliance``)   fibre_length
-``excitation_<M>``     controls: muscle excitations [1]            excitation
+``excitation_<M>``     controls: the excitation reaching the        excitation
+                       muscle, e(t - delay) [1] (docs/model.md 1.5)
 ``torque_<joint>``     controls: joint torques [N m] (torque act.)  torque
 ``fibre_velocity_<M>`` algebraic: normalized fibre velocity         fibre_velocity
                        ``VM / Vmax`` [1] (implicit compliant
@@ -65,6 +70,7 @@ from ..contraction import MIN_ACTIVATION
 from ..errors import DataError
 from ..layout import Layout
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from . import chain
 from .variables import algebraic_names, ode_name, variable_groups, variable_layouts, variable_names
 
 __all__ = ["OptimalControlProblem", "ACTUATIONS", "MAX_SPEED", "MAX_TORQUE", "TENDON_DYNAMICS", "MAX_FIBRE_VELOCITY",
@@ -135,8 +141,8 @@ class OptimalControlProblem:
     transcription : DirectCollocation, optional
         Default: Hermite-Simpson with 50 intervals.
     actuation : {"muscle", "torque"}
-        ``muscle``: excitations drive the activation dynamics and muscles
-        (``ode_excitation``); ``torque``: ideal joint torques (``ode_torque``).
+        ``muscle``: excitations drive the EMG-to-activation chain and the
+        muscles (``ode_excitation``); ``torque``: ideal joint torques (``ode_torque``).
     parameters : array, optional
         The model parameter vector ``p`` (default ``model.p0``); an NLP
         parameter, so changing it does not rebuild the transcription.
@@ -155,16 +161,12 @@ class OptimalControlProblem:
 
     Notes
     -----
-    With the ``tendon_compliance`` effect the fibre lengths are states
-    (docs/model.md section 3). The implicit form avoids the division by the
-    activation and the inverted force-velocity curve: the constraint is
-    ``fT(eps) - (a fL(lM) fV(vM) + fPE(lM)) cos(alpha) = 0`` (the model's
-    ``compliant_implicit``, whose fV has its kink at vM = 0 rounded over
-    |vM| ~ 1e-3). Activations and excitations are bounded to [0.01, 1] by
-    default, the explicit form's activation floor: there the two forms are
-    the same model, and the fibre velocity stays determined by the
-    equilibrium (at a = 0 it would not be). Ipopt runs with
+    The implicit tendon's constraint has fV's kink at vM = 0 rounded over |vM|
+    ~ 1e-3 (the model's ``compliant_implicit``); the activation floor 0.01
+    keeps the fibre velocity determined by the equilibrium. Ipopt runs with
     ``mu_strategy: adaptive`` on these problems (:func:`~nmsk_ocp.ocp.solve`).
+    A model optimal control cannot carry (an effect without a continuous
+    form, a twitch pole ``g >= 0``) is a DataError naming it.
 
     Example
     -------
@@ -175,7 +177,7 @@ class OptimalControlProblem:
     >>> ocp = OptimalControlProblem(nm.build_model("consistent"), deck, duration=4.0,
     ...                             goals=[goals.Effort(), goals.PostureTracking(weight=10.0)])
     >>> ocp.state_names[-1], ocp.control_names[-1]
-    ('activation_SOL', 'excitation_SOL')
+    ('twitch2_SOL', 'excitation_SOL')
     """
 
     def __init__(self, model, deck=None, duration: float = 1.0, start: float | None = None, goals=(),
@@ -201,6 +203,8 @@ class OptimalControlProblem:
                             f"got {self.parameters.size}")
         self.name = name
         self.tendon_dynamics = tendon_dynamics
+        if actuation == "muscle":          # what optimal control cannot carry is refused, never dropped
+            model.check_excitation_chain(self.parameters)
         self._layouts = variable_layouts(model, actuation, tendon_dynamics)
         self.state_names, self.control_names = list(self._layouts["x"].names), list(self._layouts["u"].names)
         #: Algebraic variables (at every grid point): the implicit tendon's fibre velocities.
@@ -208,6 +212,12 @@ class OptimalControlProblem:
         self.groups = variable_groups(self._layouts)
         self._bounds = {n: {"path": None, "initial": None, "final": None}
                         for n in self.state_names + self.control_names + self.algebraic_names}
+        #: ``activation_<M>`` -> the EMG-to-activation chain's states it stands for (docs/model.md
+        #: section 1.5; empty when the activation is a state); bounds on activations act on them
+        self.chain_states = chain.chain_states(self)
+        self._alias_bounds = {n: {"path": None, "initial": None, "final": None} for n in self.chain_states}
+        if self.chain_states:
+            self.groups["activation"] = list(self.chain_states)
         self._implicit_fn = None
         self.periodic_names: list[str] = []
         self.steady_start = False
@@ -269,8 +279,8 @@ class OptimalControlProblem:
         ``v`` holds the algebraic fibre velocities (``algebraic_names`` order,
         normalized by Vmax = ``curves.vmax`` L0). ``xdot``: joint speeds, the
         forward dynamics under the joint torques of the model's
-        ``compliant_implicit`` Function (the tendon forces), the activation
-        dynamics (``ode_excitation``), ``dLM/dt = vM Vmax`` for the compliant
+        ``compliant_implicit`` Function (the tendon forces), the EMG-to-activation
+        chain (``ode_excitation``), ``dLM/dt = vM Vmax`` for the compliant
         muscles and the rigid fibre velocity for the others (their fibre
         length follows the rigid one, as in ``ode_excitation``).
         ``residual``: the equilibrium of each compliant muscle, per Fiso.
@@ -285,17 +295,18 @@ class OptimalControlProblem:
             X, V = self.layout("x"), self.layout("v")
             x, u, v = ca.SX.sym("x", X.size), ca.SX.sym("u", self.layout("u").size), ca.SX.sym("v", V.size)
             deck, p = ca.SX.sym("deck", len(DECK)), ca.SX.sym("p", m.p0.size)
-            q, qd, a, LM = x[X.q], x[X.qdot], x[X.activations], x[X.fibre_lengths]
+            q, qd, LM = x[X.q], x[X.qdot], x[X.fibre_lengths]
+            a = chain.outputs(self, x, u, p)[0]
             comp = V.get("fibre_velocities").members
             vM = ca.vertcat(*[v[V.index(f"fibre_velocity_{mu}")] if mu in comp else ca.SX(0) for mu in MUSCLES])
             res, tau = m.function("compliant_implicit")(q, qd, a, LM, vM, p)
             qdd = m.function("forward_dynamics")(q, qd, tau, deck, p)
-            xd = m.function("ode_excitation")(x, u, deck, p)   # activation dynamics, rigid muscles' dLM/dt
+            xd = m.function("ode_excitation")(x, u, deck, p)   # the activation chain, rigid muscles' dLM/dt
             rates = X.split(xd)
             vmax = ca.substitute(m.P("curves.vmax"), m.p, p)
             LMdot = [vM[i] * vmax * ca.substitute(m.P(f"{mu}.L0"), m.p, p) if mu in comp
                      else rates["fibre_lengths"][i] for i, mu in enumerate(MUSCLES)]
-            parts = {"q": qd, "qdot": qdd, "activations": rates["activations"], "fibre_lengths": ca.vertcat(*LMdot)}
+            parts = {**rates, "q": qd, "qdot": qdd, "fibre_lengths": ca.vertcat(*LMdot)}
             xdot = ca.vertcat(*[parts[g] for g in X.group_names])
             residual = ca.vertcat(*[res[MUSCLES.index(mu)] for mu in comp])
             self._implicit_fn = ca.Function("ode_implicit", [x, u, v, deck, p], [xdot, residual],
@@ -310,7 +321,7 @@ class OptimalControlProblem:
         >>> ocp.members("velocity")                 # doctest: +SKIP
         ['ankle_vel', 'knee_vel', 'hip_vel']
         """
-        if name in self._bounds:
+        if name in self._bounds or name in self._alias_bounds:
             return [name]
         if name in self.groups:
             return list(self.groups[name])
@@ -341,7 +352,8 @@ class OptimalControlProblem:
             else:
                 per = [v] * len(names)
             for n, vi in zip(names, per):
-                self._bounds[n][key] = _interval(vi, f"bound '{n}' ({key})")
+                (self._alias_bounds if n in self._alias_bounds else self._bounds)[n][key] = \
+                    _interval(vi, f"bound '{n}' ({key})")
         self._transcript = None
 
     def default_path_bound(self, name):
@@ -350,9 +362,10 @@ class OptimalControlProblem:
         Angles: the geometry's joint ranges (names.JOINT_RANGES_DEG); speeds
         +/-50 rad/s; activations and excitations [0, 1] ([0.01, 1] with the
         implicit compliant tendon: the explicit form's activation floor, as
-        Moco's minimum activation, so that both forms are the same model);
-        torques +/-1000 N m; fibre lengths [0.2, 1.8] L0; normalized fibre
-        velocities [-1, 1].
+        Moco's minimum activation, so that both forms are the same model), the
+        chain's states those activations through Lloyd's nonlinearity inverted,
+        the fatigued fraction [0, 1]; torques +/-1000 N m; fibre lengths [0.2,
+        1.8] L0; normalized fibre velocities [-1, 1].
         """
         if name in JOINTS:
             return tuple(np.radians(JOINT_RANGES_DEG[name]))
@@ -364,26 +377,40 @@ class OptimalControlProblem:
             return (-MAX_TORQUE, MAX_TORQUE)
         if name.startswith("fibre_velocity_"):
             return (-MAX_FIBRE_VELOCITY, MAX_FIBRE_VELOCITY)
+        cb = chain.state_bounds(self, name, {"path": None, "initial": None, "final": None})
+        if cb is not None:                 # the chain's states: the activation bounds through Lloyd's
+            return cb["path"]
         L0 = self.model.values()[f"{name.rsplit('_', 1)[1]}.L0"]
         return (0.2 * L0, 1.8 * L0)
 
     def bounds(self, name) -> dict:
         """``{"path": (lo, hi), "initial": (lo, hi), "final": (lo, hi)}`` in force for a variable.
 
-        Initial and final bounds default to the path bound; with the implicit
-        compliant tendon and a fixed initial state (joint angles and speeds),
-        the initial fibre velocities default to 0 (static equilibrium) and the
-        rigid-tendon muscles' initial fibre lengths to the rigid fibre length.
+        Initial and final bounds default to the path bound; with the implicit tendon and a fixed
+        initial state (angles and speeds), the initial fibre velocities default to 0 (static
+        equilibrium), the rigid-tendon muscles' initial fibre lengths to the rigid fibre length.
         """
+        if name in self._alias_bounds:
+            return self.activation_bounds(name)
         b = self._bounds[self.members(name)[0]] if name in self._bounds else None
         if b is None:
             raise DataError(f"bounds() takes one variable name, got group '{name}'")
+        cb = chain.state_bounds(self, name, b)
+        if cb is not None:
+            return cb
         path = b["path"] if b["path"] is not None else self.default_path_bound(name)
         initial = b["initial"] if b["initial"] is not None else path
         if b["initial"] is None and self.implicit_tendon:
             initial = self._implicit_initial_default(name, initial)
         return {"path": path, "initial": initial,
                 "final": b["final"] if b["final"] is not None else path}
+
+    def activation_bounds(self, name) -> dict:
+        """The bounds of ``activation_<M>`` [1] where the activation is the chain's output (see
+        :mod:`nmsk_ocp.ocp.chain`): as given, else ``[0, 1]`` (``[0.01, 1]`` implicit tendon)."""
+        b = self._alias_bounds[name]
+        path = b["path"] if b["path"] is not None else (chain.activation_floor(self), 1.0)
+        return {"path": path} | {k: (b[k] if b[k] is not None else path) for k in ("initial", "final")}
 
     def fixed_initial_posture(self):
         """The initial joint angles [rad] (3,) when the initial state (angles and speeds) is fixed, else None."""
@@ -411,11 +438,8 @@ class OptimalControlProblem:
             return initial
         if is_v:
             return (0.0, 0.0)
-        i = MUSCLES.index(name[len("fibre_length_"):])
-        z = np.zeros((3, 1))
-        LM = self.model.evaluate("musculotendon", p=self.parameters, q=q0.reshape(3, 1), qdot=z,
-                                 a=np.zeros((7, 1)), LM=np.zeros((7, 1)))["LM"]
-        v = float(np.asarray(LM).ravel()[i])
+        LM = self.model.function("rigid_fibre_length")(q0, self.parameters)
+        v = float(np.asarray(LM).ravel()[MUSCLES.index(name[len("fibre_length_"):])])
         return (v, v)
 
     def initial_posture(self, posture=None, velocity=0.0):
@@ -434,12 +458,10 @@ class OptimalControlProblem:
         self.bound("velocity", initial=np.broadcast_to(np.asarray(velocity, float), (3,)))
 
     def start_steady(self, steady: bool = True):
-        """Start with the activations at rest under the initial excitations: ``a(t0) = u(t0)``.
-
-        The activation dynamics are then in steady state at the start, so the
-        optimizer cannot begin from free, high activations that decay at no
-        cost (Moco's "initial activation tied to the initial excitation").
-        Muscle-driven problems only.
+        """Start with the activation chain at rest under the initial excitations: each of its
+        states (but the fatigued fraction) equals ``u(t0)`` (De Groote's muscle: ``a(t0) = u(t0)``), so the
+        optimizer cannot begin from free, high activations that decay at no cost (Moco's "initial
+        activation tied to the initial excitation"). Muscle-driven problems only.
 
         Example
         -------
@@ -484,7 +506,7 @@ class OptimalControlProblem:
         names = self.state_names if names is None else names
         out = []
         for n in ([names] if isinstance(names, str) else names):
-            out += self.members(n)
+            out += [k for a in self.members(n) for k in self.chain_states.get(a, [a])]
         self.periodic_names = list(dict.fromkeys(out))
         self._transcript = None
 
@@ -513,6 +535,8 @@ class OptimalControlProblem:
     # ------------------------------------------------------------------ checks
     def validate(self):
         """Check the request before building anything; raise DataError naming what to change."""
+        if self.actuation == "muscle":                   # the parameters may have changed since
+            self.model.check_excitation_chain(self.parameters)
         if not np.isfinite(self.duration) or self.duration <= 0:
             raise DataError(f"problem '{self.name}': the horizon must be > 0 s, got {self.duration}")
         if self.deck is not None:

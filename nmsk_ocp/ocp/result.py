@@ -18,9 +18,10 @@ excursions, co-contraction index). It writes a folder and reads it back:
   joint torques, energy rate), written by :meth:`Result.plot`.
 
 Trajectory names: the problem's states, controls and algebraic variables
-(``knee``, ``knee_vel``, ``activation_VAS``, ``excitation_VAS``,
+(``knee``, ``knee_vel``, ``twitch1_VAS``, ``excitation_VAS``,
 ``torque_knee``, ``fibre_velocity_SOL`` [1, per Vmax] of the implicit
-compliant tendon), and
+compliant tendon), ``activation_<M>`` (the muscles' activations: the
+EMG-to-activation chain's output, or its state with De Groote's muscle), and
 ``muscle_force_<M>`` (tendon force of one leg's muscle [N]),
 ``joint_torque_<joint>`` [N m], ``metabolic_power`` [W, whole body],
 ``energy_rate_<M>`` [W, one leg's muscle], ``head_x``, ``head_y`` [m] (the
@@ -52,7 +53,7 @@ from .goals import ANTAGONIST_PAIRS
 #: Trajectory groups: name -> (name pattern, members): the problem's variables (the naming table of
 #: :mod:`nmsk_ocp.layout`) and the outputs a result adds.
 GROUPS = {g.problem_group: (g.pattern, g.members) for g in VARIABLE_GROUPS.values()
-          if g.symbol in ("q", "qdot", "a", "u", "LM", "tau", "vM")}
+          if g.symbol in ("q", "qdot", "a", "u", "LM", "tau", "vM", "twitch1", "twitch2", "ad", "MF")}
 GROUPS.update({"muscle_force": ("muscle_force_{}", MUSCLES), "joint_torque": ("joint_torque_{}", JOINTS),
                "energy_rate": ("energy_rate_{}", MUSCLES)})
 
@@ -205,12 +206,15 @@ class Result:
         q, qd = X[Xl.q], X[Xl.qdot]
         D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
         if problem.actuation == "muscle":
-            ins = {"q": q, "qdot": qd, "a": X[Xl.activations]}
+            from .chain import outputs
+            A, Un = (np.array(v) for v in outputs(problem, X, U, p, tr.n_points))
+            traj.update({f"activation_{m}": A[i] for i, m in enumerate(MUSCLES)})
+            ins = {"q": q, "qdot": qd, "a": A}
             if model.compliant:
                 ins["LM"] = X[Xl.fibre_lengths]
             mt = model.evaluate("musculotendon", p=p, **ins)
             tau = model.evaluate("joint_torques", p=p, **ins)["tau"]
-            en = model.evaluate("energetics", p=p, u=U, **ins)
+            en = model.evaluate("energetics", p=p, u=Un, **ins)
             for i, m in enumerate(MUSCLES):
                 traj[f"muscle_force_{m}"] = mt["FT"][i]
                 traj[f"energy_rate_{m}"] = en["Edot"][i]
@@ -351,6 +355,10 @@ def describe_problem(problem) -> dict:
         "periodic": list(problem.periodic_names),
         "path_constraints": [c[0] for c in problem.path_constraints]
         + (["tendon_equilibrium"] if problem.implicit_tendon else []),
+        # the control's clock shift per muscle: excitation_<M> at t is the envelope of t - this [s]
+        "excitation_delay_s": dict(zip(MUSCLES, map(float, model.excitation_delay(problem.parameters))))
+        if problem.actuation == "muscle" else {},
+        "emg_rate_hz": model.emg_rate,
         "states": list(problem.state_names),
         "controls": list(problem.control_names),
         "algebraics": list(problem.algebraic_names),

@@ -16,6 +16,7 @@ from ..config.keys import nearest_hint
 from ..errors import DataError
 from ..layout import DECK_LAYOUT
 from ..names import MUSCLES
+from . import chain
 
 
 class Sample:
@@ -34,7 +35,13 @@ class Sample:
         The model's parameter vector (``model.names`` order).
     reference : SX or None
         The goal's own time-varying data at this time (see :meth:`Goal.reference`).
-    q, qdot, a, LM, excitation, torque_control : SX slices (None when absent).
+    q, qdot, LM, excitation, torque_control : SX slices (None when absent).
+    a : SX (7,) or None
+        The muscles' activations: the EMG-to-activation chain's output
+        (docs/model.md section 1.5), or the state with De Groote's muscle.
+    neural_excitation : SX (7,) or None
+        The chain's neural excitation (the twitch filter's output), the
+        excitation of the energetics; the control with De Groote's muscle.
     v : SX or None
         The algebraic variables (``problem.algebraic_names``: the implicit
         compliant tendon's normalized fibre velocities), None when absent.
@@ -55,7 +62,8 @@ class Sample:
     fV's kink), ``points``
     (knee, hip, head, com positions [m]), ``head_velocity`` [m/s],
     ``head_acceleration`` [m/s^2]. ``s["knee"]``, ``s["activation_VAS"]``
-    index by variable name; ``s.param("VAS.Fiso")`` a model parameter.
+    index by variable name (the activations also where they are the chain's
+    output); ``s.param("VAS.Fiso")`` a model parameter.
 
     Example
     -------
@@ -76,7 +84,10 @@ class Sample:
         X = self._x_layout = problem.layout("x")
         self.q, self.qdot = x[X.q], x[X.qdot]
         muscle = problem.actuation == "muscle"
-        self.a = x[X.activations] if muscle else None
+        self.a = self.neural_excitation = None
+        if muscle:
+            self.a, self.neural_excitation = chain.outputs(problem, x, u, p)
+            self._index.update({n: ("a", MUSCLES.index(n[len("activation_"):])) for n in problem.chain_states})
         self.LM = x[X.fibre_lengths] if muscle and X.fibre_lengths is not None else None
         self.excitation = u if muscle else None
         self.torque_control = None if muscle else u
@@ -85,7 +96,7 @@ class Sample:
         if name not in self._index:
             raise DataError(f"no variable '{name}' in this problem{nearest_hint(name, self._index)}")
         kind, i = self._index[name]
-        return {"x": self.x, "u": self.u, "v": self.v}[kind][i]
+        return {"x": self.x, "u": self.u, "v": self.v, "a": self.a}[kind][i]
 
     def param(self, name):
         """The model parameter ``name`` as the physics uses it, e.g. ``"VAS.Fiso"`` [N].
@@ -147,7 +158,7 @@ class Sample:
     @cached_property
     def energetics(self) -> dict:
         f = self.model.function("energetics")
-        ins = [self.q, self.qdot, self.a, self.excitation] + ([self.LM] if self.LM is not None else [])
+        ins = [self.q, self.qdot, self.a, self.neural_excitation] + ([self.LM] if self.LM is not None else [])
         if self.a is None:
             raise DataError("the energetics need muscles; the problem is torque-driven")
         return dict(zip(f.name_out(), f(*ins, self.p)))

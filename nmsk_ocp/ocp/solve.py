@@ -39,6 +39,7 @@ from ..config.keys import check_keys
 from ..errors import DataError, SolverError
 from ..layout import Layout
 from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from . import chain
 
 #: Ipopt return statuses that count as a converged solution.
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -158,13 +159,15 @@ def initial_guess(problem, guess=None) -> np.ndarray:
     guess : None, "static", dict, or Result
         ``None``/``"static"``: a static posture, the initial posture if fixed
         (otherwise the reference semi-squat clipped to the bounds), zero
-        speeds, activations and excitations 0.1, the static holding torque
+        speeds, activations 0.1 (the activation chain at rest there, and the
+        excitation that holds it), the static holding torque
         (torque-driven), the equilibrium fibre length and zero fibre
         velocities (compliant tendon).
         A dict changes that static guess by name (``{"activation": 0.05}``,
-        ``{"knee": -0.7}``; groups allowed). A :class:`Result` (a previous
-        solution, of this or another mesh or horizon) is interpolated onto
-        this grid by name.
+        ``{"knee": -0.7}``; groups allowed; an activation sets the chain's
+        states at rest). A :class:`Result` (a previous solution, of this or
+        another mesh or horizon) is interpolated onto this grid by name (the
+        chain's states from its activations when it has no chain).
 
     Returns
     -------
@@ -181,9 +184,11 @@ def initial_guess(problem, guess=None) -> np.ndarray:
     V = np.zeros((tr.nv, tr.n_points))
     values = _static_values(problem)
     if isinstance(guess, dict):
+        given = {}
         for name, v in guess.items():
             for m in problem.members(name):
-                values[m] = float(v)
+                given[m] = float(v)
+        values.update(chain.guess_aliases(problem, given))
     elif guess is not None and guess != "static" and not hasattr(guess, "trajectories"):
         raise DataError(f"guess must be None, 'static', a dict of values by name, or a Result; got {guess!r}")
     for i, n in enumerate(problem.state_names):
@@ -194,6 +199,13 @@ def initial_guess(problem, guess=None) -> np.ndarray:
         V[i] = values[n]
     if hasattr(guess, "trajectories"):
         t_old = np.asarray(guess.time, float)
+        for alias, names in problem.chain_states.items():     # a result without the chain's states
+            if alias in guess.trajectories and not any(n in guess.trajectories for n in names):
+                i = MUSCLES.index(alias[len("activation_"):])
+                a = np.interp(tr.time, t_old, guess.trajectories[alias])
+                drive = np.array([chain.to_chain(problem, np.full(len(MUSCLES), v))[i] for v in a])
+                for n in names:
+                    X[problem.state_names.index(n)] = drive
         for i, n in enumerate(problem.state_names):
             if n in guess.trajectories:
                 X[i] = np.interp(tr.time, t_old, guess.trajectories[n])
@@ -227,9 +239,7 @@ def _static_values(problem) -> dict:
         for j, v in zip(JOINTS, tau):
             vals[f"torque_{j}"] = float(v)
         return vals
-    for m in MUSCLES:
-        vals[f"activation_{m}"] = 0.1
-        vals[f"excitation_{m}"] = 0.1
+    vals.update(chain.static_values(problem, 0.1))
     if model.compliant:
         LM = model.equilibrium_fibre_length(q, np.full(7, 0.1), problem.parameters)
         for m, v in zip(MUSCLES, LM):
@@ -324,6 +334,8 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     if problem.implicit_tendon and "mu_strategy" not in options.extra:
         options = dataclasses.replace(options, extra={**options.extra, "mu_strategy": IMPLICIT_TENDON_MU})
     t_build = _time.perf_counter()
+    if problem.actuation == "muscle":        # refused before Ipopt runs, also after a change of parameters
+        problem.model.check_excitation_chain(problem.parameters)
     tr = problem.transcript
     build_nlp = _time.perf_counter() - t_build
     solver, build_solver = _solver(tr, options)
@@ -433,21 +445,20 @@ def dynamics_error(problem, w) -> dict:
              "p": np.repeat(problem.parameters[:, None], N, axis=1)}
     prm = np.vstack([parts[g] for g in _interval_layout(problem).group_names])
     Xn = X[:, nodes]
-    if not problem.implicit_tendon:
-        local = np.array(F.map(N)(x0=Xn[:, :-1], p=prm)["xf"])
-        chain = np.array(F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])
-        return {"interval": _group_errors(problem, local - Xn[:, 1:]),
-                "open_loop": _group_errors(problem, chain - Xn[:, 1:]),
-                "method": f"CVODES (rtol 1e-8), controls {tr.control_interpolation} between control points"}
-    out = {"method": f"CVODES (rtol 1e-8) on the explicit compliant-tendon model, controls "
-                     f"{tr.control_interpolation} between control points"}
+    what = "on the explicit compliant-tendon model, " if problem.implicit_tendon else ""
+    out = {"method": f"CVODES (rtol 1e-8) {what}controls {tr.control_interpolation} between control points"}
     for key, run in (("interval", lambda: F.map(N)(x0=Xn[:, :-1], p=prm)["xf"]),
                      ("open_loop", lambda: F.mapaccum(N)(x0=Xn[:, 0], p=prm)["xf"])):
-        try:
-            out[key] = _group_errors(problem, np.array(run()) - Xn[:, 1:])
-        except RuntimeError as e:            # a stiff open-loop run may fail; say so
+        try:                                 # a failed or non-finite integration is reported, not raised
+            Xs = np.array(run())
+            if not np.all(np.isfinite(Xs)):
+                k = int(np.argmax(~np.all(np.isfinite(Xs), axis=0)))
+                raise RuntimeError(f"non-finite state after the interval ending at {t_nodes[k + 1]:g} s")
+            out[key] = _group_errors(problem, Xs, Xn[:, 1:], prm)
+        except RuntimeError as e:
             out[key] = {"failed": str(e).strip().splitlines()[-1][:200]}
-    out.update(_implicit_errors(problem, tr, X, U, tr.algebraics(w)))
+    if problem.implicit_tendon:
+        out.update(_implicit_errors(problem, tr, X, U, tr.algebraics(w)))
     return out
 
 
@@ -458,19 +469,27 @@ def _implicit_errors(problem, tr, X, U, V) -> dict:
     F = problem.implicit_dynamics.map(tr.n_points)
     res = np.array(F(X, U, V, D, p)[1])
     x = problem.layout("x").split(X)
-    vM = model.evaluate("musculotendon", p=p, q=x["q"], qdot=x["qdot"], a=x["activations"],
-                        LM=x["fibre_lengths"])["vM"]
+    a = np.array(chain.outputs(problem, X, U, p, tr.n_points)[0])
+    vM = model.evaluate("musculotendon", p=p, q=x["q"], qdot=x["qdot"], a=a, LM=x["fibre_lengths"])["vM"]
     rows = [MUSCLES.index(m) for m in problem.layout("v").get("fibre_velocities").members]
     return {"tendon_equilibrium": float(np.abs(res).max()),
             "fibre_velocity": float(np.abs(np.asarray(vM)[rows] - V).max())}
 
 
-def _group_errors(problem, E) -> dict:
+def _group_errors(problem, Xs, Xc, prm) -> dict:
+    """The largest differences of the re-simulated states ``Xs`` from the collocation's ``Xc`` (mesh
+    nodes as columns) by group; ``activation`` [1] compares the activations the muscles use (the
+    EMG-to-activation chain's output, docs/model.md section 1.5)."""
     X = problem.layout("x")
+    E = Xs - Xc
     out = {}
     groups = [("angle_deg", "q", np.degrees(1.0)), ("velocity_deg_s", "qdot", np.degrees(1.0)),
-              ("activation", "activations", 1.0), ("fibre_length_mm", "fibre_lengths", 1e3)]
+              ("activation", None, 1.0), ("fibre_length_mm", "fibre_lengths", 1e3)]
     for key, group, scale in groups:
-        if X.get(group) is not None:
+        if group is None and problem.actuation == "muscle":
+            n, L = Xs.shape[1], _interval_layout(problem)
+            a = [np.array(chain.outputs(problem, Z, prm[L.ub], problem.parameters, n)[0]) for Z in (Xs, Xc)]
+            out[key] = float(np.abs(a[0] - a[1]).max())
+        elif group is not None and X.get(group) is not None:
             out[key] = float(np.abs(E[X[group]]).max() * scale)
     return out

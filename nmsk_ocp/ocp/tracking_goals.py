@@ -129,6 +129,13 @@ class KinematicsTracking(_SampledReference):
 class EMGTracking(_SampledReference):
     """Track normalized EMG envelopes: ``sum_i (x_i - e_i(t))^2``, x the excitations or activations.
 
+    The excitation control at time ``t`` is the envelope of ``t - d`` (``d`` the model's
+    ``excitation_delay``, docs/model.md section 1.5): with ``target="excitation"`` and
+    ``clock="emg"`` (the default; envelopes as recorded) it is compared with the data at ``t - d``,
+    the data held before their first sample as the calibration holds them. ``clock="muscle"``
+    compares at ``t`` (data on the control's own clock, e.g. a result's ``excitation_<M>``).
+    Activations are compared at ``t``.
+
     Parameters
     ----------
     time : array (N,)
@@ -138,6 +145,8 @@ class EMGTracking(_SampledReference):
     weight : float
     target : {"excitation", "activation"}
     muscles : sequence of str, optional
+    clock : {"emg", "muscle"}
+        The clock of the data (see above).
 
     Example
     -------
@@ -150,17 +159,27 @@ class EMGTracking(_SampledReference):
     name = "emg_tracking"
     rows = MUSCLES
 
-    def __init__(self, time, emg, weight=1.0, target="excitation", muscles=None):
+    def __init__(self, time, emg, weight=1.0, target="excitation", muscles=None, clock="emg"):
         super().__init__(weight, time, emg, "emg")
         if target not in ("excitation", "activation"):
             raise DataError(f"EMGTracking: target must be excitation or activation, got {target!r}")
+        if clock not in ("emg", "muscle"):
+            raise DataError(f"EMGTracking: clock must be emg or muscle, got {clock!r}")
         self.target = target
         self.muscles = check_muscles(muscles, "EMGTracking")
+        self.clock = clock
 
     @classmethod
-    def from_trial(cls, trial, weight=1.0, target="excitation", muscles=None):
+    def from_trial(cls, trial, weight=1.0, target="excitation", muscles=None, clock="emg"):
         """From a :class:`~nmsk_ocp.trial.Trial`'s EMG envelopes."""
-        return cls(trial.time, trial.emg, weight, target, muscles)
+        return cls(trial.time, trial.emg, weight, target, muscles, clock)
+
+    def reference_for(self, problem, time):
+        """The data at the grid times, each muscle's envelope at ``t - excitation_delay`` (see above)."""
+        if self.target != "excitation" or self.clock != "emg" or problem.actuation != "muscle":
+            return self.reference(time)
+        d = problem.model.excitation_delay(problem.parameters)
+        return np.array([np.interp(np.asarray(time) - d[i], self.time, v) for i, v in enumerate(self.values)])
 
     def validate(self, problem):
         super().validate(problem)

@@ -55,6 +55,7 @@ from ..config.keys import nearest_hint
 from ..errors import DataError
 from ..layout import Layout
 from ..names import DECK
+from .chain import steady_pairs
 from .sample import Sample
 
 #: Transcription schemes.
@@ -198,7 +199,7 @@ class Transcript:
         self.n_points, self.n_controls = npts, ncp
 
         # NLP parameters: deck at the grid points, goal references, model parameters
-        self._ref_rows = [self._reference_rows(g, self.time) for g in problem.goals]
+        self._ref_rows = [self._reference_rows(g, self.time, problem) for g in problem.goals]
         nref = sum(self._ref_rows)
         nd = len(DECK)
         self.n_parameters = nd * npts + nref * npts + model.p0.size
@@ -290,8 +291,8 @@ class Transcript:
 
     # ------------------------------------------------------------------ pieces
     @staticmethod
-    def _reference_rows(goal, time):
-        ref = goal.reference(time)
+    def _reference_rows(goal, time, problem):
+        ref = goal_reference(goal, problem, time)
         if ref is None:
             return 0
         ref = np.atleast_2d(np.asarray(ref, float))
@@ -331,10 +332,9 @@ class Transcript:
                 j = pr.control_names.index(k)
                 rows.append(Ud[j, -1] - Ud[j, 0])
         if pr.steady_start:
-            # activation dynamics at rest at t0: a(t0) = u(t0) (both linear in w)
-            for m in [n for n in pr.state_names if n.startswith("activation_")]:
-                i, j = pr.state_names.index(m), pr.control_names.index("excitation_" + m[len("activation_"):])
-                rows.append(X[i, 0] - Ud[j, 0])
+            # the activation chain at rest at t0: its states equal u(t0) (linear in w; ocp/chain.py)
+            for state, control in steady_pairs(pr):
+                rows.append(X[pr.state_names.index(state), 0] - Ud[pr.control_names.index(control), 0])
         return ca.vertcat(*rows) if rows else ca.MX(0, 1)
 
     def _defects(self, X, F):
@@ -493,7 +493,7 @@ class Transcript:
         """The NLP parameter vector for the problem as it stands: deck, references, model p."""
         pr = self.problem
         D = pr.deck.evaluate(self.time) if pr.deck is not None else np.zeros((len(DECK), self.n_points))
-        refs = [np.atleast_2d(np.asarray(g.reference(self.time), float)) for g, k in
+        refs = [np.atleast_2d(np.asarray(goal_reference(g, pr, self.time), float)) for g, k in
                 zip(pr.goals, self._ref_rows) if k]
         R = np.vstack(refs) if refs else np.zeros((0, self.n_points))
         return np.concatenate([np.asarray(D, float).ravel(order="F"), R.ravel(order="F"), pr.parameters])
@@ -518,6 +518,14 @@ class Transcript:
             V = V.reshape(self.nv, self.n_points)
             parts.append(V.ravel(order="F"))
         return np.concatenate(parts)
+
+
+def goal_reference(goal, problem, time):
+    """A goal's time-varying data at ``time``: ``goal.reference_for(problem, time)`` where the goal
+    needs the problem (e.g. the excitation's clock shift), else ``goal.reference(time)``."""
+    if hasattr(goal, "reference_for"):
+        return goal.reference_for(problem, time)
+    return goal.reference(time)
 
 
 def _blockdiag(M, nz, n):
