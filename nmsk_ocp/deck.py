@@ -42,10 +42,25 @@ import casadi as ca
 import numpy as np
 
 from .config.keys import check_keys, nearest_hint
-from .deck_limits import (PLATFORM_LIMITS, QUANTITIES, STANDARD_GRAVITY, LimitReport, LimitViolation,
-                          check_platform_limits)
-from .deck_profiles import (AXES, AXIS_COLUMN, AXIS_UNIT, Chirp, Multisine, Sampled, Zero, chirp_expression,
-                            multisine_expression)
+from .deck_limits import (
+    PLATFORM_LIMITS,
+    QUANTITIES,
+    STANDARD_GRAVITY,
+    LimitReport,
+    LimitViolation,
+    check_platform_limits,
+)
+from .deck_profiles import (
+    AXES,
+    AXIS_COLUMN,
+    AXIS_UNIT,
+    Chirp,
+    Multisine,
+    Sampled,
+    Zero,
+    chirp_expression,
+    multisine_expression,
+)
 from .errors import DataError
 from .names import DECK
 
@@ -373,7 +388,7 @@ class DeckMotion:
                                 f"{nearest_hint(name, PROFILES)}")
             deck = PROFILES[name]
             return deck.truncated(cfg["duration"]) if "duration" in cfg else deck
-        from .trial import load_trial          # profile == "trial"
+        from .trial import load_trial  # profile == "trial"
         if "path" not in cfg:
             raise DataError(f"{where}: profile 'trial' needs a path")
         path = cfg["path"]

@@ -233,7 +233,7 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChai
 
     def _muscles(self, q, qdot, a, LM=None):
         """Symbolic musculotendon quantities (dict of 7x1 SX) at one sample."""
-        from . import degroote as dg     # the muscle_model 'degroote2016' curves
+        from . import degroote as dg  # the muscle_model 'degroote2016' curves
         q_deg = q * DEG
         LMT = self.geometry.length(q_deg)
         dLMT = self.geometry.length_gradient(q_deg)           # m/rad
