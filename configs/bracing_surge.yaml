@@ -18,7 +18,7 @@ model:
   height: 1.75
   mass: 75.0
   muscle_model: thesis
-  activation_smoothing: 0.2       # tanh width of the activation switch (see ocp_hold_posture.yaml)
+  activation_smoothing: 0.2       # the activation switch's tanh width, with activation_dynamics (see ocp_hold_posture.yaml)
 deck: {profile: chirp, axis: surge, amplitude: 0.042, f0: 0.3, kf: 0.2, duration: 5.0, name: surge_sweep}
 horizon: 5.0
 transcription: {scheme: hermite-simpson, n_intervals: 100}

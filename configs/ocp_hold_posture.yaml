@@ -14,7 +14,8 @@ model:
   mass: 75.0
   muscle_model: thesis
   # tanh width of the activation/deactivation switch (docs/model.md section 1
-  # Decision): the unsmoothed switch lets the optimizer chatter the excitation
+  # Decision); it acts where the activation_dynamics effect is on (the excitation
+  # drives the calibration's EMG-to-activation chain, docs/model.md section 1.5)
   activation_smoothing: 0.2
 deck: {profile: still, duration: 2.0}
 horizon: 2.0
