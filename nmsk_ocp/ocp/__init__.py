@@ -26,6 +26,7 @@ from __future__ import annotations
 from . import chain, goals
 from .config import OCPConfig, build_problem, load_config, make_goal
 from .goals import Goal, Sample
+from .identify import identify_strategy
 from .problem import OptimalControlProblem, variable_names
 from .result import Result
 from .solve import IpoptOptions, deck_expression, dynamics_error, initial_guess, solve
@@ -34,4 +35,4 @@ from .transcription import DirectCollocation, Transcript
 
 __all__ = ["chain", "goals", "Goal", "Sample", "OptimalControlProblem", "DirectCollocation", "Transcript",
            "IpoptOptions", "solve", "initial_guess", "dynamics_error", "deck_expression", "Result", "OCPConfig",
-           "load_config", "build_problem", "make_goal", "run_config", "variable_names"]
+           "load_config", "build_problem", "make_goal", "run_config", "variable_names", "identify_strategy"]
