@@ -105,9 +105,9 @@ def test_single_effect_among_effects_and_parameters(tmp_path):
 @pytest.mark.slow
 def test_greedy_finds_two_simultaneous_causes():
     subject, truth, record, cal, val = moderate_data(["passive_joint_moment", "joint_damping"], [], seed=22)
-    d = diagnose("consistent", subject, cal, val, effects=["electromechanical_delay", "joint_damping",
-                                                           "passive_joint_moment"],
-                 candidate_parameters=["L0"], greedy=True, progress=None, workers=2)
+    # each cause with a look-alike among the candidates: L0 for the passive moment, vmax for damping
+    d = diagnose("consistent", subject, cal, val, effects=["joint_damping", "passive_joint_moment"],
+                 candidate_parameters=["L0", "curves.vmax"], greedy=True, progress=None, workers=2)
     g = d["greedy"]
     assert sorted(g["selected"]) == ["joint_damping", "passive_joint_moment"], (g, d["rank_together"])
     assert g["steps"][0]["added"] == d["verdict"] and all(s["significant"] for s in g["steps"])
