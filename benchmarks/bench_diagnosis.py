@@ -118,6 +118,9 @@ def main():
             print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {'right' if ok else 'WRONG'}  gap closed "
                   f"{'-' if gap is None else f'{gap:.2f}'}  ranking {d['ranking_seconds']:.1f} s{extra} "
                   f"(case {time.perf_counter() - t0:.0f} s with the data)", flush=True)
+            top = [f"{e['effect']} {100 * e['improvement']:+.1f}% dBIC {e['delta_bic']:.0f}"
+                   + (" sig" if e["significant"] else "") for e in d["ranking"][:3] if e.get("norm") is not None]
+            print(f"          top 3: {'; '.join(top)}", flush=True)
     if rows:
         cols = sorted({v for r in rows.values() for v in r} | {r for r in rows})
         short = {m: "".join(w[0] for w in m.replace(PARAMETER_PREFIX, "p_").replace(".", "_").split("_") if w)
