@@ -11,9 +11,9 @@ the noise of ``synth.NoiseSpec`` (0.02 deg angles, 5 % EMG), three noise seeds. 
 * ``weights_error``: the mean over the seeds of the largest relative error of a normalized weight
   (``|w - w_true| / w_true``; the true normalized weights are the raw ones times each run's scales).
 
-Seeds 2 and 3 reuse the first seed's pure optima.
+The second and third seeds reuse the first seed's pure optima.
 
-    python benchmarks/bench_identify.py [--duration 10] [--intervals 100]
+    python benchmarks/bench_identify.py [--duration 10] [--intervals 100] [--seeds 3] [--verbose]
 
 Last line: {"kkt_s": ..., "forward_s": ..., "weights_error": ..., "seeds": 3}
 """
