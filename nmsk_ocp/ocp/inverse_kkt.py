@@ -14,10 +14,12 @@ multiplier of either sign, i.e. their rows leave the residual; their sign is
 checked afterwards (``sign_violations``). Eliminating ``lambda`` by the
 projection onto the null space of the constraint Jacobian (one sparse
 factorization of the augmented system ``[W^-2 J'; J 0]``, ``W`` the row
-weights, one solve per goal) leaves ``r(theta) = sum_i theta_i P grad J_i``,
-and the weights minimize ``|r(theta)|`` on the simplex (``theta >= 0``,
-``sum theta = 1``): a small QP in as many unknowns as goals, solved exactly
-over the active sets. Only the Gram matrix ``r_i' r_j`` is kept
+weights, one solve per goal) leaves ``r(theta) = sum_i theta_i r_i`` with
+``r_i = P grad J_i``, and the weights minimize the relative residual
+``|r(theta)| / sum_i theta_i |r_i|`` on the simplex (``theta >= 0``,
+``sum theta = 1``): on the unit columns a small QP in as many unknowns as
+goals, solved exactly over the active sets; a goal with no effect is left out
+(it would explain anything). Only the Gram matrix ``r_i' r_j`` is kept
 (:class:`Projection`), so the weights for other goal scales cost nothing
 (:func:`fit_weights`).
 
@@ -75,7 +77,8 @@ class KKTFit:
         Pairs of undetermined goals whose projected gradients point (nearly) the same way, so
         weight moves between them without changing the residual.
     no_effect : list of int
-        Goals whose gradient the constraints absorb entirely on this trial.
+        Goals whose gradient the constraints absorb entirely on this trial (left out of the fit:
+        weight 0, interval [0, 1], not determined).
     counts : dict
         ``variables``, ``rows`` (in the residual), ``fixed``, ``on_bounds``, ``constraints``.
     sign_violations : int
@@ -315,10 +318,22 @@ def project_gradients(problem, w, bound_tolerance: float = 0.01, rows: str = "co
                       timing={"gradients": t1 - t0, "projection": time.perf_counter() - t1})
 
 
+def _theta_of(phi, c, i, value):
+    """Weight ``i`` in the scaled units when its unit-column share is ``value`` and the others keep their
+    relative shares (``phi`` the unit-column weights, ``c`` the column norms)."""
+    rest = np.delete(phi, i)
+    cr = np.delete(c, i)
+    share = rest / rest.sum() if rest.sum() > 0 else np.full(rest.size, 1.0 / max(rest.size, 1))
+    a = value / c[i]
+    b = (1.0 - value) * float(np.sum(share / cr)) if rest.size else 0.0
+    return float(a / (a + b)) if a + b > 0 else 0.0
+
+
 def fit_weights(proj: Projection, scales=None, interval_margin: float = 0.5, interval_floor: float = 0.05,
                 determined_width: float = 0.1) -> KKTFit:
     """The weights on the simplex for goals divided by ``scales`` (default 1), from a :class:`Projection`:
-    the small QP, the residual, the singular values, the intervals and what is determined."""
+    the small QP (the relative residual minimized, so the scales set only the units), the residual,
+    the singular values, the intervals and what is determined."""
     t0 = time.perf_counter()
     k = proj.gram.shape[0]
     scales = np.ones(k) if scales is None else np.asarray(scales, float)
@@ -326,16 +341,36 @@ def fit_weights(proj: Projection, scales=None, interval_margin: float = 0.5, int
         raise DataError(f"inverse KKT: scales must be {k} positive numbers, got {scales}")
     D = 1.0 / scales
     Q = proj.gram * np.outer(D, D)
-    theta = simplex_least_squares(Q)
     col = np.sqrt(np.clip(np.diag(Q), 0, None))
+    no_effect = [i for i in range(k) if col[i] <= NO_EFFECT * max(proj.raw_norms[i] * D[i], 1e-300)]
+    # a goal without effect would explain the trial trivially (zero residual at all the weight): it is
+    # left out of the fit, its weight 0 and undetermined
+    act = [i for i in range(k) if i not in no_effect]
+    if not act:
+        raise DataError("inverse KKT: no candidate goal has an effect on this trial (the constraints absorb "
+                        "every goal's gradient); add goals the deck-driven motion depends on")
+    nz = np.where(col > 0, col, 1.0)
+    C = Q / np.outer(nz, nz)                      # the Gram matrix of the unit columns: cosines
+    # the relative residual |R theta| / sum theta_i |r_i| is minimized: on the unit columns
+    # (phi_i = theta_i |r_i|, normalized) a least-squares problem on the simplex, so no goal gains by a
+    # small gradient and the answer does not depend on the scales, which only set the units
+    A = np.ix_(act, act)
+    phi = np.zeros(k)
+    phi[act] = simplex_least_squares(C[A])
+    theta = phi / nz
+    theta /= theta.sum()
     r_abs = float(np.sqrt(max(theta @ Q @ theta, 0.0)))
     ref = float(col @ theta)
     residual = r_abs / ref if ref > 0 else 0.0
-    no_effect = [i for i in range(k) if col[i] <= NO_EFFECT * max(proj.raw_norms[i] * D[i], 1e-300)]
-    nz = np.where(col > 0, col, 1.0)
-    C = Q / np.outer(nz, nz)                      # the Gram matrix of the unit columns: cosines
     sv = np.sqrt(np.clip(np.linalg.eigvalsh(C), 0, None))[::-1]
-    intervals, half = _intervals(Q, theta, interval_margin, interval_floor)
+    intervals = np.tile([0.0, 1.0], (k, 1))
+    iv, _ = _intervals(C[A], phi[act], interval_margin, interval_floor)
+    intervals[act] = [[_theta_of(phi[act], nz[act], j, a), _theta_of(phi[act], nz[act], j, b)]
+                      for j, (a, b) in enumerate(iv)]
+    half = np.where(np.isin(np.arange(k), act), (intervals[:, 1] - intervals[:, 0]) / 2, np.inf)
+    if len(act) > 1:            # an unbounded direction stays unbounded
+        half[act] = np.where(np.isinf(_intervals(C[A], phi[act], interval_margin, interval_floor)[1]), np.inf,
+                             half[act])
     determined = (half <= determined_width) & ~np.isin(np.arange(k), no_effect)
     pairs = []
     for i, j in itertools.combinations(range(k), 2):
