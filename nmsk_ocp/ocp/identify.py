@@ -461,9 +461,9 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
                         k["interval_floor"], k["determined_width"])
     timing["step1_s"] = time.perf_counter() - t1
     timing["kkt_s"] = first.timing["gradients"] + first.timing["projection"] + first.timing["qp"]
-    progress(f"inverse KKT (goals scaled by their values on the measurement): weights "
-             f"{_fmt(cfg.labels, first.weights)}; relative residual {first.residual:.3g}; "
-             f"{timing['step1_s']:.1f} s (the KKT itself {timing['kkt_s']:.2f} s)")
+    progress(f"inverse KKT: relative residual {first.residual:.3g}, {timing['step1_s']:.1f} s (the KKT itself "
+             f"{timing['kkt_s']:.2f} s); weights with each goal in units of its value on the measurement: "
+             f"{_fmt(cfg.labels, first.weights)}")
     t = time.perf_counter()
     if pure is not None:
         pure_results = {k_[len("pure:"):]: r for k_, r in pure.results.items() if k_.startswith("pure:")}
@@ -475,9 +475,8 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
         pure_results, scales, sources = pure_optima(setup, w, guess=guess, progress=progress)
     timing["pure_optima_s"] = time.perf_counter() - t
     fit = fit_weights(proj, scales, k["interval_margin"], k["interval_floor"], k["determined_width"])
-    progress(f"inverse KKT (goals scaled by their pure optima): weights {_fmt(cfg.labels, fit.weights)}; "
-             f"relative residual {fit.residual:.3g}; singular values "
-             f"{', '.join(f'{s_:.3g}' for s_ in fit.singular_values)}")
+    progress(f"weights with each goal in units of its pure optimum: {_fmt(cfg.labels, fit.weights)}; "
+             f"singular values {', '.join(f'{s_:.3g}' for s_ in fit.singular_values)}")
     undetermined = [lab for lab, d in zip(cfg.labels, fit.determined) if not d]
     if undetermined:
         progress(f"  not determined by this trial: {', '.join(undetermined)}")
