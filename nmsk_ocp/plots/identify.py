@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..names import JOINTS, MUSCLES
-from .backend import pyplot
+from .backend import pyplot, save_figure
 
 
 def _styles(n):
@@ -35,10 +35,7 @@ def angles(measurement, predictions, path):
     ax[0].legend(fontsize=7, ncol=min(len(predictions) + 1, 4))
     ax[-1].set_xlabel("time [s]")
     fig.suptitle("joint angles: measured and predicted")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def emg(measurement, predictions, path):
@@ -59,10 +56,7 @@ def emg(measurement, predictions, path):
     for a in ax[-3:-1]:
         a.set_xlabel("time [s]")
     fig.suptitle("EMG and predicted excitations [1]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def head(measurement, predictions, path):
@@ -82,7 +76,4 @@ def head(measurement, predictions, path):
     ax[1].set_ylabel("head x [mm]")
     ax[0].legend(fontsize=7)
     fig.suptitle("head path: measured and predicted")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
