@@ -49,49 +49,12 @@ Example
 (3, 1)
 """
 
-from .config import CONFIG_KEYS, MODEL_KEYS, CodegenConfig, load_codegen_config
-from .export import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS, ExportedCode, export_c, load_external
-from .fastcore import (
-    FAST_CORE_ENV,
-    compiled,
-    compiled_map,
-    compiled_nlpsol,
-    fast_core_enabled,
-    fast_evaluator,
-    nlpsol_cached,
-)
-from .toolchain import (
-    CACHE_ENV,
-    CACHE_FORMAT,
-    CASADI_VERSION,
-    COMPILE_RECIPE,
-    DEFAULT_CACHE_DIR,
-    DEFAULT_FLAGS,
-    NO_COMPILER_ENV,
-    CompileError,
-    cache_dir,
-    cached_build,
-    compile_options,
-    compile_shared,
-    compiler_or_vm,
-    content_hash,
-    find_compiler,
-    notice_vm,
-    read_manifest,
-    rename_function,
-    run_compiler,
-    same_signature,
-    sha256_file,
-)
-from .verify import CHECK_RTOL, compare_functions, format_check_table, random_inputs, reference_inputs, verify_exported
+# Each module's ``__all__`` is its public names; this package re-exports all of them.
+from . import config, export, fastcore, toolchain, verify
+from .config import *  # noqa: F403
+from .export import *  # noqa: F403
+from .fastcore import *  # noqa: F403
+from .toolchain import *  # noqa: F403
+from .verify import *  # noqa: F403
 
-__all__ = ["compiled", "compiled_map", "compiled_nlpsol", "nlpsol_cached", "fast_evaluator", "fast_core_enabled",
-           "export_c",
-           "ExportedCode", "load_external", "reference_inputs", "random_inputs", "compare_functions",
-           "verify_exported", "format_check_table", "CodegenConfig", "load_codegen_config", "find_compiler",
-           "cache_dir", "content_hash", "cached_build", "compile_options", "compile_shared", "compiler_or_vm",
-           "run_compiler",
-           "notice_vm", "read_manifest", "rename_function", "same_signature", "sha256_file", "CompileError",
-           "CASADI_VERSION", "CACHE_ENV", "NO_COMPILER_ENV", "FAST_CORE_ENV", "DEFAULT_CACHE_DIR", "DEFAULT_FLAGS",
-           "CACHE_FORMAT", "COMPILE_RECIPE", "MODEL_FUNCTIONS", "DEFAULT_FUNCTIONS", "C_IDENTIFIER", "CHECK_RTOL",
-           "CONFIG_KEYS", "MODEL_KEYS"]
+__all__ = [*fastcore.__all__, *export.__all__, *verify.__all__, *config.__all__, *toolchain.__all__]

@@ -15,6 +15,8 @@ from ..config import ModelConfig, check_keys, looks_like_path, nearest_hint, rea
 from ..errors import DataError
 from .export import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS
 
+__all__ = ["CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"]
+
 #: Top-level keys of the codegen YAML, and those of its ``model`` section.
 CONFIG_KEYS = ("model", "functions", "jacobians", "directory", "prefix")
 MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects")

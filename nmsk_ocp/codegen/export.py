@@ -41,6 +41,8 @@ from .toolchain import (
 )
 from .verify import reference_inputs, verify_exported
 
+__all__ = ["C_IDENTIFIER", "DEFAULT_FUNCTIONS", "MODEL_FUNCTIONS", "ExportedCode", "export_c", "load_external"]
+
 #: The model's per-sample Functions that can be exported (model.py's table).
 MODEL_FUNCTIONS = ("musculotendon", "muscle_torques", "joint_torques", "inverse_dynamics", "forward_dynamics",
                    "ode_torque", "ode_activation", "ode_excitation", "energetics", "energy", "mass_matrix",

@@ -46,6 +46,9 @@ from .toolchain import (
 )
 from .toolchain import cache_dir as default_cache_dir  # compiled_nlpsol's argument shadows the name
 
+__all__ = ["FAST_CORE_ENV", "compiled", "compiled_map", "compiled_nlpsol", "fast_core_enabled", "fast_evaluator",
+           "nlpsol_cached"]
+
 #: Externals built with OpenMP, kept for the life of the process: unloading such a library can
 #: unload libgomp under its idle thread pool, which then crashes the process.
 _PINNED: list = []

@@ -43,6 +43,11 @@ import casadi as ca
 from ..config import nearest_hint
 from ..errors import DataError
 
+__all__ = ["CACHE_ENV", "CACHE_FORMAT", "CASADI_VERSION", "COMPILE_RECIPE", "DEFAULT_CACHE_DIR", "DEFAULT_FLAGS",
+           "NO_COMPILER_ENV", "CompileError", "cache_dir", "cached_build", "compile_options", "compile_shared",
+           "compiler_or_vm", "content_hash", "find_compiler", "notice_vm", "read_manifest", "rename_function",
+           "run_compiler", "same_signature", "sha256_file"]
+
 CASADI_VERSION = ca.CasadiMeta.version()
 #: Environment variable naming the cache folder of compiled libraries.
 CACHE_ENV = "NMSK_CACHE_DIR"

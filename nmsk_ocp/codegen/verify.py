@@ -18,6 +18,9 @@ from ..errors import DataError
 from ..names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, N_JOINTS, N_MUSCLES, REFERENCE_POSTURE_DEG
 from .toolchain import rename_function, same_signature
 
+__all__ = ["CHECK_RTOL", "compare_functions", "format_check_table", "random_inputs", "reference_inputs",
+           "verify_exported"]
+
 #: The relative tolerance of ``nmsk codegen --check``.
 CHECK_RTOL = 1e-12
 
