@@ -17,7 +17,7 @@ import numpy as np
 
 from .config.keys import check_keys
 from .errors import DataError
-from .names import MUSCLES
+from .names import JOINTS, MUSCLES
 
 # ----------------------------------------------------------------------------- trials
 
@@ -43,6 +43,11 @@ class CalibrationTrial:
     metabolic_power: np.ndarray | None = None
     target: str = "inverse_dynamics"
     source: str | None = None
+    #: the joint angles as measured, before the low-pass [rad] (None when a joint's derivatives were
+    #: given, so nothing was filtered), and the kinematics cut-off used [Hz]: what Winter's residual
+    #: analysis and the noise floor of the diagnosis read
+    raw_q: np.ndarray | None = None
+    cutoff_hz: float | None = None
 
     @property
     def n(self):
@@ -69,9 +74,11 @@ def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None 
         raise DataError(f"{trial.source or trial.name}: target 'measured' but the trial has no torque_* columns")
     if target not in ("measured", "inverse_dynamics"):
         raise DataError(f"target must be 'measured' or 'inverse_dynamics', got {target!r}")
+    filtered = all(kin.sources[j] == "filtered+spline" for j in JOINTS)
     return CalibrationTrial(trial.name, kin.time, trial.dt, kin.q, kin.qdot, kin.qddot, kin.deck,
                             np.asarray(trial.emg, float), trial.torque, trial.metabolic_power, target,
-                            trial.source)
+                            trial.source, np.radians(np.asarray(trial.angles_deg, float)) if filtered else None,
+                            float(cutoff_hz))
 
 
 def load_calibration_trial(path, model=None, cutoff_hz: float = 6.0, target=None) -> CalibrationTrial:

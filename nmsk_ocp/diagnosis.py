@@ -81,6 +81,7 @@ from .diagnosis_hypotheses import (
     effect_hypothesis,
     parameter_hypothesis,
 )
+from .diagnosis_noise import cutoff_checks
 from .diagnosis_report import format_ranking, write_outputs
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
@@ -201,10 +202,14 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     val = [prepare(t) for t in validation]
     if not cal or not val:
         raise DataError("diagnose needs at least one calibration trial and one validation trial")
+    say = progress or (lambda *a: None)
+    checks = cutoff_checks(cal + val)
+    for name, c in checks.items():
+        if c["warning"]:
+            say(f"[diagnose] {name}: {c['warning']}")
     present = set(P.effects) | {e.name for e in probe.effects}
     eff_names, par_names = _candidate_names(effects, candidate_parameters, present)
     hyps = [effect_hypothesis(n) for n in eff_names] + [parameter_hypothesis(probe, n) for n in par_names]
-    say = progress or (lambda *a: None)
     say(f"[diagnose] base model: calibrating on {', '.join(t.name for t in cal)}")
     base_model, base_res = _calibrate(base, P, subject, [], cal, free, solver_opts)
     if not base_res.success:
@@ -253,7 +258,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
                   "candidates": {"effects": eff_names, "parameters": [PARAMETER_PREFIX + n for n in par_names]},
                   "rank_together": together,
                   "calibration_trials": [t.name for t in cal], "validation_trials": [t.name for t in val],
-                  "cutoff_hz": cutoffs,
+                  "cutoff_hz": cutoffs, "kinematics_cutoffs": checks,
                   "analysis": {k: v for k, v in analysis.items() if k != "spectrum"},
                   "spectrum_summary": {"deck_band_hz": analysis["spectrum"]["deck_band_hz"],
                                        "fraction_in_deck_band": analysis["spectrum"]["fraction_in_deck_band"]},
