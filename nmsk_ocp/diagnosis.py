@@ -19,7 +19,11 @@ ranked in one table.
    least ``min_improvement`` (default 3%) *and* lower the Bayesian information
    criterion of the training fit by ``bic_margin`` (default 10), with
    ``BIC = n ln(RSS / n) + k ln(n)`` counted over the *independent* samples
-   of the base model's training residual (:mod:`nmsk_ocp.statistics`).
+   of the base model's training residual (:mod:`nmsk_ocp.statistics`); and its
+   held-out norm must fall by at least the **noise floor's uncertainty** [N m]
+   (:func:`nmsk_ocp.diagnosis_noise.noise_floor`: the standard deviation, over
+   Monte-Carlo draws of the measured angle noise, of the held-out norm that noise
+   alone produces): ``norm_base - norm >= noise_floor.uncertainty``.
    ``verdict`` is the top significant hypothesis, or ``"none"``. Hypotheses
    whose fits explain the same part of the residual **rank together**.
 4. Residual analyses of the base model on the validation trials add evidence:
@@ -45,12 +49,12 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 
 import numpy as np
 
 from .calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial
+from .config.diagnosis import CANDIDATE_KEYS, CONFIG_KEYS, check_candidates, load_config, normalize_config
 from .diagnosis_analysis import (
     UNEXPLAINED_R2,
     analyse_residuals,
@@ -81,7 +85,7 @@ from .diagnosis_hypotheses import (
     effect_hypothesis,
     parameter_hypothesis,
 )
-from .diagnosis_noise import cutoff_checks
+from .diagnosis_noise import cutoff_checks, noise_floor
 from .diagnosis_report import format_ranking, write_outputs
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
@@ -100,8 +104,9 @@ __all__ = ["diagnose", "run_diagnosis", "load_config", "normalize_config", "chec
            "GREEDY_CANDIDATES", "CONFIG_KEYS", "CANDIDATE_KEYS", "default_workers"]
 
 
-def _entry(h, fit, baseline, criterion, analysis) -> dict:
-    """A ranking entry (the ``diagnosis.json`` form) from a fit."""
+def _entry(h, fit, baseline, criterion, analysis, floor_uncertainty=0.0) -> dict:
+    """A ranking entry (the ``diagnosis.json`` form) from a fit; ``floor_uncertainty`` [N m]: the
+    noise floor's uncertainty, below which a held-out improvement is never significant."""
     entry = {"effect": h.name, "kind": h.kind}
     if "error" in fit:
         entry.update(rmse=None, norm=None, improvement=None, significant=False, parameters={}, error=fit["error"])
@@ -119,12 +124,12 @@ def _entry(h, fit, baseline, criterion, analysis) -> dict:
         d_bic = entry["bic"] - baseline["bic"]
         ok_imp = entry["improvement"] >= criterion.min_improvement
         ok_bic = d_bic <= -criterion.bic_margin
-        entry["significant"] = bool(ok_imp and ok_bic)
+        ok_floor = baseline["norm"] - fit["norm"] >= (floor_uncertainty or 0.0)
+        entry["significant"] = bool(ok_imp and ok_bic and ok_floor)
         entry["delta_bic"] = d_bic
         if not entry["significant"]:
-            entry["why_not"] = (f"held-out improvement {100 * entry['improvement']:.1f}% "
-                                f"(needs >= {100 * criterion.min_improvement:.0f}%)" if not ok_imp else
-                                f"training BIC falls by {-d_bic:.1f} (needs >= {criterion.bic_margin:g})")
+            entry["why_not"] = _why_not(entry["improvement"], d_bic, baseline["norm"] - fit["norm"], criterion,
+                                       floor_uncertainty)
     entry["seconds"] = fit["seconds"]
     entry["evidence"] = evidence_text(h, entry, baseline, analysis)
     return entry
@@ -221,6 +226,11 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     baseline = {"rmse": {j: v for j, v in bp.items() if j in JOINTS}, "norm": bp["norm"],
                 "parameters": base_res.x, "bic": bic(base_res, cal, criterion, n_eff)}
     analysis = analyse_residuals(base_val)
+    floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()})
+    floor_unc = floor["uncertainty"] or 0.0
+    if floor["norm"] is not None:
+        say("[diagnose] noise floor (measurement noise alone): " + ", ".join(
+            f"{j} {floor['rmse'][j]:.2f}" for j in JOINTS) + f" (norm {floor['norm']:.2f} +- {floor_unc:.2f} N m)")
     workers = default_workers() if workers is None else max(1, int(workers))
     ctx = FitContext(base, P, subject, cal, val, free, solver_opts, criterion, n_eff,
                    {t: r["activation"] for t, r in base_val.items()}, {t: r["target"] for t, r in base_val.items()})
@@ -231,7 +241,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     entries = [None] * len(hyps)
 
     def done(i, fit):
-        entries[i] = _entry(hyps[i], fit, baseline, criterion, analysis)
+        entries[i] = _entry(hyps[i], fit, baseline, criterion, analysis, floor_unc)
         e = entries[i]
         say(f"[diagnose] {e['effect']:34s} " + (f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
                                                 if e.get("norm") is not None else e.get("error", ""))
@@ -254,7 +264,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         result = {"baseline": baseline, "ranking": ranking, "verdict": verdict,
                   "criterion": {"min_improvement": criterion.min_improvement, "bic_margin": criterion.bic_margin,
                                 "independent_samples_per_sample": n_eff / (3 * sum(t.n for t in cal)),
-                                "independent_samples": n_eff},
+                                "independent_samples": n_eff, "noise_floor_uncertainty": floor_unc},
+                  "noise_floor": floor,
                   "candidates": {"effects": eff_names, "parameters": [PARAMETER_PREFIX + n for n in par_names]},
                   "rank_together": together,
                   "calibration_trials": [t.name for t in cal], "validation_trials": [t.name for t in val],
@@ -268,7 +279,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         if greedy and verdict != "none":
             t1 = time.perf_counter()
             result["greedy"], g_series = _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say,
-                                                 together)
+                                                 together, floor_unc)
             result["greedy"]["seconds"] = time.perf_counter() - t1
             final_names, final_series = result["greedy"]["selected"], g_series
     finally:
@@ -291,6 +302,17 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     return result
 
 
+def _why_not(improvement, d_bic, drop, criterion, floor_uncertainty=0.0, where="") -> str:
+    """Why a hypothesis is not significant: the first of the criterion's three tests it fails
+    (``improvement`` [1], ``d_bic``, ``drop`` the held-out norm's fall [N m])."""
+    if improvement < criterion.min_improvement:
+        return f"held-out improvement {100 * improvement:.1f}%{where} (needs >= {100 * criterion.min_improvement:.0f}%)"
+    if d_bic > -criterion.bic_margin:
+        return f"training BIC falls by {-d_bic:.1f} (needs >= {criterion.bic_margin:g})"
+    return (f"held-out norm falls by {drop:.2f} N m{where}, less than the noise floor's uncertainty "
+            f"({floor_uncertainty:.2f} N m)")
+
+
 def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
     model = base.with_effects(*effects).build(P, subject)
     free = free_parameters(model, free_spec)
@@ -298,7 +320,7 @@ def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
     return model, res
 
 
-def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=()):
+def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=(), floor_unc=0.0):
     """Forward selection from the verdict; returns the ``greedy`` dict and the final fit's series.
 
     After each addition, a chosen hypothesis that ranks together with another (``together``:
@@ -324,17 +346,15 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
                 continue
             imp = (cur_norm - f["norm"]) / cur_norm
             d_bic = f["bic"] - cur_bic
-            tried.append((c, f, imp, d_bic, imp >= criterion.min_improvement and d_bic <= -criterion.bic_margin))
+            tried.append((c, f, imp, d_bic, imp >= criterion.min_improvement and d_bic <= -criterion.bic_margin
+                          and cur_norm - f["norm"] >= floor_unc))
         sig = [t for t in tried if t[4]]
         if not sig:
             if tried:
                 c, f, imp, d_bic, _ = min(tried, key=lambda t: t[1]["norm"])
                 rejected = {"added": c.name, "effects": [h.name for h in chosen] + [c.name], "norm": f["norm"],
                             "improvement": imp, "delta_bic": d_bic, "significant": False,
-                            "why_not": (f"held-out improvement {100 * imp:.1f}% on top "
-                                        f"(needs >= {100 * criterion.min_improvement:.0f}%)"
-                                        if imp < criterion.min_improvement else
-                                        f"training BIC falls by {-d_bic:.1f} (needs >= {criterion.bic_margin:g})")}
+                            "why_not": _why_not(imp, d_bic, cur_norm - f["norm"], criterion, floor_unc, " on top")}
             break
         c, f, imp, d_bic, _ = min(sig, key=lambda t: t[1]["norm"])
         chosen.append(c)
@@ -379,97 +399,8 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
 
 
 # ----------------------------------------------------------------------------- config and CLI
-
-CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
-               "kinematics", "solver", "muscle_model", "out", "candidates", "workers")
-CANDIDATE_KEYS = ("effects", "parameters")
-
-
-def _schemas():
-    from .config.schema import LEAST_SQUARES_SOLVER, Field, Section
-    criterion = Section({"min_improvement": Field(float, 0.03, lo=0.0, hi=1.0, hi_open=True, unit="(fraction)"),
-                         "bic_margin": Field(float, 10.0, lo=0.0, unit="(BIC units)")})
-    solver = Section({**LEAST_SQUARES_SOLVER.fields, "max_iter": Field(int, 200, lo=1, hi=100000)})
-    return criterion, solver
-
-
-def load_config(path) -> dict:
-    """Read and validate a diagnosis config (paths relative to its folder)."""
-    from .config import read_yaml
-    cfg = read_yaml(path, "diagnosis config")
-    return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
-
-
-def normalize_config(cfg, folder=".", where="diagnosis config"):
-    """Validate keys, resolve paths, fill defaults; returns a new dict (``model_config`` added)."""
-    from .config import check_keys, flat_model_config, resolve_path
-    from .config.schema import KINEMATICS, Field
-    check_keys(cfg, CONFIG_KEYS, where)
-    out = dict(cfg)
-    for key in ("calibration", "validation"):
-        v = out.get(key) or []
-        v = [v] if isinstance(v, str) else Field(list).check(v, key, where)
-        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
-        if not out[key]:
-            raise DataError(f"{where}: '{key}' is missing or empty")
-        for t in out[key]:
-            if not os.path.exists(t):
-                raise DataError(f"{where}: {key}: file {t} does not exist")
-    if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
-    # the candidates are not switched on in the base model: they are tried one by one
-    out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
-    effects = out.get("effects")
-    if isinstance(effects, str):
-        raise DataError(f"{where}: effects must be a list of effect names (e.g. [{effects}]), got a string")
-    CRITERION, SOLVER = _schemas()
-    out["criterion"] = CRITERION.check(out.get("criterion"), where, "criterion.")
-    out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
-    out["solver"] = SOLVER.check(out.get("solver"), where, "solver.")
-    out["greedy"] = Field(bool, False).check(out.get("greedy", False), "greedy", where)
-    out["candidates"] = check_candidates(out.get("candidates"), effects, where)
-    out["workers"] = Field(int, None, lo=1, hi=64, nullable=True).check(out.get("workers"), "workers", where)
-    out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
-    return out
-
-
-def check_candidates(c, effects, where):
-    """``candidates: {effects: all | none | [names], parameters: none | [names]}``, checked; the
-    top-level ``effects`` list stands for ``candidates.effects`` when that is not given."""
-    from .config import check_keys
-    c = {} if c is None else c
-    if not isinstance(c, dict):
-        raise DataError(f"{where}: candidates must be a mapping {{effects: ..., parameters: ...}}, got {c!r}")
-    check_keys(c, CANDIDATE_KEYS, f"{where}: candidates")
-    eff = c.get("effects", effects if effects else "all")
-    if isinstance(eff, str):
-        if eff not in ("all", "none"):
-            raise DataError(f"{where}: candidates.effects must be all, none or a list of effect names, got {eff!r}")
-    else:
-        from .config.schema import Field
-        eff = Field(list).check(eff, "candidates.effects", where)
-        for n in eff:
-            try:
-                get_effect(n)
-            except DataError as e:
-                raise DataError(f"{where}: candidates.effects: {e}") from None
-    par = c.get("parameters", list(DEFAULT_PARAMETERS))
-    if par is None or par == "none":
-        par = []
-    elif isinstance(par, str):
-        raise DataError(f"{where}: candidates.parameters must be a list of parameter names (e.g. [{par}]) or none")
-    else:
-        from .config.schema import Field
-        par = [str(p) for p in Field(list).check(par, "candidates.parameters", where)]
-        from .parameters import MUSCLE_KEYS, base_specs
-        names = list(base_specs())
-        for p in par:
-            key = p[len(PARAMETER_PREFIX):] if p.startswith(PARAMETER_PREFIX) else p
-            if key not in MUSCLE_KEYS and key not in names and not any(n.startswith(key + ".") for n in names):
-                from .config.keys import nearest_hint
-                raise DataError(f"{where}: candidates.parameters: unknown parameter '{p}'"
-                                f"{nearest_hint(key, sorted(MUSCLE_KEYS) + names)}")
-    return {"effects": eff, "parameters": par}
+# The config is checked in nmsk_ocp.config.diagnosis (load_config, normalize_config, check_candidates,
+# CONFIG_KEYS, CANDIDATE_KEYS, imported above), with no CasADi, so that checking it is fast.
 
 
 def run_diagnosis(cfg: dict, progress=print) -> dict:

@@ -26,3 +26,153 @@ def cutoff_checks(trials) -> dict:
             continue
         out[t.name] = cutoff_check(np.degrees(t.raw_q), 1.0 / t.dt, t.cutoff_hz)
     return out
+
+
+#: Monte-Carlo draws of the noise floor.
+FLOOR_DRAWS = 8
+#: A rest window: at least this long [s], every joint slower than REST_SPEED [rad/s] and the deck still.
+REST_WINDOW_S = 1.0
+REST_SPEED = np.radians(2.0)
+
+
+def _angle_noise(trial, sigma_rad, rng):
+    """The kinematics of ``trial`` with white angle noise of RMS ``sigma_rad`` (3,) [rad] passed
+    through its own pipeline: the low-pass at its cut-off and the quintic spline are linear, so
+    the noisy kinematics are the trial's plus the pipeline's image of the noise."""
+    import dataclasses
+
+    from .processing import butter_lowpass, spline_derivatives
+    n = np.asarray(sigma_rad, float)[:, None] * rng.standard_normal(trial.q.shape)
+    dq, dqd, dqdd = spline_derivatives(trial.time, butter_lowpass(n, 1.0 / trial.dt, trial.cutoff_hz))
+    return dataclasses.replace(trial, q=trial.q + dq, qdot=trial.qdot + dqd, qddot=trial.qddot + dqdd)
+
+
+def rest_window(trial, window_s: float = REST_WINDOW_S, speed: float = REST_SPEED):
+    """The first window of at least ``window_s`` [s] where every joint moves slower than ``speed``
+    [rad/s] and the deck does not move: ``(start, stop)`` sample indices, or None.
+
+    Example
+    -------
+    >>> rest_window(trial)                # doctest: +SKIP
+    (0, 150)
+    """
+    still = np.all(np.abs(trial.qdot) < speed, axis=0) & np.all(np.abs(trial.deck[3:9]) < 1e-6, axis=0)
+    need = int(round(window_s / trial.dt))
+    run = 0
+    for k, s in enumerate(still):
+        run = run + 1 if s else 0
+        if run >= need:
+            start = k - run + 1
+            stop = start + run
+            while stop < still.size and still[stop]:
+                stop += 1
+            return start, stop
+    return None
+
+
+def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DRAWS, seed: int = 0) -> dict:
+    """The held-out RMSE [N m] that measurement noise alone produces, beside the model's error.
+
+    **Angles.** Each trial's white angle noise ``sigma`` per joint is Winter's intercept
+    (``checks``: :func:`cutoff_checks`). Each Monte-Carlo draw adds white noise of that ``sigma``
+    to the trial's angles, runs it through the trial's own pipeline (low-pass at its cut-off,
+    quintic spline) and through the same functions the diagnosis compares with
+    (:func:`nmsk_ocp.diagnosis_analysis.held_out_torques`: the model's inverse dynamics and
+    joint torques at the calibrated ``p``), and takes the RMS change of the residual per joint,
+    pooled over the trials. The floor is the mean over ``draws``; its uncertainty the standard
+    deviation over draws (how much the noise's share of a held-out RMSE changes from one noise
+    realization to the next).
+
+    **EMG.** From a rest window (:func:`rest_window`) of a trial, when there is one: each
+    channel's envelope RMS about its mean there [fraction of MVC], propagated the same way (the
+    noise low-passed at 6 Hz, as the envelopes are). Without a rest window the EMG's share is
+    left out, and ``emg`` says so.
+
+    Parameters
+    ----------
+    model : the calibrated base model; p : its parameter vector
+    trials : list of CalibrationTrial (the validation trials)
+    checks : dict
+        :func:`cutoff_checks` of (at least) these trials.
+    activation : dict, optional
+        Per trial, the activations at ``p`` (reused: angle noise does not change them).
+
+    Returns
+    -------
+    dict
+        ``rmse`` per joint [N m], ``norm`` [N m], ``uncertainty`` (of the norm) [N m],
+        ``angle_noise_deg`` (per trial and joint, the sigma used), ``draws``, ``trials``
+        (those with raw angles), ``emg`` (``rest_window`` and ``rmse`` per joint, or ``note``)
+        and ``angles`` (``rmse``, ``norm``: the angles' share alone). All None with a ``note``
+        when no trial has raw angles.
+
+    Example
+    -------
+    >>> f = noise_floor(model, val, res.p, cutoff_checks(val))            # doctest: +SKIP
+    >>> round(f["norm"], 1), round(f["uncertainty"], 2)                    # doctest: +SKIP
+    (14.2, 0.21)
+    """
+    from .diagnosis_analysis import held_out_torques
+    from .names import JOINTS
+    activation = activation or {}
+    usable = [t for t in trials if t.name in checks and getattr(t, "cutoff_hz", None)]
+    if not usable:
+        return {"rmse": None, "norm": None, "uncertainty": None, "trials": [],
+                "note": "no validation trial has raw angles: the noise floor is unknown"}
+    rng = np.random.default_rng(seed)
+    ref = {t.name: held_out_torques(model, t, p, activation.get(t.name)) for t in usable}
+    sigma = {t.name: np.radians([checks[t.name]["per_joint"][j]["noise_deg"] for j in JOINTS]) for t in usable}
+    n = sum(t.n for t in usable)
+    per_draw = []
+    for _ in range(max(2, int(draws))):
+        ss = np.zeros(3)
+        for t in usable:
+            tg, md = held_out_torques(model, _angle_noise(t, sigma[t.name], rng), p, activation.get(t.name))
+            r0 = ref[t.name][0] - ref[t.name][1]
+            ss += np.sum(((tg - md) - r0) ** 2, axis=1)
+        per_draw.append(np.sqrt(ss / n))
+    per_draw = np.array(per_draw)
+    angles = per_draw.mean(axis=0)
+    emg = _emg_floor(model, usable, p, ref, rng, draws)
+    total = angles if emg.get("rmse") is None else np.sqrt(angles**2 + np.array([emg["rmse"][j] for j in JOINTS])**2)
+    norms = np.linalg.norm(per_draw, axis=1)
+    unc = float(np.std(norms, ddof=1))
+    if emg.get("rmse") is not None:
+        unc = float(np.hypot(unc, emg["uncertainty"]))
+    return {"rmse": dict(zip(JOINTS, map(float, total))), "norm": float(np.linalg.norm(total)), "uncertainty": unc,
+            "angles": {"rmse": dict(zip(JOINTS, map(float, angles))), "norm": float(np.linalg.norm(angles))},
+            "emg": emg, "angle_noise_deg": {k: dict(zip(JOINTS, map(float, np.degrees(v)))) for k, v in sigma.items()},
+            "draws": int(per_draw.shape[0]), "trials": [t.name for t in usable]}
+
+
+def _emg_floor(model, trials, p, ref, rng, draws):
+    """The EMG noise's share of the floor, from the first rest window found (or a note)."""
+    import dataclasses
+
+    from .diagnosis_analysis import held_out_torques
+    from .names import JOINTS, MUSCLES
+    from .processing import butter_lowpass
+    found = next(((t, w) for t in trials for w in [rest_window(t)] if w is not None), None)
+    if found is None:
+        return {"rmse": None, "note": f"no rest window (at least {REST_WINDOW_S:g} s with every joint slower "
+                                      f"than {np.degrees(REST_SPEED):g} deg/s and the deck still) in the "
+                                      f"validation trials: the EMG noise's share is left out"}
+    t, (a, b) = found
+    e_rms = np.std(np.asarray(t.emg, float)[:, a:b], axis=1)
+    per_draw = []
+    for _ in range(max(2, int(draws))):
+        ss, n = np.zeros(3), 0
+        for tr in trials:
+            w = butter_lowpass(rng.standard_normal(tr.emg.shape), 1.0 / tr.dt, 6.0)
+            w /= np.maximum(w.std(axis=1, keepdims=True), 1e-12)
+            noisy = dataclasses.replace(tr, emg=np.maximum(np.asarray(tr.emg, float) + e_rms[:, None] * w, 0.0))
+            tg, md = held_out_torques(model, noisy, p, None, ref[tr.name][0])
+            ss += np.sum((md - ref[tr.name][1]) ** 2, axis=1)
+            n += tr.n
+        per_draw.append(np.sqrt(ss / n))
+    per_draw = np.array(per_draw)
+    rm = per_draw.mean(axis=0)
+    return {"rmse": dict(zip(JOINTS, map(float, rm))), "norm": float(np.linalg.norm(rm)),
+            "uncertainty": float(np.std(np.linalg.norm(per_draw, axis=1), ddof=1)),
+            "rest_window": {"trial": t.name, "start_s": float(t.time[a]), "end_s": float(t.time[b - 1])},
+            "envelope_rms": dict(zip(MUSCLES, map(float, e_rms)))}

@@ -15,6 +15,7 @@ def format_ranking(d) -> str:
     """The short ranked table printed on the terminal."""
     lines = ["baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
              + f"  (norm {d['baseline']['norm']:.2f} N m)",
+             floor_line(d.get("noise_floor")),
              f"{'rank':>4s}  {'hypothesis':34s} {'norm [N m]':>10s} {'improvement':>11s} {'dBIC':>8s}  significant"]
     for i, e in enumerate(d["ranking"], 1):
         if e.get("norm") is None:
@@ -34,6 +35,24 @@ def format_ranking(d) -> str:
     if "unexplained" in d:
         lines.append("unexplained: " + d["unexplained"]["hint"])
     return "\n".join(x for x in lines if x)
+
+
+def floor_line(floor) -> str:
+    """One line: the noise floor per joint and its norm with its uncertainty [N m] (or why it is unknown).
+
+    Example
+    -------
+    >>> floor_line({"rmse": {"ankle": 3.0, "knee": 2.0, "hip": 1.0}, "norm": 3.74, "uncertainty": 0.05})
+    'noise floor (measurement noise alone): ankle 3.00, knee 2.00, hip 1.00  (norm 3.74 +- 0.05 N m)'
+    """
+    if not floor:
+        return ""
+    if floor.get("norm") is None:
+        return f"noise floor: {floor.get('note', 'unknown')}"
+    line = ("noise floor (measurement noise alone): " + ", ".join(f"{j} {floor['rmse'][j]:.2f}" for j in JOINTS)
+            + f"  (norm {floor['norm']:.2f} +- {floor['uncertainty']:.2f} N m)")
+    emg = floor.get("emg") or {}
+    return line + ("; EMG noise left out: no rest window" if emg.get("rmse") is None and "emg" in floor else "")
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -90,6 +109,10 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
                 "|---|---|---|---|---|---|---|---|\n")
         f.write(f"| - | baseline | {b['rmse']['ankle']:.2f} | {b['rmse']['knee']:.2f} | {b['rmse']['hip']:.2f} | "
                 f"{b['norm']:.2f} | | |\n")
+        nf = d.get("noise_floor") or {}
+        if nf.get("norm") is not None:
+            f.write(f"| - | noise floor | {nf['rmse']['ankle']:.2f} | {nf['rmse']['knee']:.2f} | "
+                    f"{nf['rmse']['hip']:.2f} | {nf['norm']:.2f} +- {nf['uncertainty']:.2f} | | |\n")
         for i, e in enumerate(d["ranking"], 1):
             if e.get("norm") is None:
                 f.write(f"| {i} | {e['effect']} | failed | | | | | |\n")
@@ -97,6 +120,9 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
             f.write(f"| {i} | {e['effect']} | {e['rmse']['ankle']:.2f} | {e['rmse']['knee']:.2f} | "
                     f"{e['rmse']['hip']:.2f} | {e['norm']:.2f} | {100 * e['improvement']:.1f}% | "
                     f"{'yes' if e['significant'] else 'no'} |\n")
+        if nf:
+            f.write(f"\n{floor_line(nf)}. " + ((nf.get("emg") or {}).get("note", "") if nf.get("norm") is not None
+                                               else "") + "\n")
         shown = [e for e in d["ranking"] if e.get("norm") is not None and (e["significant"] or e["effect"] ==
                                                                              d["verdict"])]
         if shown:

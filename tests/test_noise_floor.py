@@ -37,3 +37,57 @@ def test_cutoff_check_warns_when_the_cutoff_in_use_is_far_from_winters():
     assert ok["warning"] is None and 4.0 < ok["winter_hz"] < 9.0
     far = cutoff_check(q, FS, used_hz=20.0)
     assert far["ratio"] > 1.5 and "noise passes" in far["warning"]
+
+
+def test_noise_floor_is_what_angle_noise_alone_leaves_in_the_truth_models_error():
+    # data from a truth model with white angle noise of 0.05 deg and nothing else (no EMG noise,
+    # no hidden effect): the truth model's own held-out error is then the angle noise's image in
+    # the torques (plus the 6 Hz filter's distortion of the motion, 0.8 N m here without noise), so
+    # the floor estimated from the angles alone must match it, joint by joint
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import pooled, residuals
+    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor
+    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=5)
+    noise = NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0)
+    specs = [TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=50 + i)[0], truth) for i, s in enumerate(specs)]
+    checks = cutoff_checks(trials)
+    for c in checks.values():
+        for j in ("ankle", "knee", "hip"):
+            assert c["per_joint"][j]["noise_deg"] == pytest.approx(0.05, rel=0.1)
+    f = noise_floor(truth, trials, truth.p0, checks)
+    measured = pooled(residuals(truth, trials))
+    for j in ("ankle", "knee", "hip"):
+        assert f["rmse"][j] == pytest.approx(measured[j], rel=0.1), (f["rmse"], measured)
+    assert f["norm"] < measured["norm"]
+    assert 0 < f["uncertainty"] < 0.1 * f["norm"] and f["draws"] >= 2
+    assert f["emg"]["rmse"] is None and "no rest window" in f["emg"]["note"]
+
+
+def test_emg_noise_is_read_from_a_rest_window_when_there_is_one():
+    # a trial standing still for its first 2 s, with envelopes there of 5% MVC plus 6 Hz noise of
+    # RMS 0.01: the rest window is found and the envelope noise read from it
+    import dataclasses
+
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor, rest_window
+    from nmsk_ocp.processing import butter_lowpass
+    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=6)
+    t = prepare_trial(generate_trial(truth, TrialSpec("val_squat", "squat", duration=6.0),
+                                     noise=NoiseSpec(emg=0.0, angle_deg=0.02, metabolic=0.0), seed=3)[0], truth)
+    k = 200
+    w = butter_lowpass(np.random.default_rng(0).standard_normal((7, t.n)), 100.0, 6.0)
+    w /= w[:, :k].std(axis=1, keepdims=True)
+    emg = np.array(t.emg, float)
+    emg[:, :k] = 0.05 + 0.01 * w[:, :k]
+    qdot = np.array(t.qdot)
+    qdot[:, :k] = 0.0
+    still = dataclasses.replace(t, emg=emg, qdot=qdot)
+    assert rest_window(still) == (0, k) and rest_window(t) is None
+    f = noise_floor(truth, [still], truth.p0, cutoff_checks([still]), draws=3)
+    assert f["emg"]["rest_window"]["trial"] == "val_squat"
+    assert all(v == pytest.approx(0.01, rel=0.02) for v in f["emg"]["envelope_rms"].values())
+    assert f["emg"]["norm"] > 0 and f["norm"] > f["angles"]["norm"]
