@@ -44,14 +44,12 @@ True
 
 from __future__ import annotations
 
-import difflib
-
 import casadi as ca
 import numpy as np
 
-from .errors import DataError
 from .names import JOINTS, MUSCLES
 from .parameters import ParameterSpec
+from .registry import LIBRARY_EFFECTS, add_effect_name, check_library, unknown_effect_error
 
 
 class Effect:
@@ -321,6 +319,7 @@ def register_effect(cls, replace: bool = False):
     if cls.name in _REGISTRY and not replace and _REGISTRY[cls.name] is not cls:
         raise ValueError(f"an effect named '{cls.name}' is already registered (pass replace=True)")
     _REGISTRY[cls.name] = cls
+    add_effect_name(cls.name)
     return cls
 
 
@@ -336,9 +335,7 @@ def get_effect(name) -> Effect:
     if isinstance(name, type) and issubclass(name, Effect):
         return name()
     if name not in _REGISTRY:
-        m = difflib.get_close_matches(str(name), list(_REGISTRY), n=1, cutoff=0.4)
-        hint = f"; did you mean '{m[0]}'?" if m else ""
-        raise DataError(f"unknown effect '{name}'{hint} Known effects: {', '.join(_REGISTRY)}")
+        raise unknown_effect_error(name)
     return _REGISTRY[name]()
 
 
@@ -358,5 +355,6 @@ def resolve_effects(effects, from_file=None) -> list[Effect]:
 LIBRARY = (ElectromechanicalDelay, ActivationNonlinearity, ActivationDynamics, TendonCompliance, Fatigue,
            PassiveJointMoment, JointDamping, SegmentInertia, MuscleGeometry, UnmodelledMuscle)
 
+check_library("effect", [c.name for c in LIBRARY], LIBRARY_EFFECTS)    # the config layer's names
 for _cls in LIBRARY:
     register_effect(_cls)

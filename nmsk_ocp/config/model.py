@@ -25,6 +25,7 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from ..errors import DataError
+from ..registry import check_effect_name
 from .files import looks_like_path, resolve_path
 from .keys import check_keys, nearest_hint
 
@@ -178,9 +179,8 @@ def model_config(section, folder: str = ".", where: str = "config", prefix: str 
             effects = list(effects)
         if not isinstance(effects, (list, tuple)) or not all(isinstance(e, str) for e in effects):
             raise DataError(f"{where}: {prefix}effects must be a list of effect names, got {effects!r}")
-        from ..effects import get_effect
         for e in effects:
-            get_effect(e)
+            check_effect_name(e)
         kw["effects"] = tuple(effects)
     if section.get("muscle_model") is not None:
         kw["muscle_model"] = _choice(section["muscle_model"], where, f"{prefix}muscle_model", MUSCLE_MODELS)

@@ -70,6 +70,7 @@ from ..contraction import MIN_ACTIVATION
 from ..errors import DataError
 from ..layout import Layout
 from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from ..registry import TENDON_DYNAMICS
 from . import chain
 from .variables import algebraic_names, ode_name, variable_groups, variable_layouts, variable_names
 
@@ -82,8 +83,6 @@ ACTUATIONS = ("muscle", "torque")
 MAX_SPEED = 50.0
 #: Default joint-torque bound [N m] of torque-driven problems.
 MAX_TORQUE = 1000.0
-#: Compliant-tendon transcriptions (docs/model.md section 3).
-TENDON_DYNAMICS = ("implicit", "explicit")
 #: Default bound of the normalized fibre velocity VM / Vmax of the implicit form.
 MAX_FIBRE_VELOCITY = 1.0
 
