@@ -30,12 +30,11 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from ..config.keys import check_keys
+from ..config.ocp import IpoptOptions
 from ..errors import DataError, SolverError
 from ..layout import Layout
 from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
@@ -45,81 +44,6 @@ from . import chain
 SUCCESS_STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: Ipopt's barrier strategy for problems with the implicit compliant tendon (the monotone one stalls).
 IMPLICIT_TENDON_MU = "adaptive"
-
-
-@dataclass
-class IpoptOptions:
-    """Ipopt settings (CasADi ``nlpsol``), exact Hessian and MUMPS by default.
-
-    Attributes
-    ----------
-    tol : float
-        Ipopt's ``tol`` (scaled NLP optimality error).
-    constr_viol_tol : float
-        Absolute constraint violation accepted at convergence.
-    max_iter : int
-    linear_solver : str
-        ``mumps`` (shipped with CasADi) or an HSL solver when installed.
-    hessian : {"exact", "limited-memory"}
-        Exact Hessian of the Lagrangian from CasADi, or L-BFGS.
-    print_level : int
-        Ipopt's output (0 silent, 5 the usual table).
-    expand : bool
-        Expand the NLP's objective and constraints to SX before solving.
-    derivatives : {"structured", "casadi"}
-        ``structured``: the exact Jacobian and Hessian assembled from the
-        per-grid-point derivative Functions of the transcription (fast to
-        build); ``casadi``: CasADi differentiates the whole NLP graph (the
-        same numbers, slower to build). Both are exact, no finite differences.
-    extra : dict
-        Further Ipopt options by their Ipopt names (e.g. ``mu_strategy``).
-        :func:`solve` adds ``mu_strategy: adaptive`` for problems with the
-        implicit compliant tendon unless ``extra`` sets ``mu_strategy``
-        (Ipopt's monotone barrier stalls on them).
-
-    Example
-    -------
-    >>> IpoptOptions(max_iter=200).max_iter
-    200
-    """
-
-    tol: float = 1e-6
-    constr_viol_tol: float = 1e-6
-    max_iter: int = 1000
-    linear_solver: str = "mumps"
-    hessian: str = "exact"
-    print_level: int = 0
-    expand: bool = False
-    derivatives: str = "structured"
-    extra: dict = field(default_factory=dict)
-
-    @classmethod
-    def from_config(cls, d) -> "IpoptOptions":
-        """From a YAML ``solver`` mapping (keys as the attributes; unknown keys are errors)."""
-        d = dict(d or {})
-        known = [f.name for f in dataclasses.fields(cls)]
-        check_keys(d, known, "solver")
-        if d.get("hessian", "exact") not in ("exact", "limited-memory"):
-            raise DataError(f"solver.hessian must be exact or limited-memory, got {d['hessian']!r}")
-        if d.get("derivatives", "structured") not in ("structured", "casadi"):
-            raise DataError(f"solver.derivatives must be structured or casadi, got {d['derivatives']!r}")
-        if not isinstance(d.get("extra", {}), dict):
-            raise DataError("solver.extra must be a mapping of Ipopt option names to values")
-        return cls(**d)
-
-    def nlpsol_options(self, transcript=None) -> dict:
-        """The options dict of :func:`casadi.nlpsol` (with the transcript's derivative Functions)."""
-        ip = {"tol": self.tol, "constr_viol_tol": self.constr_viol_tol, "max_iter": int(self.max_iter),
-              "linear_solver": self.linear_solver, "print_level": int(self.print_level),
-              "hessian_approximation": self.hessian, "sb": "yes"}
-        ip.update(self.extra)
-        opts = {"ipopt": ip, "expand": bool(self.expand), "print_time": False, "error_on_fail": False}
-        if transcript is not None and self.derivatives == "structured":
-            d = transcript.derivatives
-            opts["grad_f"], opts["jac_g"] = d["grad_f"], d["jac_g"]
-            if self.hessian == "exact":
-                opts["hess_lag"] = d["hess_lag"]
-        return opts
 
 
 # ---------------------------------------------------------------------- the deck as a function of time
