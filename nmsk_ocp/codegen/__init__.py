@@ -49,12 +49,25 @@ Example
 (3, 1)
 """
 
-# Each module's ``__all__`` is its public names; this package re-exports all of them.
-from . import config, export, fastcore, toolchain, verify
-from .config import *  # noqa: F403
-from .export import *  # noqa: F403
-from .fastcore import *  # noqa: F403
-from .toolchain import *  # noqa: F403
-from .verify import *  # noqa: F403
+# Each module's ``__all__`` is its public names; this package re-exports all of them, each imported on
+# first use (so that checking a codegen config does not import CasADi).
+from ..lazy import lazy_exports
 
-__all__ = [*fastcore.__all__, *export.__all__, *verify.__all__, *config.__all__, *toolchain.__all__]
+_MODULE_NAMES = {
+    "fastcore": ("FAST_CORE_ENV", "compiled", "compiled_map", "compiled_nlpsol", "fast_core_enabled",
+                 "fast_evaluator", "nlpsol_cached"),
+    "export": ("C_IDENTIFIER", "DEFAULT_FUNCTIONS", "MODEL_FUNCTIONS", "ExportedCode", "export_c", "load_external"),
+    "verify": ("CHECK_RTOL", "compare_functions", "format_check_table", "random_inputs", "reference_inputs",
+               "verify_exported"),
+    "config": ("CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"),
+    "toolchain": ("CACHE_ENV", "CACHE_FORMAT", "CASADI_VERSION", "COMPILE_RECIPE", "DEFAULT_CACHE_DIR",
+                  "DEFAULT_FLAGS", "NO_COMPILER_ENV", "CompileError", "cache_dir", "cached_build", "compile_options",
+                  "compile_shared", "compiler_or_vm", "content_hash", "find_compiler", "notice_vm", "read_manifest",
+                  "rename_function", "run_compiler", "same_signature", "sha256_file"),
+}
+#: public name -> the module that defines it (the modules themselves too)
+PUBLIC = {**{m: m for m in _MODULE_NAMES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
+
+__all__ = [n for names in _MODULE_NAMES.values() for n in names]
+
+__getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

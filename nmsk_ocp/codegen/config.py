@@ -9,17 +9,27 @@ Example
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 from ..config import ModelConfig, check_keys, looks_like_path, nearest_hint, read_yaml, resolve_path
 from ..errors import DataError
-from .export import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS
 
 __all__ = ["CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"]
 
 #: Top-level keys of the codegen YAML, and those of its ``model`` section.
 CONFIG_KEYS = ("model", "functions", "jacobians", "directory", "prefix")
 MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects")
+
+#: The model's per-sample Functions that can be exported (model.py's table; defined here so that checking a config
+#: needs no CasADi).
+MODEL_FUNCTIONS = ("musculotendon", "muscle_torques", "joint_torques", "inverse_dynamics", "forward_dynamics",
+                   "ode_torque", "ode_activation", "ode_excitation", "energetics", "energy", "mass_matrix",
+                   "points")
+#: What ``export_c`` exports from a Model when no names are given.
+DEFAULT_FUNCTIONS = ("muscle_torques", "inverse_dynamics", "ode_activation", "energetics")
+#: A C identifier: what an export's ``prefix`` must be.
+C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 @dataclass(frozen=True)

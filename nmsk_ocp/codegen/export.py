@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 
 from ..config import nearest_hint
 from ..errors import DataError
+from .config import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS
 from .toolchain import (
     CACHE_FORMAT,
     CASADI_VERSION,
@@ -43,14 +43,6 @@ from .verify import reference_inputs, verify_exported
 
 __all__ = ["C_IDENTIFIER", "DEFAULT_FUNCTIONS", "MODEL_FUNCTIONS", "ExportedCode", "export_c", "load_external"]
 
-#: The model's per-sample Functions that can be exported (model.py's table).
-MODEL_FUNCTIONS = ("musculotendon", "muscle_torques", "joint_torques", "inverse_dynamics", "forward_dynamics",
-                   "ode_torque", "ode_activation", "ode_excitation", "energetics", "energy", "mass_matrix",
-                   "points")
-#: What ``export_c`` exports from a Model when no names are given.
-DEFAULT_FUNCTIONS = ("muscle_torques", "inverse_dynamics", "ode_activation", "energetics")
-#: A C identifier: what an export's ``prefix`` must be.
-C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 @dataclass(frozen=True)

@@ -108,24 +108,24 @@ Example
 {'done': 21, 'failed': 0, 'pending': 0}
 """
 
-from ..plots.study import plot_study
-from .caseio import case_record, error_record, execute_case, reason_line
-from .config import CASE_RESERVED, PLOT_KEYS, STUDY_KEYS, Case, Study, load_study, study_from_dict, value_label
-from .runners import (
-    DEFAULT_METRIC,
-    RUNNERS,
-    command_module,
-    register_runner,
-    run_calibrate_case,
-    run_diagnose_case,
-    run_ocp_case,
-)
-from .scheduling import StudyRun, run_study
-from .table import ROW_TRAILING, table_rows, write_table
-from .values import METRIC_UNITS, metric_value
+from ..lazy import lazy_exports
+
+#: public name -> the module that defines it (each imported on first use, so that checking a study
+#: config does not import the figures' matplotlib)
+PUBLIC = {"plot_study": "..plots.study",
+          **dict.fromkeys(("case_record", "error_record", "execute_case", "reason_line"), "caseio"),
+          **dict.fromkeys(("CASE_RESERVED", "PLOT_KEYS", "STUDY_KEYS", "Case", "Study", "load_study",
+                           "study_from_dict", "value_label"), "config"),
+          **dict.fromkeys(("DEFAULT_METRIC", "RUNNERS", "command_module", "register_runner", "run_calibrate_case",
+                           "run_diagnose_case", "run_ocp_case"), "runners"),
+          **dict.fromkeys(("StudyRun", "run_study"), "scheduling"),
+          **dict.fromkeys(("ROW_TRAILING", "table_rows", "write_table"), "table"),
+          **dict.fromkeys(("METRIC_UNITS", "metric_value"), "values")}
 
 __all__ = ["Study", "Case", "StudyRun", "load_study", "study_from_dict", "run_study", "register_runner",
            "run_calibrate_case", "run_diagnose_case", "run_ocp_case", "command_module", "execute_case",
            "case_record", "table_rows", "write_table", "plot_study", "RUNNERS", "DEFAULT_METRIC", "METRIC_UNITS",
            "STUDY_KEYS", "PLOT_KEYS", "CASE_RESERVED", "ROW_TRAILING", "value_label", "metric_value",
            "error_record", "reason_line"]
+
+__getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())
