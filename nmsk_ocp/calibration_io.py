@@ -28,7 +28,6 @@ import os
 import sys
 import time
 
-from .calibration import Calibration, free_parameters, rmse_table, trial_series
 from .config import check_keys, flat_model_config, read_yaml, resolve_path
 from .config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
 from .errors import DataError
@@ -119,6 +118,7 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
 
     ``progress`` prints one line per Ipopt iteration, ``show_summary`` the final tables.
     """
+    from .calibration import Calibration, free_parameters
     stream = stream or sys.stdout
     t0 = time.perf_counter()
     model, subject, train, val = build_from_config(cfg)
@@ -163,6 +163,7 @@ def save_calibrated_model(result, train, path) -> str:
 def write_outputs(result, train, val, cfg, subject=None) -> dict:
     """Tables, figures, .sto files, the calibrated model and the summary dict."""
     from . import plots
+    from .calibration import rmse_table, trial_series
     from .storage import write_storage
     out = cfg["out"]
     os.makedirs(out, exist_ok=True)

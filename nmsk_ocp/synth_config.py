@@ -1,9 +1,10 @@
 """The ``nmsk synth`` config, checked before anything is generated: types, ranges and units of
 every value, and the size of the data set against a cap.
 
-The keys are the generator's own (:data:`nmsk_ocp.synth.SYNTH_KEYS`, the fields of
-:class:`~nmsk_ocp.synth.TrialSpec` and :class:`~nmsk_ocp.synth.NoiseSpec`), so a key the
-generator gains is known here too; only the values' ranges are stated here.
+The keys are the generator's own: the fields of :class:`~nmsk_ocp.synth_specs.TrialSpec` and
+:class:`~nmsk_ocp.synth_specs.NoiseSpec` (so a field the generator gains is known here too), and
+:data:`SYNTH_KEYS`, :data:`SUBJECT_KEYS` (the tests assert :mod:`nmsk_ocp.synth` uses the same).
+Checking imports none of the generator's CasADi and SciPy.
 
 Example
 -------
@@ -13,8 +14,16 @@ Example
 
 from __future__ import annotations
 
+from .config.keys import check_keys
 from .config.schema import Field, check_range_pair
 from .errors import DataError
+from .synth_specs import NoiseSpec, TrialSpec
+
+#: Top-level keys of a synth config, and those of one ``subjects`` entry.
+SYNTH_KEYS = ("out", "rate", "seed", "noise", "cocontraction_floor", "write_torques", "subjects", "trials")
+SUBJECT_KEYS = ("subject", "model", "fiso_scale", "fiso_scale_range", "parameters", "effects", "trials")
+TRIAL_KEYS = tuple(TrialSpec.__dataclass_fields__)
+NOISE_KEYS = tuple(NoiseSpec.__dataclass_fields__)
 
 #: Data sets above this many samples (subjects x trials x duration x rate) are refused unless allowed.
 MAX_SAMPLES = 5_000_000
@@ -38,8 +47,6 @@ def check_synth_config(cfg: dict, where: str = "synth config", allow_large: bool
     Raises :class:`DataError` naming the dotted key, the value and what is allowed; a data
     set over :data:`MAX_SAMPLES` samples is refused unless ``allow_large`` (``--allow-large``).
     """
-    from .config import check_keys
-    from .synth import NOISE_KEYS, SUBJECT_KEYS, SYNTH_KEYS, TRIAL_KEYS
     check_keys(cfg, SYNTH_KEYS, where)
     rate = Field(float, 100.0, lo=0.0, lo_open=True, hi=MAX_RATE_HZ, unit="Hz").check(cfg.get("rate", 100.0),
                                                                                      "rate", where)
