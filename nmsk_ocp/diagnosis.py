@@ -49,12 +49,12 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 
 import numpy as np
 
 from .calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial
+from .config.diagnosis import CANDIDATE_KEYS, CONFIG_KEYS, check_candidates, load_config, normalize_config
 from .diagnosis_analysis import (
     UNEXPLAINED_R2,
     analyse_residuals,
@@ -399,97 +399,8 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
 
 
 # ----------------------------------------------------------------------------- config and CLI
-
-CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
-               "kinematics", "solver", "muscle_model", "out", "candidates", "workers")
-CANDIDATE_KEYS = ("effects", "parameters")
-
-
-def _schemas():
-    from .config.schema import LEAST_SQUARES_SOLVER, Field, Section
-    criterion = Section({"min_improvement": Field(float, 0.03, lo=0.0, hi=1.0, hi_open=True, unit="(fraction)"),
-                         "bic_margin": Field(float, 10.0, lo=0.0, unit="(BIC units)")})
-    solver = Section({**LEAST_SQUARES_SOLVER.fields, "max_iter": Field(int, 200, lo=1, hi=100000)})
-    return criterion, solver
-
-
-def load_config(path) -> dict:
-    """Read and validate a diagnosis config (paths relative to its folder)."""
-    from .config import read_yaml
-    cfg = read_yaml(path, "diagnosis config")
-    return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
-
-
-def normalize_config(cfg, folder=".", where="diagnosis config"):
-    """Validate keys, resolve paths, fill defaults; returns a new dict (``model_config`` added)."""
-    from .config import check_keys, flat_model_config, resolve_path
-    from .config.schema import KINEMATICS, Field
-    check_keys(cfg, CONFIG_KEYS, where)
-    out = dict(cfg)
-    for key in ("calibration", "validation"):
-        v = out.get(key) or []
-        v = [v] if isinstance(v, str) else Field(list).check(v, key, where)
-        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
-        if not out[key]:
-            raise DataError(f"{where}: '{key}' is missing or empty")
-        for t in out[key]:
-            if not os.path.exists(t):
-                raise DataError(f"{where}: {key}: file {t} does not exist")
-    if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
-    # the candidates are not switched on in the base model: they are tried one by one
-    out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
-    effects = out.get("effects")
-    if isinstance(effects, str):
-        raise DataError(f"{where}: effects must be a list of effect names (e.g. [{effects}]), got a string")
-    CRITERION, SOLVER = _schemas()
-    out["criterion"] = CRITERION.check(out.get("criterion"), where, "criterion.")
-    out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
-    out["solver"] = SOLVER.check(out.get("solver"), where, "solver.")
-    out["greedy"] = Field(bool, False).check(out.get("greedy", False), "greedy", where)
-    out["candidates"] = check_candidates(out.get("candidates"), effects, where)
-    out["workers"] = Field(int, None, lo=1, hi=64, nullable=True).check(out.get("workers"), "workers", where)
-    out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
-    return out
-
-
-def check_candidates(c, effects, where):
-    """``candidates: {effects: all | none | [names], parameters: none | [names]}``, checked; the
-    top-level ``effects`` list stands for ``candidates.effects`` when that is not given."""
-    from .config import check_keys
-    c = {} if c is None else c
-    if not isinstance(c, dict):
-        raise DataError(f"{where}: candidates must be a mapping {{effects: ..., parameters: ...}}, got {c!r}")
-    check_keys(c, CANDIDATE_KEYS, f"{where}: candidates")
-    eff = c.get("effects", effects if effects else "all")
-    if isinstance(eff, str):
-        if eff not in ("all", "none"):
-            raise DataError(f"{where}: candidates.effects must be all, none or a list of effect names, got {eff!r}")
-    else:
-        from .config.schema import Field
-        eff = Field(list).check(eff, "candidates.effects", where)
-        for n in eff:
-            try:
-                get_effect(n)
-            except DataError as e:
-                raise DataError(f"{where}: candidates.effects: {e}") from None
-    par = c.get("parameters", list(DEFAULT_PARAMETERS))
-    if par is None or par == "none":
-        par = []
-    elif isinstance(par, str):
-        raise DataError(f"{where}: candidates.parameters must be a list of parameter names (e.g. [{par}]) or none")
-    else:
-        from .config.schema import Field
-        par = [str(p) for p in Field(list).check(par, "candidates.parameters", where)]
-        from .parameters import MUSCLE_KEYS, base_specs
-        names = list(base_specs())
-        for p in par:
-            key = p[len(PARAMETER_PREFIX):] if p.startswith(PARAMETER_PREFIX) else p
-            if key not in MUSCLE_KEYS and key not in names and not any(n.startswith(key + ".") for n in names):
-                from .config.keys import nearest_hint
-                raise DataError(f"{where}: candidates.parameters: unknown parameter '{p}'"
-                                f"{nearest_hint(key, sorted(MUSCLE_KEYS) + names)}")
-    return {"effects": eff, "parameters": par}
+# The config is checked in nmsk_ocp.config.diagnosis (load_config, normalize_config, check_candidates,
+# CONFIG_KEYS, CANDIDATE_KEYS, imported above), with no CasADi, so that checking it is fast.
 
 
 def run_diagnosis(cfg: dict, progress=print) -> dict:
