@@ -48,16 +48,17 @@ def load_job_config(job: str, path):
         cfg = read_yaml(path, "synth config")
         check_synth_config(cfg, path)
         return {"config": cfg, "folder": os.path.dirname(os.path.abspath(path))}
+    # the checking modules only: none of them imports CasADi, SciPy or matplotlib
     if job == "calibrate":
         from .calibration_io import load_config
     elif job == "diagnose":
-        from .diagnosis import load_config
+        from .config.diagnosis import load_config
     elif job == "ocp":
-        from .ocp import load_config
+        from .config.ocp import load_config
     elif job == "codegen":
-        from .codegen import load_codegen_config as load_config
+        from .codegen.config import load_codegen_config as load_config
     else:
-        from .study import load_study as load_config
+        from .study.config import load_study as load_config
     return load_config(path)
 
 
