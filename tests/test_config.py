@@ -184,3 +184,91 @@ def test_the_size_estimate_bounds_what_the_transcription_builds(name):
     nlp = build_problem(cfg).transcript.nlp
     est = estimate_size(cfg)
     assert nlp["x"].numel() <= est["variables"] <= 1.5 * nlp["x"].numel()
+
+
+# ---------------------------------------------------------------------- checking a config is cheap
+
+CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
+#: every shipped config of a job, with the job that reads it
+SHIPPED = {"synth_demo": "synth", "synth_hidden": "synth", "calibrate_demo": "calibrate",
+           "calibrate_lab_demo": "calibrate", "diagnose_demo": "diagnose", "diagnose_lab_demo": "diagnose",
+           "ocp_hold_posture": "ocp", "ocp_compliant": "ocp", "bracing_surge": "ocp", "codegen_S1": "codegen",
+           "study_demo": "study"}
+HEAVY = ("casadi", "scipy", "matplotlib")
+
+
+def test_every_shipped_job_config_is_listed():
+    jobs = {"synth", "calibrate", "diagnose", "ocp", "codegen", "study"}
+    assert set(SHIPPED.values()) == jobs
+    others = {"import_demo", "identify_strategy_demo"}    # not jobs of load_job_config
+    assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED) | others
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name):
+    """In a fresh process, validating a config must not pay for the physics' imports."""
+    import subprocess
+    import sys
+    path = os.path.join(CONFIGS, f"{name}.yaml")
+    if "lab_demo" in name and not os.path.exists(os.path.join(CONFIGS, "..", "results", "import_demo",
+                                                              "S3_lab.csv.gz")):
+        pytest.skip("needs the imported lab trial (nmsk import configs/import_demo.yaml)")
+    code = ("import sys; from nmsk_ocp.jobs import load_job_config; "
+            f"load_job_config({SHIPPED[name]!r}, {path!r}); "
+            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"checking {name}.yaml imported {out.stdout.strip()}"
+
+
+def test_name_registries_equal_the_classes_names():
+    import inspect
+
+    from nmsk_ocp import registry
+    from nmsk_ocp.diagnosis_hypotheses import DEFAULT_PARAMETERS, PARAMETER_PREFIX
+    from nmsk_ocp.effects import LIBRARY
+    from nmsk_ocp.ocp.goals import GOAL_TYPES
+    from nmsk_ocp.ocp.problem import TENDON_DYNAMICS
+
+    assert tuple(c.name for c in LIBRARY) == registry.LIBRARY_EFFECTS
+    assert registry.effect_names()[:len(LIBRARY)] == list(registry.LIBRARY_EFFECTS)
+    assert tuple(GOAL_TYPES) == registry.GOAL_NAMES
+    extra = {"posture_tracking": ["reference_deg"], "kinematics_tracking": ["trial", "cutoff_hz"],
+             "emg_tracking": ["trial"]}
+    for name, cls in GOAL_TYPES.items():
+        params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+        if name in ("kinematics_tracking", "emg_tracking"):
+            params = [p for p in params if p not in ("time", "q", "emg")]     # given by the trial
+        assert registry.GOAL_KEYS[name] == tuple(["type"] + params + extra.get(name, [])), name
+    assert TENDON_DYNAMICS == registry.TENDON_DYNAMICS
+    assert (DEFAULT_PARAMETERS, PARAMETER_PREFIX) == (registry.DEFAULT_PARAMETERS, registry.PARAMETER_PREFIX)
+
+
+def test_lazy_packages_export_each_modules_names():
+    import importlib
+
+    for pkg in ("nmsk_ocp.codegen", "nmsk_ocp.study"):
+        package = importlib.import_module(pkg)
+        for name, where in package.PUBLIC.items():
+            assert getattr(package, name) is not None, (pkg, name)
+        for mod in {m for m in package.PUBLIC.values() if not m.startswith(".")}:
+            module = importlib.import_module(f"{pkg}.{mod}")
+            if hasattr(module, "__all__"):
+                assert set(module.__all__) <= set(package.PUBLIC), (pkg, mod)
+        assert set(package.__all__) <= set(package.PUBLIC)
+
+
+def test_synth_config_keys_are_the_generators():
+    from nmsk_ocp import synth, synth_config
+    for key in ("SYNTH_KEYS", "SUBJECT_KEYS", "TRIAL_KEYS", "NOISE_KEYS"):
+        assert getattr(synth, key) == getattr(synth_config, key), key
+
+
+def test_an_unknown_effect_is_named_alike_by_the_config_layer_and_the_effects():
+    from nmsk_ocp.effects import get_effect
+    from nmsk_ocp.registry import check_effect_name
+    with pytest.raises(DataError) as by_registry:
+        check_effect_name("tendon_complance")
+    with pytest.raises(DataError) as by_effects:
+        get_effect("tendon_complance")
+    assert str(by_registry.value) == str(by_effects.value)
+    assert "did you mean 'tendon_compliance'" in str(by_registry.value)
