@@ -47,10 +47,11 @@ from .errors import DataError
 from .layout import DECK_LAYOUT, Layout
 from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from .processing import butter_lowpass, spline_derivatives
-from .synth_specs import NoiseSpec, TrialSpec
+from .synth_specs import NoiseSpec, TrialSpec, measured_envelopes
 from .synth_truths import (
     MODERATE_NOISE,
     MODERATE_RANGES,
+    NOISE_LEVELS,
     PARAMETER_RANGES,
     hidden_effect_truth,
     hidden_truth,
@@ -61,8 +62,8 @@ from .synth_truths import (
 #: the generator's public names, whichever of its modules defines them
 __all__ = ["TrialSpec", "NoiseSpec", "generate_trial", "static_optimization", "invert_activation_chain",
            "synthesize", "truth_model", "hidden_effect_truth", "hidden_truth", "MODERATE_NOISE", "MODERATE_RANGES",
-           "PARAMETER_RANGES", "SYNTH_KEYS", "SUBJECT_KEYS", "TRIAL_KEYS", "NOISE_KEYS", "PAD", "SMOOTHNESS",
-           "INVERSE_TOL", "SQUAT_COM_FORWARD", "subject_from"]
+           "NOISE_LEVELS", "PARAMETER_RANGES", "SYNTH_KEYS", "SUBJECT_KEYS", "TRIAL_KEYS", "NOISE_KEYS", "PAD",
+           "SMOOTHNESS", "INVERSE_TOL", "SQUAT_COM_FORWARD", "subject_from"]
 
 #: Seconds generated before and after each trial and cropped, so the filters'
 #: start-up and the delay's look-ahead leave no trace in the data.
@@ -359,7 +360,7 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
     white = rng.standard_normal((7, N))
     en = butter_lowpass(white, rate, 6.0)
     en /= en.std(axis=1, keepdims=True)
-    E_noisy = np.clip(E * (1 + noise.emg * en), 0.0, 1.5)
+    E_noisy = measured_envelopes(E * (1 + noise.emg * en), noise)
     q_noisy = q_deg + noise.angle_deg * rng.standard_normal(q_deg.shape)
     time = np.arange(n) * dt
     torque = None

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .names import JOINTS, REFERENCE_POSTURE_DEG
+import numpy as np
+
+from .names import JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
 
 @dataclass
@@ -45,10 +47,59 @@ class NoiseSpec:
     of the envelope), ``angle_deg`` white angle noise [deg], ``torque`` white
     torque noise [N m] (only if torques are written), ``metabolic`` relative,
     ``angle_drift_deg`` the largest slow drift of each angle [deg] (a random
-    wander below 0.2 Hz, e.g. of the markers on the skin; 0: none)."""
+    wander below 0.2 Hz, e.g. of the markers on the skin; 0: none),
+    ``emg_offset`` a baseline added to each envelope [fraction of MVC] (one
+    value for every channel, or 7 in :data:`~nmsk_ocp.names.MUSCLES` order;
+    an electrode's DC or a normalisation error), ``emg_crosstalk`` the fraction
+    of each anatomical neighbour's envelope mixed into a channel
+    (:data:`EMG_NEIGHBOURS`; 0: none). The envelope as recorded is
+    ``clip(E_noisy_k + c sum_{j in N(k)} E_noisy_j + offset_k, 0, 1.5)``
+    (:func:`measured_envelopes`)."""
 
     emg: float = 0.05
     angle_deg: float = 0.02
     torque: float = 0.0
     metabolic: float = 0.05
     angle_drift_deg: float = 0.0
+    emg_offset: float | tuple = 0.0
+    emg_crosstalk: float = 0.0
+
+
+#: Each EMG channel's anatomical neighbours, the muscles whose signal its electrodes pick up:
+#: the two heads of the quadriceps on the front of the thigh (RF, VAS); the gluteus and the
+#: proximal hamstrings behind the hip (GLU, BF); the triceps surae on the calf (GAS, SOL); and
+#: SOL under TA across the lower leg, the crosstalk most reported in TA recordings.
+EMG_NEIGHBOURS = {"GLU": ("BF",), "RF": ("VAS",), "VAS": ("RF",), "BF": ("GLU",), "TA": ("SOL",),
+                  "GAS": ("SOL",), "SOL": ("GAS", "TA")}
+
+
+def crosstalk_matrix(c: float) -> np.ndarray:
+    """The (7, 7) mixing ``I + c A`` of neighbour crosstalk (``A``: :data:`EMG_NEIGHBOURS`'s
+    adjacency, rows and columns in MUSCLES order); ``c`` a fraction.
+
+    Example
+    -------
+    >>> M = crosstalk_matrix(0.03)
+    >>> float(M[MUSCLES.index("SOL"), MUSCLES.index("GAS")]), float(M[0, 0])
+    (0.03, 1.0)
+    """
+    M = np.eye(len(MUSCLES))
+    for k, m in enumerate(MUSCLES):
+        for n in EMG_NEIGHBOURS[m]:
+            M[k, MUSCLES.index(n)] += float(c)
+    return M
+
+
+def measured_envelopes(E, noise: NoiseSpec) -> np.ndarray:
+    """Envelopes (7, N) [fraction of MVC] as recorded: neighbour crosstalk and baseline offsets of
+    ``noise`` applied to ``E`` (the envelopes with their multiplicative noise), clipped to [0, 1.5].
+
+    Example
+    -------
+    >>> E = np.full((7, 3), 0.1)
+    >>> round(float(measured_envelopes(E, NoiseSpec(emg_offset=0.01, emg_crosstalk=0.0))[0, 0]), 3)
+    0.11
+    """
+    out = crosstalk_matrix(noise.emg_crosstalk) @ np.asarray(E, float) if noise.emg_crosstalk else np.asarray(E, float)
+    off = np.broadcast_to(np.asarray(noise.emg_offset, float), (len(MUSCLES),))
+    return np.clip(out + off[:, None], 0.0, 1.5)

@@ -97,6 +97,19 @@ PARAMETER_RANGES = {"curves.vmax": (5.0, 8.0), "curves.gammaL": (0.3, 0.45), "cu
 #: 0.1 deg drift on the angles, 3% EMG noise.
 MODERATE_NOISE = NoiseSpec(emg=0.03, angle_deg=0.01, metabolic=0.0, angle_drift_deg=0.1)
 
+#: A named sweep of measurement noise from clean to lab-typical: ``lab`` is motion capture's
+#: 0.05 deg of white jitter plus 0.3 deg of slow drift on the angles, 10% EMG noise, baselines
+#: of 0.01 MVC and 3% neighbour crosstalk; ``half_lab`` halves each; ``moderate`` is
+#: :data:`MODERATE_NOISE`; ``clean`` has none (metabolic noise is off throughout).
+NOISE_LEVELS = {
+    "clean": NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0),
+    "moderate": MODERATE_NOISE,
+    "half_lab": NoiseSpec(emg=0.05, angle_deg=0.025, metabolic=0.0, angle_drift_deg=0.15, emg_offset=0.005,
+                          emg_crosstalk=0.015),
+    "lab": NoiseSpec(emg=0.10, angle_deg=0.05, metabolic=0.0, angle_drift_deg=0.3, emg_offset=0.01,
+                     emg_crosstalk=0.03),
+}
+
 
 def hidden_truth(effects=(), parameters=(), seed: int = 0, model="consistent", fiso_range=(0.8, 1.2),
                  ranges=None):

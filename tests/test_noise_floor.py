@@ -91,3 +91,54 @@ def test_emg_noise_is_read_from_a_rest_window_when_there_is_one():
     assert f["emg"]["rest_window"]["trial"] == "val_squat"
     assert all(v == pytest.approx(0.01, rel=0.02) for v in f["emg"]["envelope_rms"].values())
     assert f["emg"]["norm"] > 0 and f["norm"] > f["angles"]["norm"]
+
+
+# ----------------------------------------------------------------------------- the generator's noise
+
+def _pair(noise, spec=None, seed=7):
+    """The same trial generated clean and with ``noise`` (the same seed, so the same random draws)."""
+    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    _, truth, _ = hidden_truth([], [], seed=3)
+    spec = spec or TrialSpec("squat", "squat", duration=8.0)
+    clean = generate_trial(truth, spec, noise=NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0), seed=seed)[0]
+    return clean, generate_trial(truth, spec, noise=noise, seed=seed)[0]
+
+
+def test_generated_noise_has_the_requested_statistics():
+    from nmsk_ocp.names import MUSCLES
+    from nmsk_ocp.synth import NOISE_LEVELS, NoiseSpec
+    from nmsk_ocp.synth_specs import EMG_NEIGHBOURS
+    lab = NOISE_LEVELS["lab"]
+    assert (lab.angle_deg, lab.angle_drift_deg, lab.emg, lab.emg_offset, lab.emg_crosstalk) == (0.05, 0.3, 0.1, 0.01,
+                                                                                               0.03)
+    assert list(NOISE_LEVELS)[0] == "clean" and list(NOISE_LEVELS)[-1] == "lab"
+    # angles: white noise of the requested RMS, and a drift whose largest excursion is the requested one,
+    # all of it below 0.2 Hz
+    clean, white = _pair(NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0))
+    d = np.asarray(white.angles_deg) - np.asarray(clean.angles_deg)
+    # 801 samples: the sample RMS has a relative standard error of 1 / sqrt(2 N) = 2.5%; 4 of them allowed
+    assert np.std(d, axis=1) == pytest.approx([0.05] * 3, rel=0.1)
+    _, drift = _pair(NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0, angle_drift_deg=0.3))
+    d = np.asarray(drift.angles_deg) - np.asarray(clean.angles_deg)
+    assert np.all(np.abs(d).max(axis=1) <= 0.3 + 1e-3) and np.all(np.abs(d).max(axis=1) > 0.1)
+    P = np.abs(np.fft.rfft((d - d.mean(axis=1, keepdims=True)) * np.hanning(d.shape[1]), axis=1)) ** 2
+    f = np.fft.rfftfreq(d.shape[1], 0.01)
+    assert np.all(P[:, f > 0.5].sum(axis=1) < 1e-3 * P.sum(axis=1))        # (a Hann window against leakage)
+    # EMG: multiplicative noise of the requested relative RMS
+    _, emg = _pair(NoiseSpec(emg=0.1, angle_deg=0.0, metabolic=0.0))
+    E0, E1 = np.asarray(clean.emg), np.asarray(emg.emg)
+    ok = (E0 > 0.02) & (E0 < 1.0)
+    assert np.std(E1[ok] / E0[ok] - 1) == pytest.approx(0.1, rel=0.1)
+    # baselines: each channel shifted by its offset
+    offsets = (0.01, 0.0, 0.02, 0.005, 0.0, 0.015, 0.01)
+    _, off = _pair(NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0, emg_offset=offsets))
+    assert np.median(np.asarray(off.emg) - E0, axis=1) == pytest.approx(offsets, abs=2e-6)
+    # crosstalk: each channel gains 3% of each anatomical neighbour, which least squares recovers
+    _, xt = _pair(NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0, emg_crosstalk=0.03))
+    X = np.asarray(xt.emg) - E0
+    for k, m in enumerate(MUSCLES):
+        nb = [MUSCLES.index(n) for n in EMG_NEIGHBOURS[m]]
+        coef, *_ = np.linalg.lstsq(E0[nb].T, X[k], rcond=None)
+        assert coef == pytest.approx([0.03] * len(nb), abs=1e-3), m
+    # neighbours by anatomy are mutual
+    assert all(m in EMG_NEIGHBOURS[n] for m, ns in EMG_NEIGHBOURS.items() for n in ns)
