@@ -9,10 +9,13 @@ A config (paths relative to the config file's folder)::
     markerset: default        # a shipped marker set or a marker-set YAML
     subject: null             # subject YAML; without one a template is written beside the trial
     out: ../results/import_demo/S3_lab.csv.gz
-    emg: {notch_hz: 50}       # see nmsk_ocp.recording.emg.EMG_DEFAULTS
+    emg: {notch_hz: 50}       # see EMG_DEFAULTS
     markers: {max_gap_s: 0.1, axes: {forward: +x, up: +z}}
-    deck: {source: auto}      # see nmsk_ocp.recording.deck_pose.DECK_DEFAULTS
-    sync: {method: none}      # see nmsk_ocp.recording.sync.SYNC_DEFAULTS
+    deck: {source: auto}      # see DECK_DEFAULTS
+    sync: {method: none}      # see SYNC_DEFAULTS
+
+Each stage's defaults are here, and its module (:mod:`.emg`, :mod:`.markers`, :mod:`.deck_pose`,
+:mod:`.sync`) imports them from here: checking a config imports no NumPy or SciPy.
 
 Example
 -------
@@ -28,16 +31,110 @@ import os
 
 from ..config import check_keys, read_yaml, resolve_path
 from ..errors import DataError
-from .deck_pose import DECK_DEFAULTS, DECK_KEYS, SOURCES
-from .emg import emg_config
-from .markers import MARKER_DEFAULTS
-from .sync import METHODS, SYNC_DEFAULTS, SYNC_KEYS
 
 IMPORT_KEYS = ("c3d", "kinematics", "mvc", "map", "markerset", "subject", "out", "name", "csv_units",
                "emg", "markers", "deck", "sync", "figures")
 MARKER_KEYS = ("max_gap_s", "axes")
 AXES_KEYS = ("forward", "up")
 CSV_UNIT_DEFAULTS = {"markers": "mm", "analogs": "V"}
+
+#: Defaults of the ``markers`` section and of the marker set (:mod:`.markers`).
+MARKER_DEFAULTS = {
+    "max_gap_s": 0.1,            # longest gap filled by the spline, s
+    "axes": {"forward": "+x", "up": "+z"},   # lab axes of the model's surge (x) and up (y)
+    "markerset": "default",      # a shipped marker set or a marker-set YAML
+}
+
+#: Defaults of the ``deck`` section (:mod:`.deck_pose`), and its sources.
+DECK_DEFAULTS = {
+    "source": "auto",            # auto | markers | log | imu | none
+    "file": None,                # log CSV, IMU CSV, or a .c3d/.trc with the deck markers
+    "static": None,              # a .c3d/.trc of the deck markers at the deck's neutral pose (level, origin)
+    "reference_frame": None,     # without static: the frame (0-based index) taken as neutral; None: the first
+    "reference_pitch_deg": 0.0,  # the deck's pitch in the reference frame, deg
+    "max_residual_mm": 5.0,      # a mean fit residual above this is an error, mm
+    "pitch_unit": "rad",         # log: rad | deg
+    "length_unit": "m",          # log: m | mm | cm
+    "ankle_offset_m": [0.0, 0.0],  # log: the ankle's deck point from the log's reference point, level deck, m
+    "time_offset_s": 0.0,        # log/IMU: added to the file's time to put it on the kinematics clock, s
+    "imu_channels": None,        # IMU in the analogs: {acc_x: label, acc_y: label, gyro: label}
+    "acc_unit": "m/s2",          # IMU: m/s2 | g
+    "gyro_unit": "rad/s",        # IMU: rad/s | deg/s
+    "highpass_hz": 0.2,          # IMU: drift-removal high-pass after each integration, Hz
+}
+DECK_KEYS = tuple(DECK_DEFAULTS)
+SOURCES = ("auto", "markers", "log", "imu", "none")
+
+#: Defaults of the ``sync`` section (:mod:`.sync`), and its methods.
+SYNC_DEFAULTS = {
+    "method": "none",            # none | trigger | stomp
+    "channel": None,             # trigger: the analog channel's label
+    "threshold": None,           # trigger: V; None: half-way between the channel's min and max
+    "edge": "rising",            # trigger: rising | falling
+    "event_time_s": 0.0,         # trigger: the crossing's time on the kinematics clock, s
+    "window_s": [0.0, 15.0],     # stomp: search window on both clocks, s
+    "max_lag_s": 5.0,            # stomp: largest |lag| considered, s
+}
+SYNC_KEYS = tuple(SYNC_DEFAULTS)
+METHODS = ("none", "trigger", "stomp")
+
+#: Defaults of the ``emg`` config section (units in the key names or in docs/recording.md).
+EMG_DEFAULTS = {
+    "dc_removal": True,          # subtract each channel's mean before filtering
+    "notch_hz": None,            # mains notch: None, 50, 60, or a list (e.g. [50, 100, 150]), Hz
+    "notch_q": 30.0,             # notch quality factor (width = f0 / Q), 1
+    "band_hz": [30.0, 450.0],    # band-pass edges, Hz (docs/model.md section 7)
+    "band_order": 2,             # Butterworth prototype order, run forward and backward
+    "lowpass_hz": 6.0,           # envelope low-pass, Hz (docs/model.md section 7)
+    "lowpass_order": 2,          # one-pass order (2 = the thesis's "4th-order zero-lag")
+    "normalize": "mvc",          # mvc | peak
+    "mvc_window_s": 0.5,         # moving-average window of the MVC peak, s (0: the plain maximum)
+    "mvc_ignore_edges_s": 0.25,  # ends of each MVC file left out of the peak search, s
+    "dead_rms_v": 2.0e-7,        # RMS below which a channel is dead (disconnected), V
+    "clip_min_samples": 20,      # flat-top samples at the extremes that make a channel clipped
+    "mains_hz": [50.0, 60.0],    # mains frequencies checked, Hz
+    "mains_ratio_max": 10.0,     # mains bin power / neighbouring bins above which it is reported
+    "rest_window_s": None,       # [t0, t1] on the EMG clock for the SNR; None: the quietest window
+    "snr_window_s": 0.5,         # length of the quietest window when rest_window_s is None, s
+}
+EMG_KEYS = tuple(EMG_DEFAULTS)
+NORMALIZE = ("mvc", "peak")
+
+
+def emg_config(section: dict | None, where: str = "emg") -> dict:
+    """:data:`EMG_DEFAULTS` updated by ``section``, checked (keys, bands, methods).
+
+    Examples
+    --------
+    >>> emg_config({"lowpass_hz": 4.0})["lowpass_hz"]
+    4.0
+    """
+    section = dict(section or {})
+    check_keys(section, EMG_KEYS, where)
+    cfg = {**EMG_DEFAULTS, **section}
+    band = cfg["band_hz"]
+    if not (isinstance(band, (list, tuple)) and len(band) == 2 and 0 < float(band[0]) < float(band[1])):
+        raise DataError(f"{where}: band_hz must be [low, high] Hz with 0 < low < high, got {band!r}")
+    cfg["band_hz"] = [float(band[0]), float(band[1])]
+    if cfg["normalize"] not in NORMALIZE:
+        raise DataError(f"{where}: normalize must be 'mvc' or 'peak', got {cfg['normalize']!r}")
+    notch_hz = cfg["notch_hz"]
+    if notch_hz is not None:
+        notch_hz = [notch_hz] if isinstance(notch_hz, (int, float)) else list(notch_hz)
+        if not all(isinstance(f, (int, float)) and f > 0 for f in notch_hz):
+            raise DataError(f"{where}: notch_hz must be a frequency in Hz or a list of them, got "
+                            f"{cfg['notch_hz']!r}")
+        cfg["notch_hz"] = [float(f) for f in notch_hz]
+    for key in ("lowpass_hz", "notch_q", "dead_rms_v", "mains_ratio_max", "snr_window_s"):
+        if not isinstance(cfg[key], (int, float)) or cfg[key] <= 0:
+            raise DataError(f"{where}: {key} must be a positive number, got {cfg[key]!r}")
+    for key in ("mvc_window_s", "mvc_ignore_edges_s"):
+        if not isinstance(cfg[key], (int, float)) or cfg[key] < 0:
+            raise DataError(f"{where}: {key} must be a number >= 0 (s), got {cfg[key]!r}")
+    rw = cfg["rest_window_s"]
+    if rw is not None and not (isinstance(rw, (list, tuple)) and len(rw) == 2 and rw[0] < rw[1]):
+        raise DataError(f"{where}: rest_window_s must be [t0, t1] in s with t0 < t1, got {rw!r}")
+    return cfg
 
 
 def _is_path_like(value) -> bool:

@@ -45,25 +45,7 @@ from scipy.signal import butter, sosfiltfilt
 
 from ..errors import DataError
 from ..processing import butter_lowpass, resample
-
-DECK_DEFAULTS = {
-    "source": "auto",            # auto | markers | log | imu | none
-    "file": None,                # log CSV, IMU CSV, or a .c3d/.trc with the deck markers
-    "static": None,              # a .c3d/.trc of the deck markers at the deck's neutral pose (level, origin)
-    "reference_frame": None,     # without static: the frame (0-based index) taken as neutral; None: the first
-    "reference_pitch_deg": 0.0,  # the deck's pitch in the reference frame, deg
-    "max_residual_mm": 5.0,      # a mean fit residual above this is an error, mm
-    "pitch_unit": "rad",         # log: rad | deg
-    "length_unit": "m",          # log: m | mm | cm
-    "ankle_offset_m": [0.0, 0.0],  # log: the ankle's deck point from the log's reference point, level deck, m
-    "time_offset_s": 0.0,        # log/IMU: added to the file's time to put it on the kinematics clock, s
-    "imu_channels": None,        # IMU in the analogs: {acc_x: label, acc_y: label, gyro: label}
-    "acc_unit": "m/s2",          # IMU: m/s2 | g
-    "gyro_unit": "rad/s",        # IMU: rad/s | deg/s
-    "highpass_hz": 0.2,          # IMU: drift-removal high-pass after each integration, Hz
-}
-DECK_KEYS = tuple(DECK_DEFAULTS)
-SOURCES = ("auto", "markers", "log", "imu", "none")
+from .config import DECK_DEFAULTS, DECK_KEYS, SOURCES  # noqa: F401  (defined in .config)
 
 
 @dataclass

@@ -47,66 +47,7 @@ from scipy.signal import butter, filtfilt, iirnotch, resample_poly, sosfiltfilt,
 
 from ..errors import DataError
 from ..processing import butter_bandpass, resample
-
-#: Defaults of the ``emg`` config section (units in the key names or in docs/recording.md).
-EMG_DEFAULTS = {
-    "dc_removal": True,          # subtract each channel's mean before filtering
-    "notch_hz": None,            # mains notch: None, 50, 60, or a list (e.g. [50, 100, 150]), Hz
-    "notch_q": 30.0,             # notch quality factor (width = f0 / Q), 1
-    "band_hz": [30.0, 450.0],    # band-pass edges, Hz (docs/model.md section 7)
-    "band_order": 2,             # Butterworth prototype order, run forward and backward
-    "lowpass_hz": 6.0,           # envelope low-pass, Hz (docs/model.md section 7)
-    "lowpass_order": 2,          # one-pass order (2 = the thesis's "4th-order zero-lag")
-    "normalize": "mvc",          # mvc | peak
-    "mvc_window_s": 0.5,         # moving-average window of the MVC peak, s (0: the plain maximum)
-    "mvc_ignore_edges_s": 0.25,  # ends of each MVC file left out of the peak search, s
-    "dead_rms_v": 2.0e-7,        # RMS below which a channel is dead (disconnected), V
-    "clip_min_samples": 20,      # flat-top samples at the extremes that make a channel clipped
-    "mains_hz": [50.0, 60.0],    # mains frequencies checked, Hz
-    "mains_ratio_max": 10.0,     # mains bin power / neighbouring bins above which it is reported
-    "rest_window_s": None,       # [t0, t1] on the EMG clock for the SNR; None: the quietest window
-    "snr_window_s": 0.5,         # length of the quietest window when rest_window_s is None, s
-}
-EMG_KEYS = tuple(EMG_DEFAULTS)
-NORMALIZE = ("mvc", "peak")
-
-
-def emg_config(section: dict | None, where: str = "emg") -> dict:
-    """:data:`EMG_DEFAULTS` updated by ``section``, checked (keys, bands, methods).
-
-    Examples
-    --------
-    >>> emg_config({"lowpass_hz": 4.0})["lowpass_hz"]
-    4.0
-    """
-    from ..config import check_keys
-    section = dict(section or {})
-    check_keys(section, EMG_KEYS, where)
-    cfg = {**EMG_DEFAULTS, **section}
-    band = cfg["band_hz"]
-    if not (isinstance(band, (list, tuple)) and len(band) == 2 and 0 < float(band[0]) < float(band[1])):
-        raise DataError(f"{where}: band_hz must be [low, high] Hz with 0 < low < high, got {band!r}")
-    cfg["band_hz"] = [float(band[0]), float(band[1])]
-    if cfg["normalize"] not in NORMALIZE:
-        raise DataError(f"{where}: normalize must be 'mvc' or 'peak', got {cfg['normalize']!r}")
-    notch_hz = cfg["notch_hz"]
-    if notch_hz is not None:
-        notch_hz = [notch_hz] if isinstance(notch_hz, (int, float)) else list(notch_hz)
-        if not all(isinstance(f, (int, float)) and f > 0 for f in notch_hz):
-            raise DataError(f"{where}: notch_hz must be a frequency in Hz or a list of them, got "
-                            f"{cfg['notch_hz']!r}")
-        cfg["notch_hz"] = [float(f) for f in notch_hz]
-    for key in ("lowpass_hz", "notch_q", "dead_rms_v", "mains_ratio_max", "snr_window_s"):
-        if not isinstance(cfg[key], (int, float)) or cfg[key] <= 0:
-            raise DataError(f"{where}: {key} must be a positive number, got {cfg[key]!r}")
-    for key in ("mvc_window_s", "mvc_ignore_edges_s"):
-        if not isinstance(cfg[key], (int, float)) or cfg[key] < 0:
-            raise DataError(f"{where}: {key} must be a number >= 0 (s), got {cfg[key]!r}")
-    rw = cfg["rest_window_s"]
-    if rw is not None and not (isinstance(rw, (list, tuple)) and len(rw) == 2 and rw[0] < rw[1]):
-        raise DataError(f"{where}: rest_window_s must be [t0, t1] in s with t0 < t1, got {rw!r}")
-    return cfg
-
+from .config import EMG_DEFAULTS, EMG_KEYS, NORMALIZE, emg_config  # noqa: F401  (defined in .config)
 
 # ---------------------------------------------------------------------------- the steps
 

@@ -42,13 +42,9 @@ from scipy.interpolate import CubicSpline
 from ..config import check_keys, read_yaml
 from ..errors import DataError
 from ..names import SEGMENTS
+from .config import MARKER_DEFAULTS
 
 MARKERSET_KEYS = ("name", "markers", "segments", "foot", "ankle", "deck", "distances")
-MARKER_DEFAULTS = {
-    "max_gap_s": 0.1,            # longest gap filled by the spline, s
-    "axes": {"forward": "+x", "up": "+z"},   # lab axes of the model's surge (x) and up (y)
-    "markerset": "default",      # a shipped marker set or a marker-set YAML
-}
 _DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "markersets")
 
 

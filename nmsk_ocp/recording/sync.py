@@ -25,18 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DataError
-
-SYNC_DEFAULTS = {
-    "method": "none",            # none | trigger | stomp
-    "channel": None,             # trigger: the analog channel's label
-    "threshold": None,           # trigger: V; None: half-way between the channel's min and max
-    "edge": "rising",            # trigger: rising | falling
-    "event_time_s": 0.0,         # trigger: the crossing's time on the kinematics clock, s
-    "window_s": [0.0, 15.0],     # stomp: search window on both clocks, s
-    "max_lag_s": 5.0,            # stomp: largest |lag| considered, s
-}
-SYNC_KEYS = tuple(SYNC_DEFAULTS)
-METHODS = ("none", "trigger", "stomp")
+from .config import METHODS, SYNC_DEFAULTS, SYNC_KEYS  # noqa: F401  (defined in .config)
 
 
 @dataclass(frozen=True)
