@@ -25,15 +25,28 @@ Example
 >>> result = import_recording(load_import_config("configs/import_demo.yaml"))   # doctest: +SKIP
 """
 
-from .channel_map import ChannelMap, channel_map_from_dict, load_channel_map
-from .config import load_import_config, normalize_import_config
-from .deck_pose import DeckPose, deck_from_imu, deck_from_log, deck_from_markers, rigid_fit
-from .markers import MarkerSet, load_markerset
-from .pipeline import ImportResult, import_recording
-from .readers import JointAngles, Recording, read_c3d, read_joint_angles, read_trc
-from .writers import write_c3d, write_trc
+# Each public name is imported on first use (lazy_exports), so that checking an import config
+# (:mod:`.config`) imports no NumPy or SciPy.
+from ..lazy import lazy_exports
+
+_MODULE_NAMES = {
+    "channel_map": ("ChannelMap", "channel_map_from_dict", "load_channel_map"),
+    "config": ("load_import_config", "normalize_import_config"),
+    "deck_pose": ("DeckPose", "deck_from_imu", "deck_from_log", "deck_from_markers", "rigid_fit"),
+    "markers": ("MarkerSet", "load_markerset"),
+    "pipeline": ("ImportResult", "import_recording"),
+    "readers": ("JointAngles", "Recording", "read_c3d", "read_joint_angles", "read_trc"),
+    "writers": ("write_c3d", "write_trc"),
+}
+#: the stage modules (the table above)
+_STAGES = ("readers", "deck_logs", "writers", "channel_map", "emg", "markers", "deck_pose", "sync", "pipeline",
+          "report", "config", "demo")
+#: public name -> the module that defines it (the modules themselves too)
+PUBLIC = {**{m: m for m in _STAGES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
 
 __all__ = ["ChannelMap", "channel_map_from_dict", "load_channel_map", "load_import_config",
            "normalize_import_config", "DeckPose", "deck_from_imu", "deck_from_log", "deck_from_markers",
            "rigid_fit", "MarkerSet", "load_markerset", "ImportResult", "import_recording", "JointAngles",
            "Recording", "read_c3d", "read_joint_angles", "read_trc", "write_c3d", "write_trc"]
+
+__getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())
