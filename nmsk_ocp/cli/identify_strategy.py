@@ -11,11 +11,11 @@ def run(args) -> int:
     """
     import dataclasses
 
-    from ..ocp.identify import identify_strategy
-    from ..ocp.identify_config import load_identify_config
-    cfg = load_identify_config(args.config)
+    from ..config.identify import load_identify_config
+    cfg = load_identify_config(args.config)          # checked before CasADi is imported
     if args.refine:
         cfg = dataclasses.replace(cfg, refine=True)
+    from ..ocp.identify import identify_strategy
     found = identify_strategy(cfg, out_dir=args.out, plots=not args.no_plots,
                               progress=None if args.quiet else print)
     print("weights: " + ", ".join(f"{k} {v:.3f}" for k, v in found.weights.items())

@@ -117,10 +117,8 @@ class Setup:
 
     def candidates(self, weights=None) -> list:
         """Fresh Goal objects of the candidate goals (``weights``: their raw weights, default 1)."""
-        from .config import make_goal
-        weights = np.ones(len(self.cfg.goals)) if weights is None else np.asarray(weights, float)
-        return [make_goal({**g, "weight": float(w)}, self.cfg.base_dir, f"goals[{i}]")
-                for i, (g, w) in enumerate(zip(self.cfg.goals, weights))]
+        from .identify_config import candidate_goals
+        return candidate_goals(self.cfg, weights)
 
     def problem(self, goals, name=None, ends=True):
         """The OCP of ``goals`` (Goal objects) on the measurement: its horizon, grid, bounds and deck, from
@@ -417,7 +415,7 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
     SolverError
         After writing the outputs, when the forward solve at the identified weights did not converge.
     """
-    from .identify_config import IdentifyConfig, identify_config_from_dict, load_identify_config
+    from .identify_config import IdentifyConfig, candidate_goals, identify_config_from_dict, load_identify_config
     from .inverse_kkt import fit_weights, project_gradients
     progress = progress or (lambda *a, **k: None)
     if isinstance(config, IdentifyConfig):
@@ -426,6 +424,7 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
         cfg = identify_config_from_dict(config)
     else:
         cfg = load_identify_config(config)
+    candidate_goals(cfg)                  # the goals' values are checked before the trial is read
     t_all = time.perf_counter()
     setup = Setup(cfg, model=model)
     m = setup.measurement
