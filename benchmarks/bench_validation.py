@@ -1,5 +1,7 @@
-"""Cold time of checking each shipped config: ``load_job_config(job, path)`` in a fresh Python
-process (median of ``--repeats``), against a bare ``python -c "import nmsk_ocp"`` in the same run.
+"""Cold time of checking each shipped config: ``load_job_config(job, path)`` (for ``nmsk import`` and
+``nmsk identify-strategy``, not jobs, their own checker: ``load_import_config``, ``load_identify_config``)
+in a fresh Python process (median of ``--repeats``), against a bare ``python -c "import nmsk_ocp"`` in the
+same run.
 
 Checking a config imports no CasADi, SciPy or matplotlib, so it costs little more than starting
 Python; the target is under 0.2 s per config. Each process also reports which of those modules
@@ -27,7 +29,11 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 CONFIGS = [("synth", "synth_demo.yaml"), ("synth", "synth_hidden.yaml"), ("calibrate", "calibrate_demo.yaml"),
            ("calibrate", "calibrate_lab_demo.yaml"), ("diagnose", "diagnose_demo.yaml"),
            ("diagnose", "diagnose_lab_demo.yaml"), ("ocp", "ocp_hold_posture.yaml"), ("ocp", "ocp_compliant.yaml"),
-           ("ocp", "bracing_surge.yaml"), ("codegen", "codegen_S1.yaml"), ("study", "study_demo.yaml")]
+           ("ocp", "bracing_surge.yaml"), ("codegen", "codegen_S1.yaml"), ("study", "study_demo.yaml"),
+           ("import", "import_demo.yaml"), ("identify-strategy", "identify_strategy_demo.yaml")]
+#: the commands that are not jobs of load_job_config, with their own checker (module, function)
+CHECKERS = {"import": ("nmsk_ocp.recording.config", "load_import_config"),
+            "identify-strategy": ("nmsk_ocp.config.identify", "load_identify_config")}
 HEAVY = ("casadi", "scipy", "matplotlib")
 
 
@@ -51,8 +57,12 @@ def main():
     figures = {}
     for job, name in CONFIGS:
         path = os.path.join("configs", name)
-        code = (f"import sys; from nmsk_ocp.jobs import load_job_config; load_job_config({job!r}, {path!r}); "
-                f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+        if job in CHECKERS:
+            module, function = CHECKERS[job]
+            check = f"from {module} import {function}; {function}({path!r}); "
+        else:
+            check = f"from nmsk_ocp.jobs import load_job_config; load_job_config({job!r}, {path!r}); "
+        code = f"import sys; {check}print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
         try:
             wall(code)
         except SystemExit as e:                   # e.g. the lab demos before `nmsk import`
@@ -63,7 +73,7 @@ def main():
         heavy = sorted({m for _, out in runs for m in out.split(",") if m})
         figures[name] = {"job": job, "cold_s": round(cold, 4), "ratio": round(cold / baseline, 2),
                          "heavy_imports": heavy}
-        print(f"{name:28s} {job:9s} {cold:.3f} s  ({cold / baseline:.2f} x baseline)  heavy imports: "
+        print(f"{name:28s} {job:17s} {cold:.3f} s  ({cold / baseline:.2f} x baseline)  heavy imports: "
               f"{', '.join(heavy) or 'none'}")
     print(json.dumps({"baseline_s": round(baseline, 4), "configs": figures,
                       "max_cold_s": max(f["cold_s"] for f in figures.values())}))

@@ -194,17 +194,19 @@ SHIPPED = {"synth_demo": "synth", "synth_hidden": "synth", "calibrate_demo": "ca
            "calibrate_lab_demo": "calibrate", "diagnose_demo": "diagnose", "diagnose_lab_demo": "diagnose",
            "ocp_hold_posture": "ocp", "ocp_compliant": "ocp", "bracing_surge": "ocp", "codegen_S1": "codegen",
            "study_demo": "study"}
+#: the shipped configs of commands that are not jobs of load_job_config: their command's own checker
+CHECKERS = {"import_demo": ("nmsk_ocp.recording.config", "load_import_config"),
+            "identify_strategy_demo": ("nmsk_ocp.config.identify", "load_identify_config")}
 HEAVY = ("casadi", "scipy", "matplotlib")
 
 
 def test_every_shipped_job_config_is_listed():
     jobs = {"synth", "calibrate", "diagnose", "ocp", "codegen", "study"}
     assert set(SHIPPED.values()) == jobs
-    others = {"import_demo", "identify_strategy_demo"}    # not jobs of load_job_config
-    assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED) | others
+    assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED) | set(CHECKERS)
 
 
-@pytest.mark.parametrize("name", sorted(SHIPPED))
+@pytest.mark.parametrize("name", sorted(SHIPPED) + sorted(CHECKERS))
 def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name):
     """In a fresh process, validating a config must not pay for the physics' imports."""
     import subprocess
@@ -213,9 +215,12 @@ def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name):
     if "lab_demo" in name and not os.path.exists(os.path.join(CONFIGS, "..", "results", "import_demo",
                                                               "S3_lab.csv.gz")):
         pytest.skip("needs the imported lab trial (nmsk import configs/import_demo.yaml)")
-    code = ("import sys; from nmsk_ocp.jobs import load_job_config; "
-            f"load_job_config({SHIPPED[name]!r}, {path!r}); "
-            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    if name in CHECKERS:
+        module, function = CHECKERS[name]
+        check = f"from {module} import {function}; {function}({path!r}); "
+    else:
+        check = f"from nmsk_ocp.jobs import load_job_config; load_job_config({SHIPPED[name]!r}, {path!r}); "
+    code = f"import sys; {check}print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"checking {name}.yaml imported {out.stdout.strip()}"
 
@@ -246,7 +251,7 @@ def test_name_registries_equal_the_classes_names():
 def test_lazy_packages_export_each_modules_names():
     import importlib
 
-    for pkg in ("nmsk_ocp.codegen", "nmsk_ocp.study"):
+    for pkg in ("nmsk_ocp.codegen", "nmsk_ocp.study", "nmsk_ocp.recording"):
         package = importlib.import_module(pkg)
         for name, where in package.PUBLIC.items():
             assert getattr(package, name) is not None, (pkg, name)
@@ -255,6 +260,33 @@ def test_lazy_packages_export_each_modules_names():
             if hasattr(module, "__all__"):
                 assert set(module.__all__) <= set(package.PUBLIC), (pkg, mod)
         assert set(package.__all__) <= set(package.PUBLIC)
+
+
+def test_the_checkers_names_are_one_copy():
+    """The stage modules and ocp.identify_config hold the checkers' own objects, not copies."""
+    from nmsk_ocp.config import identify
+    from nmsk_ocp.ocp import identify_config
+    from nmsk_ocp.recording import config, deck_pose, emg, markers, sync
+    for name in ("IdentifyConfig", "load_identify_config", "identify_config_from_dict", "TOP_KEYS", "KKT"):
+        assert getattr(identify_config, name) is getattr(identify, name), name
+    for module, names in ((emg, ("EMG_DEFAULTS", "EMG_KEYS", "emg_config")), (markers, ("MARKER_DEFAULTS",)),
+                          (deck_pose, ("DECK_DEFAULTS", "DECK_KEYS", "SOURCES")),
+                          (sync, ("SYNC_DEFAULTS", "SYNC_KEYS", "METHODS"))):
+        for name in names:
+            assert getattr(module, name) is getattr(config, name), (module.__name__, name)
+
+
+def test_identify_checker_checks_goal_keys_and_the_builder_their_values():
+    import yaml
+
+    from nmsk_ocp.config.identify import identify_config_from_dict
+    from nmsk_ocp.ocp.identify_config import candidate_goals
+    d = yaml.safe_load(open(os.path.join(CONFIGS, "identify_strategy_demo.yaml")))
+    with pytest.raises(DataError, match="exponnt"):
+        identify_config_from_dict({**d, "goals": [{"type": "effort", "exponnt": 2}]}, base_dir=CONFIGS)
+    cfg = identify_config_from_dict({**d, "goals": [{"type": "effort", "exponent": -1}]}, base_dir=CONFIGS)
+    with pytest.raises(DataError, match="exponent must be > 0"):
+        candidate_goals(cfg)
 
 
 def test_synth_config_keys_are_the_generators():
