@@ -26,6 +26,12 @@ ranked in one table.
    alone produces): ``norm_base - norm >= noise_floor.uncertainty``.
    ``verdict`` is the top significant hypothesis, or ``"none"``. Hypotheses
    whose fits explain the same part of the residual **rank together**.
+   **Measurement hypotheses** (``emg_offset``, ``emg_crosstalk``:
+   :mod:`nmsk_ocp.measurement_effects`) are fitted alongside, reported apart in
+   ``measurement``, and never the verdict; a significant one that explains more
+   than the best physical hypothesis, or is significant on top of it, becomes a
+   correction: every physical candidate is then fitted again on top of it and
+   ranked against ``corrected_baseline`` (:mod:`nmsk_ocp.diagnosis_measurement`).
 4. Residual analyses of the base model on the validation trials add evidence:
    the worst time windows, the residual spectrum against the deck's excitation
    band, the lag that best aligns model and measurement, and regressions of the
@@ -78,13 +84,16 @@ from .diagnosis_hypotheses import (
     GREEDY_CANDIDATES,
     GROUP_SCALE,
     GROUP_SHIFT,
+    MEASUREMENT_HYPOTHESES,
     PARAMETER_PREFIX,
     RANK_TOGETHER_SIMILARITY,
     Criterion,
     Hypothesis,
     effect_hypothesis,
+    measurement_hypothesis,
     parameter_hypothesis,
 )
+from .diagnosis_measurement import choose_corrections, corrected_baseline
 from .diagnosis_noise import cutoff_checks, noise_floor
 from .diagnosis_report import format_ranking, write_outputs
 from .effects import LIBRARY, get_effect
@@ -101,7 +110,8 @@ __all__ = ["diagnose", "run_diagnosis", "load_config", "normalize_config", "chec
            "rank_together", "held_out_torques", "mapped_function", "unexplained_hint", "format_ranking",
            "write_outputs", "CROSSING", "GROUP_SCALE", "GROUP_SHIFT", "ANTHROPOMETRY_BAND",
            "RANK_TOGETHER_SIMILARITY", "UNEXPLAINED_R2", "PARAMETER_PREFIX", "DEFAULT_PARAMETERS",
-           "GREEDY_CANDIDATES", "CONFIG_KEYS", "CANDIDATE_KEYS", "default_workers"]
+           "GREEDY_CANDIDATES", "CONFIG_KEYS", "CANDIDATE_KEYS", "default_workers",
+           "MEASUREMENT_HYPOTHESES", "measurement_hypothesis"]
 
 
 def _entry(h, fit, baseline, criterion, analysis, floor_uncertainty=0.0) -> dict:
@@ -111,7 +121,7 @@ def _entry(h, fit, baseline, criterion, analysis, floor_uncertainty=0.0) -> dict
     if "error" in fit:
         entry.update(rmse=None, norm=None, improvement=None, significant=False, parameters={}, error=fit["error"])
     else:
-        if h.kind == "effect":
+        if h.kind in ("effect", "measurement"):
             own = {k.split(".", 1)[1]: v for k, v in fit["x"].items() if k.startswith(f"{h.name}.")}
             nominal = {k.split(".", 1)[1]: v for k, v in fit["nominal"].items() if k.startswith(f"{h.name}.")}
         else:
@@ -155,7 +165,7 @@ def _candidate_names(effects, parameters, present):
 
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
              greedy=False, muscle_model=None, cutoff_hz="auto", solver=None, progress=print, out=None,
-             candidate_parameters=None, workers=None) -> dict:
+             candidate_parameters=None, workers=None, measurement=None) -> dict:
     """Rank the candidate hypotheses by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
@@ -177,6 +187,9 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         :data:`DEFAULT_PARAMETERS`).
     workers : int, optional
         Worker processes for the fits (default :func:`default_workers`; 1: in this process).
+    measurement : list of names or "none", optional
+        Measurement hypotheses (default :data:`MEASUREMENT_HYPOTHESES`): fitted first and
+        reported in ``measurement``; the significant ones correct every later fit.
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
     """
@@ -239,16 +252,38 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         f"{runner.workers} worker process{'es' if runner.workers > 1 else ''}")
 
     entries = [None] * len(hyps)
+    m_names = MEASUREMENT_HYPOTHESES if measurement is None else (() if measurement == "none" else measurement)
+    m_hyps = [measurement_hypothesis(n) for n in m_names]
+    ref = baseline
 
     def done(i, fit):
-        entries[i] = _entry(hyps[i], fit, baseline, criterion, analysis, floor_unc)
+        entries[i] = _entry(hyps[i], fit, ref, criterion, analysis, floor_unc)
         e = entries[i]
         say(f"[diagnose] {e['effect']:34s} " + (f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
                                                 if e.get("norm") is not None else e.get("error", ""))
             + ("  significant" if e["significant"] else "") + f"  [{e['seconds']:.1f} s]")
     try:
-        fits = runner.map([(h,) for h in hyps], done)
+        # measurement and physical hypotheses, each alone against the base model
+        fits = runner.map([(h,) for h in m_hyps + hyps],
+                          lambda i, f: done(i - len(m_hyps), f) if i >= len(m_hyps) else None)
+        m_fits, fits = fits[:len(m_hyps)], fits[len(m_hyps):]
+        m_entries = [_entry(h, f, baseline, criterion, analysis, floor_unc) for h, f in zip(m_hyps, m_fits)]
+        for e in m_entries:
+            say(f"[diagnose] measurement {e['effect']:22s} " + (
+                f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)" if e.get("norm") is not None
+                else e.get("error", "")) + ("  significant" if e["significant"] else ""))
+        top = max((i for i, e in enumerate(entries) if e["significant"]), key=lambda i: entries[i]["improvement"],
+                  default=None)
+        corrections, corr_fit = choose_corrections(runner, m_hyps, m_fits, m_entries,
+                                                   None if top is None else (hyps[top], fits[top]), criterion,
+                                                   floor_unc, say)
+        m_entries.sort(key=lambda e: -(e["improvement"] if e.get("improvement") is not None else -np.inf))
         base_R = {name: r["residual"] for name, r in base_val.items()}
+        if corrections:
+            # the physical candidates again, each on top of the corrections, against the corrected baseline
+            ref = corrected_baseline(corr_fit, corrections)
+            base_R = {t: np.asarray(s[0], float) - np.asarray(s[1], float) for t, s in corr_fit["series"].items()}
+            fits = runner.map([tuple(corrections) + (h,) for h in hyps], done)
         # the part of the base residual each fit removes: R_base - R_fit
         explained = {h.name: np.hstack([base_R[t] - (f["series"][t][0] - f["series"][t][1]) for t in base_R])
                      for h, f in zip(hyps, fits) if "series" in f}
@@ -261,7 +296,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         verdict = sig[0]["effect"] if sig else "none"
         by_name = {h.name: (h, f) for h, f in zip(hyps, fits)}
         ranking_seconds = time.perf_counter() - t0
-        result = {"baseline": baseline, "ranking": ranking, "verdict": verdict,
+        result = {"baseline": baseline, "ranking": ranking, "verdict": verdict, "measurement": m_entries,
+                  **({"corrected_baseline": ref} if corrections else {}),
                   "criterion": {"min_improvement": criterion.min_improvement, "bic_margin": criterion.bic_margin,
                                 "independent_samples_per_sample": n_eff / (3 * sum(t.n for t in cal)),
                                 "independent_samples": n_eff, "noise_floor_uncertainty": floor_unc},
@@ -278,8 +314,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         final_names = [verdict] if verdict != "none" else []
         if greedy and verdict != "none":
             t1 = time.perf_counter()
-            result["greedy"], g_series = _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say,
-                                                 together, floor_unc)
+            result["greedy"], g_series = _greedy(runner, hyps, by_name, ranking, verdict, ref, criterion, say,
+                                                 together, floor_unc, tuple(corrections))
             result["greedy"]["seconds"] = time.perf_counter() - t1
             final_names, final_series = result["greedy"]["selected"], g_series
     finally:
@@ -320,14 +356,15 @@ def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
     return model, res
 
 
-def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=(), floor_unc=0.0):
+def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=(), floor_unc=0.0,
+            prefix=()):
     """Forward selection from the verdict; returns the ``greedy`` dict and the final fit's series.
 
     After each addition, a chosen hypothesis that ranks together with another (``together``:
     the single fits' :func:`rank_together` pairs) is swapped for it when the swapped set's
     held-out norm is lower: with two causes at once, the best single explanation of one of them
     may be its look-alike (slower activation dynamics for a longer delay), which the second
-    cause then exposes."""
+    cause then exposes. ``prefix``: the measurement corrections, in every fit."""
     h0, f0 = by_name[verdict]
     chosen = [h0]
     cur_norm, cur_bic, cur_series = f0["norm"], f0["bic"], f0["series"]
@@ -338,7 +375,7 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
              and e.get("improvement") is not None and e["improvement"] > 0][:GREEDY_CANDIDATES]
     rejected = None
     while cands:
-        jobs = [tuple(chosen) + (c,) for c in cands]
+        jobs = [prefix + tuple(chosen) + (c,) for c in cands]
         fits = runner.map(jobs)
         tried = []
         for c, f in zip(cands, fits):
@@ -378,7 +415,7 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
                 if alt not in names and alt in by_name:
                     trials.append((k, by_name[alt][0]))
         if trials:
-            fits = runner.map([tuple(chosen[:k]) + (alt,) + tuple(chosen[k + 1:]) for k, alt in trials])
+            fits = runner.map([prefix + tuple(chosen[:k]) + (alt,) + tuple(chosen[k + 1:]) for k, alt in trials])
             best = min(((t, f) for t, f in zip(trials, fits) if "error" not in f), key=lambda tf: tf[1]["norm"],
                        default=None)
             if best is not None and best[1]["norm"] < cur_norm:

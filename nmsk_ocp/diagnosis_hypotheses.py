@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from .calibration import FreeParameter
 from .effects import get_effect
 from .errors import DataError
+from .measurement_effects import MEASUREMENT_EFFECTS
 from .names import MUSCLES
 
 #: Muscles crossing each joint (for the activation-level regressor).
@@ -68,6 +69,27 @@ def effect_hypothesis(name) -> Hypothesis:
     """The hypothesis "the model lacks effect ``name``"."""
     eff = get_effect(name)
     return Hypothesis(eff.name, (eff.name,), (), "effect", getattr(eff, "signature", ""))
+
+
+#: The measurement hypotheses (:mod:`nmsk_ocp.measurement_effects`), fitted and reported apart
+#: from the physical ones, and applied as corrections when significant.
+MEASUREMENT_HYPOTHESES = tuple(c.name for c in MEASUREMENT_EFFECTS)
+
+
+def measurement_hypothesis(name) -> Hypothesis:
+    """The hypothesis "the recording adds ``name``" (``emg_offset``, ``emg_crosstalk``), of kind
+    ``"measurement"``.
+
+    Example
+    -------
+    >>> h = measurement_hypothesis("emg_offset")
+    >>> h.kind, h.effects
+    ('measurement', ('emg_offset',))
+    """
+    if name not in MEASUREMENT_HYPOTHESES:
+        raise DataError(f"unknown measurement hypothesis '{name}'; known: {', '.join(MEASUREMENT_HYPOTHESES)}")
+    eff = get_effect(name)
+    return Hypothesis(eff.name, (eff.name,), (), "measurement", eff.signature)
 
 
 def parameter_hypothesis(model, name) -> Hypothesis:

@@ -16,6 +16,15 @@ def format_ranking(d) -> str:
     lines = ["baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
              + f"  (norm {d['baseline']['norm']:.2f} N m)",
              floor_line(d.get("noise_floor")),
+             *[f"measurement {e['effect']:22s} " + (f"norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
+                                                   if e.get("norm") is not None else "failed")
+               + ("  significant" + (", corrected" if e.get("correction") else ", not kept: "
+                                     + e.get("why_not_correction", "")) if e["significant"] else "")
+               for e in d.get("measurement", [])],
+             ("corrected baseline (" + ", ".join(d["corrected_baseline"]["corrections"]) + "): "
+              + ", ".join(f"{j} {d['corrected_baseline']['rmse'][j]:.2f}" for j in JOINTS)
+              + f"  (norm {d['corrected_baseline']['norm']:.2f} N m); improvements below are against it")
+             if d.get("corrected_baseline") else "",
              f"{'rank':>4s}  {'hypothesis':34s} {'norm [N m]':>10s} {'improvement':>11s} {'dBIC':>8s}  significant"]
     for i, e in enumerate(d["ranking"], 1):
         if e.get("norm") is None:
@@ -109,6 +118,10 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
                 "|---|---|---|---|---|---|---|---|\n")
         f.write(f"| - | baseline | {b['rmse']['ankle']:.2f} | {b['rmse']['knee']:.2f} | {b['rmse']['hip']:.2f} | "
                 f"{b['norm']:.2f} | | |\n")
+        cb = d.get("corrected_baseline")
+        if cb:
+            f.write(f"| - | corrected baseline ({', '.join(cb['corrections'])}) | {cb['rmse']['ankle']:.2f} | "
+                    f"{cb['rmse']['knee']:.2f} | {cb['rmse']['hip']:.2f} | {cb['norm']:.2f} | | |\n")
         nf = d.get("noise_floor") or {}
         if nf.get("norm") is not None:
             f.write(f"| - | noise floor | {nf['rmse']['ankle']:.2f} | {nf['rmse']['knee']:.2f} | "
@@ -123,6 +136,15 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
         if nf:
             f.write(f"\n{floor_line(nf)}. " + ((nf.get("emg") or {}).get("note", "") if nf.get("norm") is not None
                                                else "") + "\n")
+        if d.get("measurement"):
+            f.write("\n## Measurement hypotheses\n\nFitted apart from the physical ones; a significant one "
+                    "corrects every later fit.\n\n| hypothesis | norm [N m] | improvement | significant |\n"
+                    "|---|---|---|---|\n")
+            for e in d["measurement"]:
+                f.write(f"| {e['effect']} | " + (f"{e['norm']:.2f} | {100 * e['improvement']:.1f}% | "
+                                                 if e.get("norm") is not None else "failed | | ")
+                        + f"{'yes' if e['significant'] else 'no'}"
+                        + (" (corrected)" if e.get("correction") else "") + " |\n")
         shown = [e for e in d["ranking"] if e.get("norm") is not None and (e["significant"] or e["effect"] ==
                                                                              d["verdict"])]
         if shown:

@@ -48,7 +48,7 @@ class ActivationSeries:
         allx = ca.vertcat(*exprs)
         names = {n for i, n in enumerate(self.names) if ca.depends_on(allx, self.p[i])}
         for eff in self.effects:
-            if hasattr(eff, "activation_series"):
+            if hasattr(eff, "activation_series") or hasattr(eff, "envelope"):
                 names |= {s.name for s in eff.parameter_specs()}
         return frozenset(names)
 
@@ -66,8 +66,12 @@ class ActivationSeries:
 
     def _make_activation_series(self, n, dt):
         taps = act.n_delay_taps(MAX_DELAY, dt)
-        E = ca.MX.sym("E", N_MUSCLES, n)
+        E_in = E = ca.MX.sym("E", N_MUSCLES, n)
         p = ca.MX.sym("p", self.p.numel())
+        # corrections of the envelopes as measured (an effect's ``envelope`` hook), before the chain
+        for eff in self.effects:
+            if hasattr(eff, "envelope"):
+                E = eff.envelope(self, E, p)
         # per-muscle delay weights (SX function of p, evaluated on the MX p)
         wexpr = ca.horzcat(*[ca.vertcat(*w) for w in zip(*[act.delay_weights(self.P(f"{m}.delay"), dt, taps)
                                                               for m in MUSCLES])])
@@ -95,7 +99,7 @@ class ActivationSeries:
         for eff in self.effects:
             if hasattr(eff, "activation_series"):
                 A = eff.activation_series(self, A, E, p, dt)
-        return ca.Function("activation_series", [E, p], [Ed, U, A], ["E", "p"], ["E_delayed", "U", "A"])
+        return ca.Function("activation_series", [E_in, p], [Ed, U, A], ["E", "p"], ["E_delayed", "U", "A"])
 
     def activations(self, emg, dt, p=None) -> np.ndarray:
         """Activations (7, N) from MVC-normalized envelopes ``emg`` (7, N) sampled at ``dt`` [s]."""

@@ -142,3 +142,58 @@ def test_generated_noise_has_the_requested_statistics():
         assert coef == pytest.approx([0.03] * len(nb), abs=1e-3), m
     # neighbours by anatomy are mutual
     assert all(m in EMG_NEIGHBOURS[n] for m, ns in EMG_NEIGHBOURS.items() for n in ns)
+
+
+# ----------------------------------------------------------------------------- measurement hypotheses
+
+def test_measurement_effects_undo_the_generators_offsets_and_crosstalk():
+    # the generator contaminates the envelopes in numpy (crosstalk matrix, then offsets); the
+    # measurement effects, at the same values, undo it symbolically before the activation chain:
+    # the activations are those of the clean envelopes
+    import nmsk_ocp as nm
+    import nmsk_ocp.measurement_effects  # noqa: F401  (registers the effects)
+    from nmsk_ocp.names import MUSCLES
+    from nmsk_ocp.synth import NoiseSpec
+    from nmsk_ocp.synth_specs import measured_envelopes
+    rng = np.random.default_rng(0)
+    E = 0.05 + 0.4 * rng.random((7, 300))
+    offsets = (0.01, 0.0, 0.02, 0.005, 0.0, 0.015, 0.01)
+    measured = measured_envelopes(E, NoiseSpec(emg_offset=offsets, emg_crosstalk=0.03))
+    base = nm.build_model("consistent")
+    corrected = nm.build_model("consistent", effects=["emg_offset", "emg_crosstalk"])
+    p = corrected.pvector(**{"emg_crosstalk.c": 0.03, **{f"emg_offset.{m}": o for m, o in zip(MUSCLES, offsets)}})
+    assert np.abs(corrected.activations(measured, 0.01, p) - base.activations(E, 0.01)).max() < 1e-12
+    assert np.abs(base.activations(measured, 0.01) - base.activations(E, 0.01)).max() > 0.01
+
+
+@pytest.mark.slow
+def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
+    # a control (no hidden effect) whose SOL envelope carries a baseline of 0.03 MVC, at the moderate
+    # noise level: the offset is found and corrected, and no physical hypothesis is then significant
+    # (without the correction parameter:L0 absorbed part of the offset and was the verdict)
+    import dataclasses
+
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.synth import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
+    noise = dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,))
+    subject, truth, _ = hidden_truth([], [], seed=31)
+    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
+             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
+             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=310 + i)[0], truth) for i, s in enumerate(specs)]
+    d = diagnose("consistent", subject, trials[:2], trials[2:],
+                 effects=["joint_damping", "electromechanical_delay", "passive_joint_moment"],
+                 candidate_parameters=["curves.vmax", "L0"], progress=None, workers=2)
+    assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
+    m = {e["effect"]: e for e in d["measurement"]}
+    assert set(m) == {"emg_offset", "emg_crosstalk"} and m["emg_offset"]["correction"]
+    assert m["emg_offset"]["parameters"]["SOL"] == pytest.approx(0.03, abs=0.01)
+    # the same entry keys as the ranking's (why_not only when not significant; ranks_with only there)
+    assert set(d["ranking"][0]) - {"ranks_with", "why_not"} <= set(m["emg_offset"])
+    assert m["emg_offset"]["kind"] == "measurement"
+    cb = d["corrected_baseline"]
+    assert set(d["baseline"]) <= set(cb) and cb["corrections"] == ["emg_offset"] and cb["norm"] < d["baseline"]["norm"]
+    for e in d["ranking"]:
+        assert e["improvement"] == pytest.approx((cb["norm"] - e["norm"]) / cb["norm"])
