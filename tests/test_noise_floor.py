@@ -166,6 +166,27 @@ def test_measurement_effects_undo_the_generators_offsets_and_crosstalk():
     assert np.abs(base.activations(measured, 0.01) - base.activations(E, 0.01)).max() > 0.01
 
 
+FEW_EFFECTS = ["joint_damping", "electromechanical_delay", "passive_joint_moment"]
+FEW_PARAMETERS = ["curves.vmax", "L0"]
+
+
+def _diagnosed(noise, effects=(), seed=31, **kw):
+    """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine held
+    out (6 s, 12 s), of a truth hiding ``effects`` and measured with ``noise``; diagnosed."""
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.synth import TrialSpec, generate_trial, hidden_truth
+    subject, truth, rec = hidden_truth(list(effects), [], seed=seed, **kw)
+    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
+             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
+             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=10 * seed + i)[0], truth)
+              for i, s in enumerate(specs)]
+    return diagnose("consistent", subject, trials[:2], trials[2:], effects=FEW_EFFECTS,
+                    candidate_parameters=FEW_PARAMETERS, progress=None, workers=2), rec
+
+
 @pytest.mark.slow
 def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
     # a control (no hidden effect) whose SOL envelope carries a baseline of 0.03 MVC, at the moderate
@@ -173,19 +194,8 @@ def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
     # (without the correction parameter:L0 absorbed part of the offset and was the verdict)
     import dataclasses
 
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.synth import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
-    noise = dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,))
-    subject, truth, _ = hidden_truth([], [], seed=31)
-    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
-             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
-             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
-             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=310 + i)[0], truth) for i, s in enumerate(specs)]
-    d = diagnose("consistent", subject, trials[:2], trials[2:],
-                 effects=["joint_damping", "electromechanical_delay", "passive_joint_moment"],
-                 candidate_parameters=["curves.vmax", "L0"], progress=None, workers=2)
+    from nmsk_ocp.synth import MODERATE_NOISE
+    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,)))
     assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
     m = {e["effect"]: e for e in d["measurement"]}
     assert set(m) == {"emg_offset", "emg_crosstalk"} and m["emg_offset"]["correction"]
@@ -197,3 +207,27 @@ def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
     assert set(d["baseline"]) <= set(cb) and cb["corrections"] == ["emg_offset"] and cb["norm"] < d["baseline"]["norm"]
     for e in d["ranking"]:
         assert e["improvement"] == pytest.approx((cb["norm"] - e["norm"]) / cb["norm"])
+
+
+@pytest.mark.slow
+def test_small_offsets_and_crosstalk_leave_the_control_at_none():
+    # the moderate noise level plus baselines of 0.002 MVC on every channel and 1% crosstalk
+    import dataclasses
+
+    from nmsk_ocp.synth import MODERATE_NOISE
+    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.002, emg_crosstalk=0.01))
+    assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
+    assert {e["effect"] for e in d["measurement"]} == {"emg_offset", "emg_crosstalk"}
+
+
+@pytest.mark.slow
+def test_a_physical_effect_under_lab_offsets_and_crosstalk_is_still_named():
+    # baselines of 0.01 MVC on every channel and 3% crosstalk (the lab level) over the moderate angle
+    # and EMG noise, hiding a longer electromechanical delay: the verdict is still the delay
+    import dataclasses
+
+    from nmsk_ocp.synth import MODERATE_NOISE
+    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.01, emg_crosstalk=0.03),
+                      ["electromechanical_delay"])
+    assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
+                                                       for e in d["ranking"]]
