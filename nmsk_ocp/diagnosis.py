@@ -165,7 +165,7 @@ def _candidate_names(effects, parameters, present):
 
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
              greedy=False, muscle_model=None, cutoff_hz="auto", solver=None, progress=print, out=None,
-             candidate_parameters=None, workers=None, measurement=None) -> dict:
+             candidate_parameters=None, workers=None, measurement=None, detect=None) -> dict:
     """Rank the candidate hypotheses by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
@@ -190,6 +190,10 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     measurement : list of names or "none", optional
         Measurement hypotheses (default :data:`MEASUREMENT_HYPOTHESES`): fitted first and
         reported in ``measurement``; the significant ones correct every later fit.
+    detect : list of effect names or "all", optional
+        Also estimate each named candidate effect's **detectability**, the smallest magnitude
+        these recordings could reveal (:mod:`nmsk_ocp.diagnosis_detect`; two calibrations per
+        magnitude tried, so off by default); reported in ``detectability``.
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
     """
@@ -320,6 +324,10 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             final_names, final_series = result["greedy"]["selected"], g_series
     finally:
         runner.close()
+    if detect:
+        from .diagnosis_detect import detect_all
+        chosen = [h for h in hyps if detect == "all" or h.name in detect]
+        result["detectability"] = detect_all(ctx, chosen, base_model, base_res.p, checks, floor_unc, say)
     regs = state_regressors(base_val)
     if final_series is None:
         final_R = base_R

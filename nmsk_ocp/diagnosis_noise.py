@@ -47,6 +47,24 @@ def _angle_noise(trial, sigma_rad, rng):
     return dataclasses.replace(trial, q=trial.q + dq, qdot=trial.qdot + dqd, qddot=trial.qddot + dqdd)
 
 
+def angle_noise_torques(model, trial, p, sigma_rad, rng, activation=None, reference=None) -> np.ndarray:
+    """How white angle noise of RMS ``sigma_rad`` (3,) [rad] changes a trial's torque residual
+    (target minus model, (3, N) [N m]): one draw, through the trial's own filter and spline and
+    :func:`nmsk_ocp.diagnosis_analysis.held_out_torques` at ``p``. ``reference``: the trial's
+    ``(target, model)`` torques without the added noise (computed when not given).
+
+    Example
+    -------
+    >>> dR = angle_noise_torques(model, trial, p, np.radians([0.05] * 3), np.random.default_rng(0))  # doctest: +SKIP
+    >>> dR.shape                                                                                   # doctest: +SKIP
+    (3, 1201)
+    """
+    from .diagnosis_analysis import held_out_torques
+    ref = held_out_torques(model, trial, p, activation) if reference is None else reference
+    tg, md = held_out_torques(model, _angle_noise(trial, sigma_rad, rng), p, activation)
+    return (tg - md) - (ref[0] - ref[1])
+
+
 def rest_window(trial, window_s: float = REST_WINDOW_S, speed: float = REST_SPEED):
     """The first window of at least ``window_s`` [s] where every joint moves slower than ``speed``
     [rad/s] and the deck does not move: ``(start, stop)`` sample indices, or None.
@@ -127,9 +145,8 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
     for _ in range(max(2, int(draws))):
         ss = np.zeros(3)
         for t in usable:
-            tg, md = held_out_torques(model, _angle_noise(t, sigma[t.name], rng), p, activation.get(t.name))
-            r0 = ref[t.name][0] - ref[t.name][1]
-            ss += np.sum(((tg - md) - r0) ** 2, axis=1)
+            dR = angle_noise_torques(model, t, p, sigma[t.name], rng, activation.get(t.name), ref[t.name])
+            ss += np.sum(dR ** 2, axis=1)
         per_draw.append(np.sqrt(ss / n))
     per_draw = np.array(per_draw)
     angles = per_draw.mean(axis=0)

@@ -41,6 +41,8 @@ def format_ranking(d) -> str:
     if "greedy" in d:
         lines.append(f"greedy selection: {' + '.join(d['greedy']['selected'])} "
                      f"({100 * d['greedy']['improvement']:.0f}% below the baseline)")
+    for name, v in (d.get("detectability") or {}).items():
+        lines.append("detectability: " + (v.get("text") or v.get("error", "")))
     if "unexplained" in d:
         lines.append("unexplained: " + d["unexplained"]["hint"])
     return "\n".join(x for x in lines if x)
@@ -158,6 +160,10 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
             f.write("\n## Hypotheses that rank together\n\n")
             for a, bb, s in d["rank_together"]:
                 f.write(f"- {a} and {bb}: their fits explain the same residual (similarity {s:.2f})\n")
+        if d.get("detectability"):
+            f.write("\n## Detectability\n\n")
+            for name, v in d["detectability"].items():
+                f.write(f"- {v.get('text') or v.get('error', '')}\n")
         f.write("\n## Evidence\n\n")
         for e in d["ranking"]:
             f.write(f"- **{e['effect']}**: {e['evidence']}\n")

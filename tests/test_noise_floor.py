@@ -231,3 +231,44 @@ def test_a_physical_effect_under_lab_offsets_and_crosstalk_is_still_named():
                       ["electromechanical_delay"])
     assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
                                                        for e in d["ranking"]]
+
+
+def _lab_case(effect=None, magnitude=0.0, detect=None):
+    """Lab-typical noise (synth.NOISE_LEVELS["lab"]); a truth hiding ``effect`` at ``magnitude`` (in
+    units of a moderate effect, diagnosis_detect.effect_values) or nothing; diagnosed with two
+    candidate effects and no parameter or measurement hypotheses."""
+    import nmsk_ocp as nm
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.diagnosis_detect import effect_values
+    from nmsk_ocp.synth import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
+    ranges, effects = None, []
+    if effect:
+        vals = effect_values(nm.build_model("consistent", effects=[effect]), effect, magnitude)
+        ranges, effects = {effect: {k.split(".", 1)[1]: (v, v) for k, v in vals.items()}}, [effect]
+    subject, truth, _ = hidden_truth(effects, [], seed=41, ranges=ranges)
+    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
+             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
+             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=NOISE_LEVELS["lab"], seed=410 + i)[0], truth)
+              for i, s in enumerate(specs)]
+    return diagnose("consistent", subject, trials[:2], trials[2:], effects=["joint_damping", "electromechanical_delay"],
+                    candidate_parameters="none", measurement="none", progress=None, workers=2, detect=detect)
+
+
+@pytest.mark.slow
+def test_at_lab_noise_the_floor_and_detectability_agree_with_the_ranking():
+    # at lab-typical noise the angle noise alone leaves most of the held-out error; an effect injected
+    # at half its reported detectability is not significant, one at three times it (within the
+    # effect's bounds) is the verdict
+    d = _lab_case(detect=["electromechanical_delay"])
+    f = d["noise_floor"]
+    assert 0.8 * d["baseline"]["norm"] < f["norm"] < d["baseline"]["norm"] and d["verdict"] == "none"
+    det = d["detectability"]["electromechanical_delay"]
+    s = det["magnitude"]
+    assert s is not None and "would not be visible" in det["text"]
+    below = _lab_case("electromechanical_delay", 0.5 * s)
+    assert not next(e for e in below["ranking"] if e["effect"] == "electromechanical_delay")["significant"]
+    above = _lab_case("electromechanical_delay", 3.0 * s)
+    assert above["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"]) for e in above["ranking"]]

@@ -1,0 +1,166 @@
+"""Detectability: the smallest magnitude of each candidate effect that the user's own recording
+could reveal, so that a verdict of ``none`` can be read as "nothing is missing" or "nothing
+could be seen".
+
+For an effect and a magnitude ``s``, the calibrated base model with the effect switched on at
+``s`` makes the torques of every trial (a truth with that effect); the measured noise is added
+(each trial's white angle noise, from Winter's intercept, through the trial's own filter and the
+model's inverse dynamics and joint torques, :func:`nmsk_ocp.diagnosis_noise.angle_noise_torques`;
+the same draw for every magnitude); then the base model and base + effect are calibrated on the
+calibration trials of these data, and the diagnosis's criterion is taken on their validation
+trials. ``s`` scales the effect's parameters from their values in the base model (no effect) to
+the middle of their moderate range (:data:`nmsk_ocp.synth_truths.MODERATE_RANGES`): ``s = 1``
+is a moderate effect. The detectability is the smallest ``s`` on a doubling grid where the
+criterion fires, refined by one bisection.
+
+Effects that change the inverse dynamics rather than the joint torques (``segment_inertia``)
+cannot be injected this way and are reported as such.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+#: The magnitudes tried, in units of a moderate effect (doubling).
+MAGNITUDES = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+def effect_values(model, effect, s: float) -> dict:
+    """The effect's parameters at magnitude ``s`` (0: its values in ``model``, the base model's
+    own; 1: the middle of its moderate range), by full name.
+
+    Example
+    -------
+    >>> import nmsk_ocp as nm
+    >>> m = nm.build_model("consistent", effects=["joint_damping"])
+    >>> effect_values(m, "joint_damping", 1.0)["joint_damping.knee"]
+    4.5
+    """
+    from .effects import get_effect
+    from .synth_truths import MODERATE_RANGES
+    eff = get_effect(effect)
+    ranges = MODERATE_RANGES.get(eff.name, eff.truth_range)
+    out = {}
+    for spec in eff.parameter_specs():
+        short = spec.name.split(".", 1)[1]
+        v0 = float(model.p0[model.index[spec.name]])
+        if short in ranges:
+            out[spec.name] = float(np.clip(v0 + s * (0.5 * sum(ranges[short]) - v0), spec.lower, spec.upper))
+    return out
+
+
+def _synthetic(model_h, p_h, trials, noise):
+    """The trials with measured torques: model_h's at p_h plus the noise torques."""
+    from .diagnosis_analysis import held_out_torques
+    out = []
+    for t in trials:
+        _, tau = held_out_torques(model_h, t, p_h, target=np.zeros((3, t.n)))
+        out.append(dataclasses.replace(t, target="measured", measured_torque=tau + noise.get(t.name, 0.0)))
+    return out
+
+
+def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=0.0, magnitudes=MAGNITUDES) -> dict:
+    """The smallest visible magnitude of one effect hypothesis (see the module docstring).
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The diagnosis's (base model, trials, free parameters, solver, criterion).
+    hypothesis : Hypothesis
+        An effect hypothesis.
+    base_model, base_p : the base model and its calibrated parameter vector
+    noise : dict
+        Per trial name, the noise torques (3, N) [N m] to add.
+    floor_uncertainty : float
+        [N m], the criterion's third test.
+
+    Returns
+    -------
+    dict
+        ``magnitude`` (the smallest ``s`` where the criterion fires, or None when none of
+        ``magnitudes`` does), ``parameters`` (the effect's values there, by short name),
+        ``tried`` (each: ``s``, ``improvement`` [1], ``significant``), ``text``; or ``error``.
+
+    Example
+    -------
+    >>> detectability(ctx, effect_hypothesis("joint_damping"), model, res.p, noise)["magnitude"]   # doctest: +SKIP
+    0.5
+    """
+    from .diagnosis_fits import fit_hypotheses
+    from .diagnosis_measurement import failed_test
+    name = hypothesis.name
+    model_h = ctx.base.with_effects(*hypothesis.effects).build(ctx.P, ctx.subject)
+    dep = _changes_target(model_h, hypothesis)
+    if dep:
+        return {"magnitude": None, "error": f"{name} changes the inverse dynamics, not the joint torques: "
+                                            f"it cannot be injected into the torques"}
+    base_vals = {k: v for k, v in base_model.values(base_p).items() if k in model_h.index}
+    tried = []
+
+    def fires(s):
+        p_h = model_h.pvector(**base_vals, **effect_values(model_h, name, s))
+        c = dataclasses.replace(ctx, cal=_synthetic(model_h, p_h, ctx.cal, noise),
+                                val=_synthetic(model_h, p_h, ctx.val, noise), val_activation={}, val_target={})
+        fb, fh = fit_hypotheses(c, ()), fit_hypotheses(c, (hypothesis,))
+        if "error" in fb or "error" in fh:
+            tried.append({"s": s, "error": fb.get("error") or fh.get("error")})
+            return False
+        ok = failed_test(ctx.criterion, fb, fh, floor_uncertainty) is None
+        tried.append({"s": s, "improvement": (fb["norm"] - fh["norm"]) / fb["norm"], "significant": ok})
+        return ok
+
+    lo, hi = 0.0, None
+    for s in magnitudes:
+        if fires(s):
+            hi = s
+            break
+        lo = s
+    if hi is None:
+        text = f"with this recording, {name} would not be visible even at {magnitudes[-1]:g} x a moderate effect"
+        return {"magnitude": None, "parameters": {}, "tried": tried, "text": text}
+    if lo > 0:
+        mid = float(np.sqrt(lo * hi))
+        if fires(mid):
+            hi = mid
+    vals = {k.split(".", 1)[1]: v for k, v in effect_values(model_h, name, hi).items()}
+    shown = ", ".join(f"{k} {v:.3g}" for k, v in list(vals.items())[:3])
+    return {"magnitude": hi, "parameters": vals, "tried": tried,
+            "text": f"with this recording, {name} below about {hi:.2g} x a moderate effect ({shown}) "
+                    f"would not be visible"}
+
+
+def _changes_target(model, hypothesis) -> bool:
+    """Whether the hypothesis's effect parameters enter the inverse dynamics."""
+    from .diagnosis_hypotheses import dependence
+    names = [s for e in hypothesis.effects for s in model.names if s.startswith(f"{e}.")]
+    return bool(dependence(model, names)["target"]) if names else False
+
+
+def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.0, say=None, seed=1) -> dict:
+    """:func:`detectability` of each effect hypothesis, with one draw of the measured angle noise
+    (``checks``: :func:`nmsk_ocp.diagnosis_noise.cutoff_checks`) shared by all; parameter
+    hypotheses are left out. Returns name -> its result.
+
+    Example
+    -------
+    >>> detect_all(ctx, [effect_hypothesis("joint_damping")], model, res.p, checks)   # doctest: +SKIP
+    {'joint_damping': {'magnitude': 0.5, ...}}
+    """
+    from .diagnosis_noise import angle_noise_torques
+    from .names import JOINTS
+    say = say or (lambda *a: None)
+    rng = np.random.default_rng(seed)
+    noise = {}
+    for t in list(ctx.cal) + list(ctx.val):
+        if t.name in checks and getattr(t, "cutoff_hz", None):
+            sigma = np.radians([checks[t.name]["per_joint"][j]["noise_deg"] for j in JOINTS])
+            noise[t.name] = angle_noise_torques(base_model, t, base_p, sigma, rng)
+    out = {}
+    for h in hypotheses:
+        if h.kind != "effect":
+            continue
+        out[h.name] = detectability(ctx, h, base_model, base_p, noise, floor_uncertainty)
+        say(f"[diagnose] detectability: {out[h.name].get('text') or out[h.name].get('error')}")
+    return out
