@@ -1,8 +1,8 @@
 """Diagnosis on data with a hidden effect: for every effect of the library, data made by a truth
 model with that effect (random magnitude inside its realistic range, seeded, a different subject
-each) and diagnosed with the base model: the verdict is that effect, and adding it closes at least
-half of the gap between the base model and the truth model on the held-out trials. Data with no
-hidden effect: the verdict is "none"."""
+each) and diagnosed with the base model against the library's effects: the verdict is that effect,
+and adding it closes at least half of the gap between the base model and the truth model on the
+held-out trials. Data with no hidden effect: the verdict is "none"."""
 
 import json
 
@@ -37,7 +37,14 @@ def hidden_effect_data(effect, seed):
 def test_hidden_effect_is_found_and_closes_the_gap(effect, tmp_path):
     seed = CASES.index(effect) + 1
     subject, truth, effects, cal, val = hidden_effect_data(effect, seed)
-    d = diagnose("consistent", subject, cal, val, progress=None, out=str(tmp_path))
+    # The library's effects only: effects against parameter hypotheses is the next section's case
+    # (eight parameter fits more per case would double this test's time). tendon_compliance competes
+    # in its own case and in the control only: its fit (fibre lengths through a Newton solve at every
+    # sample, 20 Ipopt iterations of a few seconds each) takes longer than the other nine together,
+    # and benchmarks/bench_diagnosis.py ranks it in every case.
+    candidates = [c.name for c in LIBRARY if c.name != "tendon_compliance" or effect in ("tendon_compliance", "none")]
+    d = diagnose("consistent", subject, cal, val, effects=candidates, candidate_parameters="none", progress=None,
+                 out=str(tmp_path))
     assert d["verdict"] == effect, (effect, [(e["effect"], e["improvement"], e["significant"])
                                              for e in d["ranking"]])
     saved = json.loads((tmp_path / "diagnosis.json").read_text())
