@@ -15,16 +15,21 @@ Prints the machine, one line per case, the confusion matrix (truth x
 verdict), the pairs' greedy sets, and as its last line
 
     {"cases", "accuracy", "pair_accuracy", "parameter_accuracy", "control_false_alarms",
-     "mean_gap_closed", "seconds_per_case"}
+     "mean_gap_closed", "seconds_per_case", "accuracy_by_noise"}
 
 ``accuracy`` is over all cases (a pair is right when the greedy set is exactly
 the pair); ``mean_gap_closed`` the mean fraction of the base-to-truth gap of the
 held-out norm that the verdict (pairs: the greedy set) closes; ``seconds_per_case``
 the mean wall time of one whole ranking (target: under 60 s on this machine),
-greedy selection timed apart.
+greedy selection timed apart. With ``--levels`` the cases run at each named noise
+level of ``synth.NOISE_LEVELS`` (clean, moderate, half_lab, lab; default moderate
+alone), and ``accuracy_by_noise`` gives the share of right answers per level; the
+other numbers are those of the moderate level (of the first level when moderate is
+not run). ``--figure PATH`` draws accuracy against noise level.
 
     python benchmarks/bench_diagnosis.py [--seeds 3] [--kinds single,parameter,pair,control]
-                                         [--effects a,b] [--workers 2]
+                                         [--effects a,b] [--workers 2] [--levels clean,moderate,half_lab,lab]
+                                         [--figure accuracy_by_noise.png]
 """
 
 import argparse
@@ -41,7 +46,7 @@ from _machine import print_machine  # noqa: E402
 from nmsk_ocp.calibration import prepare_trial  # noqa: E402
 from nmsk_ocp.diagnosis import PARAMETER_PREFIX, diagnose, pooled, residuals  # noqa: E402
 from nmsk_ocp.effects import LIBRARY  # noqa: E402
-from nmsk_ocp.synth import MODERATE_NOISE, PARAMETER_RANGES, TrialSpec, generate_trial, hidden_truth  # noqa: E402
+from nmsk_ocp.synth import NOISE_LEVELS, PARAMETER_RANGES, TrialSpec, generate_trial, hidden_truth  # noqa: E402
 
 #: Pairs of simultaneous causes (effects or parameters).
 PAIRS = (("electromechanical_delay", "joint_damping"), ("passive_joint_moment", "unmodelled_muscle"),
@@ -52,14 +57,14 @@ def _label(name):
     return PARAMETER_PREFIX + name if name in PARAMETER_RANGES else name
 
 
-def case(truths, seed, greedy, workers):
+def case(truths, seed, greedy, workers, noise=NOISE_LEVELS["moderate"]):
     effects = [t for t in truths if t not in PARAMETER_RANGES]
     params = [t for t in truths if t in PARAMETER_RANGES]
     subject, truth, _ = hidden_truth(effects, params, 1000 + seed * 7 + len(truths))
     specs = [TrialSpec("cal_squat", "squat", duration=10.0),
              TrialSpec("val_squat", "squat", duration=60.0, period=3.0),
              TrialSpec("val_combined", "sway", duration=60.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=MODERATE_NOISE, seed=seed * 10 + i)[0], truth)
+    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=seed * 10 + i)[0], truth)
               for i, s in enumerate(specs)]
     d = diagnose("consistent", subject, trials[:1], trials[1:], greedy=greedy, progress=None, workers=workers)
     found = d["greedy"]["selected"] if greedy and "greedy" in d else ([d["verdict"]] if d["verdict"] != "none" else [])
@@ -78,7 +83,11 @@ def main():
     ap.add_argument("--kinds", default="single,parameter,pair,control")
     ap.add_argument("--effects", default="", help="only these single effects (comma-separated)")
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--levels", default="moderate", help="noise levels of synth.NOISE_LEVELS (comma-separated)")
+    ap.add_argument("--figure", default="", help="draw accuracy against noise level to this file")
     args = ap.parse_args()
+    levels = args.levels.split(",")
+    main_level = "moderate" if "moderate" in levels else levels[0]
     print_machine()
     kinds = args.kinds.split(",")
     cases = []
@@ -96,31 +105,36 @@ def main():
     rows = {}
     pair_lines = []
     score = {"single": [], "parameter": [], "pair": [], "control": []}
+    by_level = {lv: [] for lv in levels}
     gaps, times = [], []
-    for s in range(args.seeds):
-        for kind, truths in cases:
-            t0 = time.perf_counter()
-            d, found, gap = case(truths, s, kind == "pair", args.workers)
-            want = sorted(_label(t) for t in truths)
-            ok = sorted(found) == want
-            score[kind].append(ok)
-            times.append(d["ranking_seconds"])
-            if gap is not None:
-                gaps.append(gap)
-            label = " + ".join(want) or "none"
-            shown = " + ".join(found) or "none"
-            if kind == "pair":
-                pair_lines.append(f"{label:50s} -> {shown}")
-            else:
-                rows.setdefault(label, {}).setdefault(d["verdict"], 0)
-                rows[label][d["verdict"]] += 1
-            extra = f" + greedy {d['greedy']['seconds']:.1f} s" if "greedy" in d else ""
-            print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {'right' if ok else 'WRONG'}  gap closed "
-                  f"{'-' if gap is None else f'{gap:.2f}'}  ranking {d['ranking_seconds']:.1f} s{extra} "
-                  f"(case {time.perf_counter() - t0:.0f} s with the data)", flush=True)
-            top = [f"{e['effect']} {100 * e['improvement']:+.1f}% dBIC {e['delta_bic']:.0f}"
-                   + (" sig" if e["significant"] else "") for e in d["ranking"][:3] if e.get("norm") is not None]
-            print(f"          top 3: {'; '.join(top)}", flush=True)
+    for level, s, (kind, truths) in [(lv, s, c) for lv in levels for s in range(args.seeds) for c in cases]:
+        t0 = time.perf_counter()
+        d, found, gap = case(truths, s, kind == "pair", args.workers, NOISE_LEVELS[level])
+        want = sorted(_label(t) for t in truths)
+        ok = sorted(found) == want
+        by_level[level].append(ok)
+        if level != main_level:
+            print(f"{level:9s} {kind:9s} truth {' + '.join(want) or 'none':50s} seed {s}: found "
+                  f"{' + '.join(found) or 'none':50s} {'right' if ok else 'WRONG'}", flush=True)
+            continue
+        score[kind].append(ok)
+        times.append(d["ranking_seconds"])
+        if gap is not None:
+            gaps.append(gap)
+        label = " + ".join(want) or "none"
+        shown = " + ".join(found) or "none"
+        if kind == "pair":
+            pair_lines.append(f"{label:50s} -> {shown}")
+        else:
+            rows.setdefault(label, {}).setdefault(d["verdict"], 0)
+            rows[label][d["verdict"]] += 1
+        extra = f" + greedy {d['greedy']['seconds']:.1f} s" if "greedy" in d else ""
+        print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {'right' if ok else 'WRONG'}  gap closed "
+              f"{'-' if gap is None else f'{gap:.2f}'}  ranking {d['ranking_seconds']:.1f} s{extra} "
+              f"(case {time.perf_counter() - t0:.0f} s with the data)", flush=True)
+        top = [f"{e['effect']} {100 * e['improvement']:+.1f}% dBIC {e['delta_bic']:.0f}"
+               + (" sig" if e["significant"] else "") for e in d["ranking"][:3] if e.get("norm") is not None]
+        print(f"          top 3: {'; '.join(top)}", flush=True)
     if rows:
         cols = sorted({v for r in rows.values() for v in r} | {r for r in rows})
         short = {m: "".join(w[0] for w in m.replace(PARAMETER_PREFIX, "p_").replace(".", "_").split("_") if w)
@@ -134,13 +148,33 @@ def main():
         print("\npairs (truth -> greedy set)")
         print("\n".join(pair_lines))
     allc = [v for k in score for v in score[k]]
+    if args.figure:
+        _figure(by_level, args.figure)
 
     def frac(v):
         return float(np.mean(v)) if v else None
     print(json.dumps({"cases": len(allc), "accuracy": frac(allc), "single_accuracy": frac(score["single"]),
                       "pair_accuracy": frac(score["pair"]), "parameter_accuracy": frac(score["parameter"]),
                       "control_false_alarms": int(sum(not v for v in score["control"])),
-                      "mean_gap_closed": frac(gaps), "seconds_per_case": frac(times)}))
+                      "mean_gap_closed": frac(gaps), "seconds_per_case": frac(times),
+                      "accuracy_by_noise": {lv: frac(v) for lv, v in by_level.items()}}))
+
+
+def _figure(by_level, path):
+    """Accuracy against the noise level (the README's figure)."""
+    from nmsk_ocp.plots.backend import pyplot, save_figure
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 3.2))
+    names = list(by_level)
+    acc = [float(np.mean(v)) if v else np.nan for v in by_level.values()]
+    ax.plot(range(len(names)), acc, "o-")
+    ax.set_xticks(range(len(names)), [f"{n}\n{NOISE_LEVELS[n].angle_deg:g} deg, {100 * NOISE_LEVELS[n].emg:g}% EMG"
+                                      for n in names], fontsize=8)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("share of right verdicts")
+    ax.set_title(f"diagnosis accuracy against measurement noise ({len(by_level[names[0]])} cases per level)",
+                 fontsize=9)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":
