@@ -57,6 +57,7 @@ from .calibration_setup import (
     trial_residual,
 )
 from .errors import DataError, SolverError
+from .gauss_newton import GaussNewtonTerms
 from .names import JOINTS
 
 __all__ = ["Calibration", "CalibrationResult", "CalibrationTrial", "FreeParameter", "FREE_KEYS", "calibrate",
@@ -90,6 +91,12 @@ class Calibration:
     ridge : float
         Weight of ``0.5 ridge |z - z0|^2`` on the variables scaled to [0, 1] (a
         Levenberg-style regularization, so that flat directions do not stall Ipopt).
+
+    Attributes
+    ----------
+    gauss_newton_terms : GaussNewtonTerms
+        After the first :meth:`solve`: the cost, gradient and Gauss-Newton Hessian from one
+        evaluation of the residual and its Jacobian per point (``evaluations`` counts them).
     """
 
     def __init__(self, model, trials, free=None, hessian="gauss-newton", max_iter=100, tol=1e-8,
@@ -165,13 +172,17 @@ class Calibration:
                 # the dual infeasibility oscillated between 7e-4 and 5e-3 for 180 more)
                 "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 10,
                 "ipopt.acceptable_obj_change_tol": 1e-6}
-        # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J)
+        # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J) per
+        # point: Ipopt asks for them in two calls at the same x (GaussNewtonTerms keeps the last)
+        self.gauss_newton_terms = GaussNewtonTerms(ca.Function("residual_and_jacobian", [x], [r, JT]))
+        data_f, data_grad, data_hess = self.gauss_newton_terms(x)
+        f_terms = data_f + 0.5 * self.ridge * ca.sumsqr(dz) + 0.5 * lam * ca.sumsqr(dp)
         opts["grad_f"] = ca.Function("nlp_grad_f", [x, lam],
-                                     [f, ca.mtimes(JT, r) + self.ridge * dz + lam * dp / ca.DM(ps)],
+                                     [f_terms, data_grad + self.ridge * dz + lam * dp / ca.DM(ps)],
                                      ["x", "p"], ["f", "grad"])
         if self.hessian == "gauss-newton":
             sigma = ca.MX.sym("sigma")
-            H = ca.triu(ca.mtimes(JT, JT.T) + self.ridge * ca.DM.eye(nz) + lam * ca.diag(ca.DM(1.0 / ps**2)))
+            H = ca.triu(data_hess + self.ridge * ca.DM.eye(nz) + lam * ca.diag(ca.DM(1.0 / ps**2)))
             opts["hess_lag"] = ca.Function("nlp_hess_l", {"x": x, "p": lam, "lam_f": sigma,
                                                           "hess_gamma_x_x": sigma * H},
                                            ["x", "p", "lam_f", "lam_g"], ["hess_gamma_x_x"])

@@ -155,3 +155,30 @@ def test_malformed_config_gives_clear_error(clean_data, tmp_path, patch, message
         c = load_config(str(path))
         model, _, train, _ = build_from_config(c)
         free_parameters(model, c.get("calibrate"))
+
+
+def test_gauss_newton_terms_are_the_exact_gradient_and_evaluate_the_jacobian_once_per_point():
+    import casadi as ca
+
+    from nmsk_ocp.gauss_newton import GaussNewtonTerms
+    # Rosenbrock's residual: J^T r is the exact gradient of 0.5 |r|^2, J^T J its Gauss-Newton Hessian
+    x = ca.MX.sym("x", 2)
+    r = ca.vertcat(1 - x[0], 10 * (x[1] - x[0] ** 2))
+    J = ca.jacobian(r, x)
+    terms = GaussNewtonTerms(ca.Function("rJ", [x], [r, J.T]))
+    exact = ca.Function("exact", [x], [0.5 * ca.sumsqr(r), ca.gradient(0.5 * ca.sumsqr(r), x), J.T @ J])
+    for point in ([-1.2, 1.0], [0.3, -0.7]):
+        for got, want in zip(terms(np.array(point)), exact(np.array(point))):
+            assert np.allclose(np.array(got), np.array(want), rtol=1e-14, atol=1e-14)
+    terms(np.array([0.3, -0.7]))                        # the same point again: served from the last one
+    assert terms.evaluations == 2
+
+
+def test_a_calibration_evaluates_its_jacobian_once_per_point(clean_data):
+    _, squat, _ = clean_data
+    model = nm.build_model("consistent", SUBJECT)
+    cal = Calibration(model, [prepare_trial(squat, model)])
+    res = cal.solve()
+    # Ipopt asks for the gradient and the Gauss-Newton Hessian at every iterate: one evaluation of
+    # (r, J) serves both (line-search trial points need r alone)
+    assert res.iterations >= 3 and cal.gauss_newton_terms.evaluations <= res.iterations + 2
