@@ -35,7 +35,10 @@ solver:
   # near 1e-3 and the objective settled to 1e-4. Accept that as converged
   # (reported as Solved_To_Acceptable_Level), with the dynamics still to 1e-4.
   extra: {acceptable_tol: 1.0e-3, acceptable_constr_viol_tol: 1.0e-4, acceptable_iter: 5,
-          acceptable_obj_change_tol: 1.0e-4}
+          acceptable_obj_change_tol: 1.0e-4,
+          # the adaptive barrier: head stability in 30 iterations instead of 177 (monotone), least
+          # effort and co-contraction in 18-20 instead of 22-25, each objective equal or lower
+          mu_strategy: adaptive}
 output: {directory: results/bracing_surge}
 strategies:
   min_effort:
@@ -45,6 +48,8 @@ strategies:
       - {type: posture_tracking, weight: 10.0, reference_deg: {ankle: 20, knee: -40, hip: 30}}
   min_metabolic_energy:
     description: least metabolic energy (Umberger's model, J), a small effort term for regularity
+    # Umberger's switches stall the adaptive barrier (1000 iterations); the monotone one converges
+    solver: {extra: {mu_strategy: monotone}}
     goals:
       - {type: metabolic_energy, weight: 2.0e-5}
       - {type: effort, weight: 0.1, exponent: 3}

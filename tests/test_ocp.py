@@ -320,6 +320,26 @@ def test_config_unknown_keys_name_the_nearest():
                                                                                             "head_stability"}
 
 
+def test_a_strategy_solves_with_its_own_solver_settings_and_the_flags_win(tmp_path):
+    from nmsk_ocp.cli import main
+    cfg = yaml.safe_load(open(os.path.join(CONFIGS, "bracing_surge.yaml")))
+    cfg.update(horizon=0.6, transcription={"scheme": "hermite-simpson", "n_intervals": 6},
+               deck={"profile": "chirp", "axis": "surge", "amplitude": 0.02, "f0": 1.0, "kf": 0.0, "duration": 0.6})
+    cfg["strategies"] = {k: cfg["strategies"][k] for k in ("min_effort", "head_stability")}
+    cfg["strategies"]["min_effort"]["solver"] = {"max_iter": 2}
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "out"
+    assert main(["ocp", str(path), "--out", str(out), "--no-plots"]) == 2      # min_effort stopped at 2
+    table = json.load(open(out / "comparison.json"))
+    assert table["min_effort"]["status"] == "Maximum_Iterations_Exceeded" and table["min_effort"]["iterations"] == 2
+    assert table["head_stability"]["status"].startswith("Solve")
+    assert main(["ocp", str(path), "--out", str(out), "--no-plots", "--max-iter", "200"]) == 0
+    bad = dict(cfg, strategies={"a": {"goals": cfg["strategies"]["min_effort"]["goals"], "solver": {"max_itr": 5}}})
+    with pytest.raises(DataError, match="strategies.a.solver.*max_iter"):
+        config_from_dict(bad)
+
+
 def test_cli_runs_a_small_strategy_study(tmp_path):
     from nmsk_ocp.cli import main
     cfg = yaml.safe_load(open(os.path.join(CONFIGS, "bracing_surge.yaml")))

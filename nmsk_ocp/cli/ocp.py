@@ -22,7 +22,10 @@ def run(args) -> int:
             changes["print_level"] = args.print_level
         if args.max_iter is not None:
             changes["max_iter"] = args.max_iter
-        cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, **changes))
+        # the flags win over the config's solver settings, a strategy's own included
+        strategies = {n: {**st, "solver": {**st["solver"], **changes}} if st.get("solver") else st
+                      for n, st in cfg.strategies.items()}
+        cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, **changes), strategies=strategies)
     only = [s.strip() for s in args.strategy.split(",")] if args.strategy else None
     run_config(cfg, out_dir=args.out, plots=not args.no_plots, only=only)
     return 0

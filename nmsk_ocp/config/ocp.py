@@ -28,7 +28,7 @@ TOP_KEYS = ("name", "model", "actuation", "deck", "horizon", "transcription", "g
 BOUND_KEYS = ("path", "initial", "final", "path_deg", "initial_deg", "final_deg")
 POSTURE_KEYS = ("posture_deg", "posture", "velocity", "activation")
 OUTPUT_KEYS = ("directory", "plots")
-STRATEGY_KEYS = ("goals", "description")
+STRATEGY_KEYS = ("goals", "description", "solver")
 TRANSCRIPTION = Section({"scheme": Field(str, "hermite-simpson", choices=("trapezoidal", "hermite-simpson", "radau")),
                          "n_intervals": Field(int, 50, lo=1, hi=10**9),
                          "degree": Field(int, 3, lo=1, hi=9)})
@@ -47,6 +47,24 @@ class OCPConfig:
 
     Attributes mirror the YAML sections; ``base_dir`` is the config file's folder.
     """
+
+    def solver_for(self, strategy=None) -> "IpoptOptions":
+        """The Ipopt settings of ``strategy``: the config's ``solver``, updated by the strategy's own
+        ``solver`` mapping (its ``extra`` merged key by key), e.g. another barrier strategy for one
+        goal.
+
+        Example
+        -------
+        >>> cfg = config_from_dict({"horizon": 1.0, "solver": {"extra": {"mu_strategy": "adaptive"}},
+        ...     "strategies": {"a": {"goals": [{"type": "effort"}], "solver": {"extra": {"mu_strategy": "monotone"}}}}})
+        >>> cfg.solver_for("a").extra["mu_strategy"], cfg.solver_for().extra["mu_strategy"]
+        ('monotone', 'adaptive')
+        """
+        own = dict((self.strategies.get(strategy) or {}).get("solver") or {})
+        if not own:
+            return self.solver
+        extra = {**self.solver.extra, **own.pop("extra", {})}
+        return dataclasses.replace(self.solver, **own, extra=extra)
 
     name: str
     model: dict
@@ -210,6 +228,12 @@ def config_from_dict(d, base_dir=".", source=None) -> OCPConfig:
         Field(list).check(s["goals"], f"strategies.{name}.goals", where)
         for i, g in enumerate(s["goals"]):
             check_goal(g, f"{where}: strategies.{name}.goals[{i}]")
+        if s.get("solver") is not None:
+            SOLVER.check(s["solver"], where, f"strategies.{name}.solver.")
+            try:
+                IpoptOptions.from_config(s["solver"])
+            except (TypeError, ValueError) as e:
+                raise DataError(f"{where}: strategies.{name}.solver: {e}") from None
     if not goal_list and not strategies:
         raise DataError(f"{where}: give 'goals' (a list) or 'strategies'")
     for i, g in enumerate(goal_list):

@@ -93,7 +93,7 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
         # a line before each solve: a long solve is never a silent minute
         echo(f"[{k + 1}/{len(problems)}] {name}: solving ({ocp.transcription.scheme}, "
              f"{ocp.transcription.n_intervals} intervals, {ocp.duration:g} s horizon)")
-        res = solve(ocp, cfg.solver, guess=guess)
+        res = solve(ocp, cfg.solver_for(name), guess=guess)
         folder = out_dir if len(problems) == 1 and not cfg.strategies else os.path.join(out_dir, name)
         if cfg.strategies and runs[name].get("description"):
             res.summary["description"] = runs[name]["description"]
