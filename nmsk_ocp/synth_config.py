@@ -17,6 +17,7 @@ from __future__ import annotations
 from .config.keys import check_keys
 from .config.schema import Field, check_range_pair
 from .errors import DataError
+from .names import MUSCLES
 from .synth_specs import NoiseSpec, TrialSpec
 
 #: Top-level keys of a synth config, and those of one ``subjects`` entry.
@@ -58,6 +59,14 @@ def check_synth_config(cfg: dict, where: str = "synth config", allow_large: bool
     noise = cfg.get("noise") or {}
     check_keys(noise, NOISE_KEYS, f"{where}: noise")
     for k, v in noise.items():
+        if k == "emg_offset" and isinstance(v, list):
+            # one baseline per channel, in MUSCLES order
+            if len(v) != len(MUSCLES):
+                raise DataError(f"{where}: noise.emg_offset must be one number or a list of {len(MUSCLES)} "
+                                f"({', '.join(MUSCLES)}), got {len(v)} values")
+            for i, vi in enumerate(v):
+                Field(float, 0.0, lo=0.0, hi=1.0, unit="fraction of MVC").check(vi, f"noise.emg_offset[{i}]", where)
+            continue
         Field(float, 0.0, lo=0.0, hi=10.0).check(v, f"noise.{k}", where)
 
     def trials_of(lst, key):

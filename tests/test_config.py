@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 import pytest
+import yaml
 
 from nmsk_ocp.config import flat_model_config, model_config, read_yaml
 from nmsk_ocp.errors import DataError
@@ -304,3 +305,13 @@ def test_an_unknown_effect_is_named_alike_by_the_config_layer_and_the_effects():
         get_effect("tendon_complance")
     assert str(by_registry.value) == str(by_effects.value)
     assert "did you mean 'tendon_compliance'" in str(by_registry.value)
+
+
+def test_synth_noise_takes_one_emg_offset_per_channel():
+    from nmsk_ocp.synth_config import check_synth_config
+    cfg = yaml.safe_load(open(os.path.join(CONFIGS, "synth_demo.yaml")))
+    cfg.setdefault("noise", {})["emg_offset"] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.02]      # SOL only
+    check_synth_config(cfg, "synth.yaml")
+    cfg["noise"]["emg_offset"] = [0.01, 0.02]
+    with pytest.raises(DataError, match=r"synth.yaml: noise.emg_offset must be one number or a list of 7 \(GLU"):
+        check_synth_config(cfg, "synth.yaml")
