@@ -135,7 +135,7 @@ def bracing(model_section):
     for name, st in cfg.strategies.items():
         ocp = build_problem(cfg, goals=st["goals"], model=model, deck=deck, name=name)
         t = time.perf_counter()
-        r = solve(ocp, cfg.solver, resimulate=False)
+        r = solve(ocp, cfg.solver_for(name), resimulate=False)
         m = r.metrics()
         out[name] = {"time_s": round(time.perf_counter() - t, 3), "iterations": r.iterations, "status": r.status,
                      "energy_J": round(m["energy_J"], 1),
