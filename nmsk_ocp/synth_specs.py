@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from .names import JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 
 
@@ -73,7 +71,7 @@ EMG_NEIGHBOURS = {"GLU": ("BF",), "RF": ("VAS",), "VAS": ("RF",), "BF": ("GLU",)
                   "GAS": ("SOL",), "SOL": ("GAS", "TA")}
 
 
-def crosstalk_matrix(c: float) -> np.ndarray:
+def crosstalk_matrix(c: float):
     """The (7, 7) mixing ``I + c A`` of neighbour crosstalk (``A``: :data:`EMG_NEIGHBOURS`'s
     adjacency, rows and columns in MUSCLES order); ``c`` a fraction.
 
@@ -83,6 +81,7 @@ def crosstalk_matrix(c: float) -> np.ndarray:
     >>> float(M[MUSCLES.index("SOL"), MUSCLES.index("GAS")]), float(M[0, 0])
     (0.03, 1.0)
     """
+    import numpy as np  # here, not at the top: checking a synth config imports no NumPy
     M = np.eye(len(MUSCLES))
     for k, m in enumerate(MUSCLES):
         for n in EMG_NEIGHBOURS[m]:
@@ -90,16 +89,18 @@ def crosstalk_matrix(c: float) -> np.ndarray:
     return M
 
 
-def measured_envelopes(E, noise: NoiseSpec) -> np.ndarray:
+def measured_envelopes(E, noise: NoiseSpec):
     """Envelopes (7, N) [fraction of MVC] as recorded: neighbour crosstalk and baseline offsets of
     ``noise`` applied to ``E`` (the envelopes with their multiplicative noise), clipped to [0, 1.5].
 
     Example
     -------
+    >>> import numpy as np
     >>> E = np.full((7, 3), 0.1)
     >>> round(float(measured_envelopes(E, NoiseSpec(emg_offset=0.01, emg_crosstalk=0.0))[0, 0]), 3)
     0.11
     """
+    import numpy as np
     out = crosstalk_matrix(noise.emg_crosstalk) @ np.asarray(E, float) if noise.emg_crosstalk else np.asarray(E, float)
     off = np.broadcast_to(np.asarray(noise.emg_offset, float), (len(MUSCLES),))
     return np.clip(out + off[:, None], 0.0, 1.5)
