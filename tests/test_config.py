@@ -207,15 +207,35 @@ def test_every_shipped_job_config_is_listed():
     assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED) | set(CHECKERS)
 
 
+def lab_demo_config(name, folder):
+    """``configs/<name>.yaml`` as it is, but for the trial ``nmsk import configs/import_demo.yaml``
+    writes (absent from a fresh clone): a shipped demo trial in its place, in ``folder``."""
+    import shutil
+
+    import yaml
+    cfg = yaml.safe_load(open(os.path.join(CONFIGS, f"{name}.yaml")))
+    trial = os.path.join(folder, "S3_lab.csv.gz")
+    shutil.copy(os.path.join(CONFIGS, "..", "nmsk_ocp", "data", "demo", "S3", "S3_squat.csv.gz"), trial)
+    key = "trials" if "trials" in cfg else "calibration"
+    cfg[key] = [trial]
+    cfg["subject"] = os.path.abspath(os.path.join(CONFIGS, cfg["subject"]))
+    cfg["validation"] = [os.path.abspath(os.path.join(CONFIGS, v)) for v in cfg["validation"]]
+    cfg["out"] = os.path.join(folder, "out")
+    path = os.path.join(folder, f"{name}.yaml")
+    with open(path, "w") as f:
+        yaml.safe_dump(cfg, f)
+    return path
+
+
 @pytest.mark.parametrize("name", sorted(SHIPPED) + sorted(CHECKERS))
-def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name):
+def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name, tmp_path):
     """In a fresh process, validating a config must not pay for the physics' imports."""
     import subprocess
     import sys
     path = os.path.join(CONFIGS, f"{name}.yaml")
     if "lab_demo" in name and not os.path.exists(os.path.join(CONFIGS, "..", "results", "import_demo",
                                                               "S3_lab.csv.gz")):
-        pytest.skip("needs the imported lab trial (nmsk import configs/import_demo.yaml)")
+        path = lab_demo_config(name, str(tmp_path))
     if name in CHECKERS:
         module, function = CHECKERS[name]
         check = f"from {module} import {function}; {function}({path!r}); "
