@@ -41,10 +41,11 @@ def test_hidden_effect_is_found_and_closes_the_gap(effect, tmp_path):
     # (eight parameter fits more per case would double this test's time). tendon_compliance competes
     # in its own case and in the control only: its fit (fibre lengths through a Newton solve at every
     # sample, 20 Ipopt iterations of a few seconds each) takes longer than the other nine together,
-    # and benchmarks/bench_diagnosis.py ranks it in every case.
+    # and benchmarks/bench_diagnosis.py ranks it in every case. These data have no EMG offsets or
+    # crosstalk: the measurement hypotheses have their own cases (tests/test_noise_floor.py).
     candidates = [c.name for c in LIBRARY if c.name != "tendon_compliance" or effect in ("tendon_compliance", "none")]
-    d = diagnose("consistent", subject, cal, val, effects=candidates, candidate_parameters="none", progress=None,
-                 out=str(tmp_path))
+    d = diagnose("consistent", subject, cal, val, effects=candidates, candidate_parameters="none", measurement="none",
+                 progress=None, out=str(tmp_path))
     assert d["verdict"] == effect, (effect, [(e["effect"], e["improvement"], e["significant"])
                                              for e in d["ranking"]])
     saved = json.loads((tmp_path / "diagnosis.json").read_text())
