@@ -3,9 +3,12 @@ modules (a config checker) does not import the heavy ones (CasADi, SciPy, matplo
 
 Example
 -------
->>> import nmsk_ocp.ocp as ocp              # imports none of its modules yet
->>> ocp.load_config.__module__
-'nmsk_ocp.ocp.config'
+>>> import sys
+>>> import nmsk_ocp.codegen as codegen      # imports none of its modules yet
+>>> "nmsk_ocp.codegen.fastcore" in sys.modules
+False
+>>> codegen.compiled.__module__
+'nmsk_ocp.codegen.fastcore'
 """
 
 from __future__ import annotations
