@@ -31,9 +31,6 @@ CONFIGS = [("synth", "synth_demo.yaml"), ("synth", "synth_hidden.yaml"), ("calib
            ("diagnose", "diagnose_lab_demo.yaml"), ("ocp", "ocp_hold_posture.yaml"), ("ocp", "ocp_compliant.yaml"),
            ("ocp", "bracing_surge.yaml"), ("codegen", "codegen_S1.yaml"), ("study", "study_demo.yaml"),
            ("import", "import_demo.yaml"), ("identify-strategy", "identify_strategy_demo.yaml")]
-#: the commands that are not jobs of load_job_config, with their own checker (module, function)
-CHECKERS = {"import": ("nmsk_ocp.recording.config", "load_import_config"),
-            "identify-strategy": ("nmsk_ocp.config.identify", "load_identify_config")}
 HEAVY = ("casadi", "scipy", "matplotlib")
 
 
@@ -57,11 +54,7 @@ def main():
     figures = {}
     for job, name in CONFIGS:
         path = os.path.join("configs", name)
-        if job in CHECKERS:
-            module, function = CHECKERS[job]
-            check = f"from {module} import {function}; {function}({path!r}); "
-        else:
-            check = f"from nmsk_ocp.jobs import load_job_config; load_job_config({job!r}, {path!r}); "
+        check = f"from nmsk_ocp.jobs import check_config; check_config({job!r}, {path!r}); "
         code = f"import sys; {check}print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
         try:
             wall(code)

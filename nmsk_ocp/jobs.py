@@ -62,6 +62,27 @@ def load_job_config(job: str, path):
     return load_config(path)
 
 
+#: The commands whose configs are not jobs of :func:`load_job_config`: their own checkers.
+COMMAND_CHECKERS = {"import": ("nmsk_ocp.recording.config", "load_import_config"),
+                    "identify-strategy": ("nmsk_ocp.config.identify", "load_identify_config")}
+
+
+def check_config(command: str, path):
+    """Read and check the YAML config of an ``nmsk`` command: a job's (:func:`load_job_config`), or
+    ``import``'s and ``identify-strategy``'s with their own checkers. Imports no CasADi, SciPy or
+    matplotlib. Returns the checked config.
+
+    Example
+    -------
+    >>> check_config("import", "configs/import_demo.yaml")                  # doctest: +SKIP
+    """
+    if command in COMMAND_CHECKERS:
+        import importlib
+        module, function = COMMAND_CHECKERS[command]
+        return getattr(importlib.import_module(module), function)(os.fspath(path))
+    return load_job_config(command, path)
+
+
 def run_job(job: str, config, progress: bool = True):
     """Run ``job`` on a config from :func:`load_job_config`; returns the job's result (module table).
 

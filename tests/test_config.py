@@ -194,17 +194,14 @@ CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
 SHIPPED = {"synth_demo": "synth", "synth_hidden": "synth", "calibrate_demo": "calibrate",
            "calibrate_lab_demo": "calibrate", "diagnose_demo": "diagnose", "diagnose_lab_demo": "diagnose",
            "ocp_hold_posture": "ocp", "ocp_compliant": "ocp", "bracing_surge": "ocp", "codegen_S1": "codegen",
-           "study_demo": "study"}
-#: the shipped configs of commands that are not jobs of load_job_config: their command's own checker
-CHECKERS = {"import_demo": ("nmsk_ocp.recording.config", "load_import_config"),
-            "identify_strategy_demo": ("nmsk_ocp.config.identify", "load_identify_config")}
+           "study_demo": "study", "import_demo": "import", "identify_strategy_demo": "identify-strategy"}
 HEAVY = ("casadi", "scipy", "matplotlib")
 
 
 def test_every_shipped_job_config_is_listed():
     jobs = {"synth", "calibrate", "diagnose", "ocp", "codegen", "study"}
-    assert set(SHIPPED.values()) == jobs
-    assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED) | set(CHECKERS)
+    assert set(SHIPPED.values()) == jobs | {"import", "identify-strategy"}
+    assert {f[:-5] for f in os.listdir(CONFIGS) if f.endswith(".yaml")} == set(SHIPPED)
 
 
 def lab_demo_config(name, folder):
@@ -227,7 +224,7 @@ def lab_demo_config(name, folder):
     return path
 
 
-@pytest.mark.parametrize("name", sorted(SHIPPED) + sorted(CHECKERS))
+@pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name, tmp_path):
     """In a fresh process, validating a config must not pay for the physics' imports."""
     import subprocess
@@ -236,11 +233,7 @@ def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name, t
     if "lab_demo" in name and not os.path.exists(os.path.join(CONFIGS, "..", "results", "import_demo",
                                                               "S3_lab.csv.gz")):
         path = lab_demo_config(name, str(tmp_path))
-    if name in CHECKERS:
-        module, function = CHECKERS[name]
-        check = f"from {module} import {function}; {function}({path!r}); "
-    else:
-        check = f"from nmsk_ocp.jobs import load_job_config; load_job_config({SHIPPED[name]!r}, {path!r}); "
+    check = f"from nmsk_ocp.jobs import check_config; check_config({SHIPPED[name]!r}, {path!r}); "
     code = f"import sys; {check}print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"checking {name}.yaml imported {out.stdout.strip()}"
