@@ -15,6 +15,7 @@ from .diagnosis_hypotheses import Criterion, dependence, enters
 from .effects import get_effect
 from .errors import DataError, SolverError
 from .names import JOINTS
+from .worker_pool import WorkerPool
 
 # ----------------------------------------------------------------------------- fits, in worker processes
 
@@ -127,41 +128,20 @@ def default_workers() -> int:
 
 
 class FitRunner:
-    """Runs fits in a pool of worker processes (or in this process with one worker)."""
+    """Runs fits in a pool of worker processes (or in this process with one worker), the
+    slowest first."""
 
     def __init__(self, ctx, workers):
-        self.ctx, self.workers, self.pool = ctx, int(workers), None
+        self.ctx = ctx
+        self.pool = WorkerPool(workers, initializer=set_fit_context, initargs=(ctx,))
+
+    @property
+    def workers(self) -> int:
+        return self.pool.workers
 
     def map(self, jobs, done=None):
-        results = [None] * len(jobs)
         order = sorted(range(len(jobs)), key=lambda i: -cost_rank(jobs[i]))
-        if self.workers > 1 and len(jobs) > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-            from concurrent.futures.process import BrokenProcessPool
-            try:
-                if self.pool is None:
-                    import multiprocessing as mp
-                    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-                    self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method),
-                                                    initializer=set_fit_context, initargs=(self.ctx,))
-                futures = {self.pool.submit(fit_in_worker, jobs[i]): i for i in order}
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    results[i] = fut.result()
-                    if done:
-                        done(i, results[i])
-                return results
-            except (BrokenProcessPool, OSError):
-                self.close()
-                self.workers = 1                 # a worker died: finish in this process
-        for i in order:
-            if results[i] is None:
-                results[i] = fit_hypotheses(self.ctx, jobs[i])
-                if done:
-                    done(i, results[i])
-        return results
+        return self.pool.map(fit_in_worker, lambda job: fit_hypotheses(self.ctx, job), jobs, order, done)
 
     def close(self):
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
-            self.pool = None
+        self.pool.close()

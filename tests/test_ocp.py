@@ -359,6 +359,29 @@ def test_cli_runs_a_small_strategy_study(tmp_path):
     assert main(["ocp", str(bad), "--out", str(out)]) == 2
 
 
+def test_strategies_in_worker_processes_equal_the_same_solves_one_after_the_other(tmp_path):
+    """Each strategy is an independent problem: solving them side by side in worker processes
+    (BLAS on one thread) gives the solutions of solving them here, in turn."""
+    from nmsk_ocp.ocp.strategies import run_config
+    cfg = yaml.safe_load(open(os.path.join(CONFIGS, "bracing_surge.yaml")))
+    cfg.update(horizon=0.6, transcription={"scheme": "hermite-simpson", "n_intervals": 6},
+               deck={"profile": "chirp", "axis": "surge", "amplitude": 0.02, "f0": 1.0, "kf": 0.0, "duration": 0.6})
+    cfg["strategies"] = {k: cfg["strategies"][k] for k in ("min_effort", "head_stability", "co_contracted")}
+    study = config_from_dict(cfg)
+    lines = []
+    apart = run_config(study, out_dir=str(tmp_path / "apart"), plots=False, echo=lines.append, workers=2)
+    here = run_config(study, out_dir=str(tmp_path / "here"), plots=False, echo=None, workers=1)
+    assert any("2 worker processes" in line for line in lines)
+    assert list(apart) == list(here) == ["min_effort", "head_stability", "co_contracted"]
+    for name in here:
+        assert apart[name].success and here[name].success
+        assert apart[name].objective == pytest.approx(here[name].objective, rel=1e-6)
+        for var in ("knee", "activation_SOL", "muscle_force_VAS"):
+            np.testing.assert_allclose(apart[name].trajectory(var), here[name].trajectory(var), rtol=1e-4, atol=1e-6)
+        assert (tmp_path / "apart" / name / "summary.json").exists()
+    assert json.load(open(tmp_path / "apart" / "comparison.json")).keys() == here.keys()
+
+
 def test_tracking_recovers_a_known_motion(dg_model, tmp_path):
     """Solve a bracing problem, then track its angles (from a trial CSV through the config) and
     its excitations: the tracking solutions reproduce the motion."""

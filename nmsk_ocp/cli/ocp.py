@@ -27,7 +27,7 @@ def run(args) -> int:
                       for n, st in cfg.strategies.items()}
         cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, **changes), strategies=strategies)
     only = [s.strip() for s in args.strategy.split(",")] if args.strategy else None
-    run_config(cfg, out_dir=args.out, plots=not args.no_plots, only=only)
+    run_config(cfg, out_dir=args.out, plots=not args.no_plots, only=only, workers=args.workers)
     return 0
 
 
@@ -49,6 +49,9 @@ def register(subparsers):
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--print-level", type=int, default=None, help="Ipopt print level (0-12)")
     p.add_argument("--max-iter", type=int, default=None, help="Ipopt iteration limit")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes for the strategies (default: one per core, or $NMSK_OCP_WORKERS; "
+                        "1: one after the other in this process)")
     p.add_argument("--allow-large", action="store_true",
                    help="build problems above the size cap (see the estimate in the refusal)")
     p.set_defaults(func=run)

@@ -8,7 +8,8 @@ Functions (``generate.json``), their C is generated here first, by
 library never waits for code generation either. The spec names the compiler, the flags and
 recipe, the sources in the build folder, the library name, the entry's folder and the
 manifest's fields. :func:`nmsk_ocp.codegen.toolchain.cached_build` writes the spec and
-starts this script when the compile policy is ``background``.
+starts this script when the compile policy is ``background``. It runs at the lowest
+scheduling priority, so it takes only the CPU that the work in front of it leaves idle.
 """
 
 from __future__ import annotations
@@ -64,5 +65,10 @@ def finish(spec: dict) -> int:
 
 
 if __name__ == "__main__":
+    try:
+        # the lowest priority: a compile for the next run never slows the solves of this one
+        os.nice(19)
+    except (AttributeError, OSError):
+        pass
     with open(sys.argv[1], encoding="utf-8") as fh:
         sys.exit(finish(json.load(fh)))

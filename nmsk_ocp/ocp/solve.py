@@ -207,19 +207,26 @@ def _solver(tr, options: IpoptOptions):
 COMPILE_PAYS_AFTER_S = 2.0
 
 
-def compile_if_it_pays(tr, options: IpoptOptions, solve_s: float) -> None:
+def compile_if_it_pays(tr, options: IpoptOptions, solve_s: float) -> bool:
     """Start the background compile of a transcript's NLP when its solve took longer than
-    :data:`COMPILE_PAYS_AFTER_S` (a no-op when it is cached already, or compiled code is off)."""
+    :data:`COMPILE_PAYS_AFTER_S`.
+
+    Returns True when a compile was asked for (started now, or left for the next run because
+    another compile is running); False when the solve was fast, the library is cached already,
+    or compiled code is off.
+    """
     from ..codegen import compiled_nlpsol, fast_core_enabled, nlpsol_cached
     if solve_s < COMPILE_PAYS_AFTER_S or not fast_core_enabled():
-        return
+        return False
     opts = options.nlpsol_options(tr)
-    if not nlpsol_cached("ocp", "ipopt", tr.nlp, opts, flags=("-O1",)):
-        compiled_nlpsol("ocp", "ipopt", tr.nlp, opts, flags=("-O1",), background=True, spawn=True)
+    if nlpsol_cached("ocp", "ipopt", tr.nlp, opts, flags=("-O1",)):
+        return False
+    compiled_nlpsol("ocp", "ipopt", tr.nlp, opts, flags=("-O1",), background=True, spawn=True)
+    return True
 
 
 def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool = False,
-          resimulate: bool = True):
+          resimulate: bool = True, compile_if_slow: bool = True):
     """Solve an optimal-control problem with Ipopt; always returns a Result.
 
     Parameters
@@ -232,6 +239,11 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
         Raise :class:`~nmsk_ocp.errors.SolverError` when Ipopt did not converge.
     resimulate : bool
         Re-simulate the optimal controls and report the dynamics error.
+    compile_if_slow : bool
+        Start the background compile of the NLP when this solve ran on the
+        virtual machine for longer than :data:`COMPILE_PAYS_AFTER_S` (false
+        when the caller decides later, e.g. after parallel solves, so that no
+        compiler takes a core from them).
 
     Returns
     -------
@@ -268,7 +280,8 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     t0 = _time.perf_counter()
     sol = solver(x0=w0, p=P, lbx=tr.lbx, ubx=tr.ubx, lbg=tr.lbg, ubg=tr.ubg)
     solve_s = _time.perf_counter() - t0
-    compile_if_it_pays(tr, options, solve_s)
+    if compile_if_slow:
+        compile_if_it_pays(tr, options, solve_s)
     stats = solver.stats()
     status = str(stats.get("return_status", "unknown"))
     if status == "Invalid_Option":

@@ -21,14 +21,16 @@ import csv
 import json
 import os
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import SolverError
 from ..jsonio import jsonable
 from ..names import JOINTS
+from ..worker_pool import WorkerPool, usable_cores
 from .config import build_deck, build_model_from_config, build_problem, resolve_guess
-from .solve import solve
+from .solve import COMPILE_PAYS_AFTER_S, compile_if_it_pays, solve
 
 
 def report_line(name, res) -> str:
@@ -43,8 +45,63 @@ def report_line(name, res) -> str:
             f"re-simulation error per interval: {err}")
 
 
-def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
+def default_workers(n_problems: int) -> int:
+    """Worker processes for a config's solves: ``$NMSK_OCP_WORKERS``, else one per usable core,
+    never more than there are problems (1: every solve in this process)."""
+    env = os.environ.get("NMSK_OCP_WORKERS", "").strip()
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            from ..errors import DataError
+            raise DataError(f"$NMSK_OCP_WORKERS = {env!r}: give a whole number of worker processes") from None
+    else:
+        n = usable_cores()
+    return max(1, min(n, n_problems))
+
+
+@dataclass
+class StrategyRun:
+    """What each solve of a config needs (set once per worker process)."""
+
+    cfg: object
+    problems: dict
+    guess: object
+    folders: dict
+    plots: bool
+    descriptions: dict
+
+
+#: the run a worker process solves for (set by its initializer)
+_RUN: StrategyRun | None = None
+
+
+def _set_run(run: StrategyRun) -> None:
+    global _RUN
+    _RUN = run
+
+
+def solve_strategy(run: StrategyRun, name: str, compile_if_slow: bool = True):
+    """Solve one strategy (or the config's one problem) and write its result folder."""
+    res = solve(run.problems[name], run.cfg.solver_for(name), guess=run.guess, compile_if_slow=compile_if_slow)
+    if run.descriptions.get(name):
+        res.summary["description"] = run.descriptions[name]
+    res.summary["config"] = run.cfg.source
+    res.save(run.folders[name], plot=run.plots)
+    return res
+
+
+def _solve_in_worker(name: str):
+    # the compile for the next run is started by the parent once every solve is done
+    return solve_strategy(_RUN, name, compile_if_slow=False)
+
+
+def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=None) -> dict:
     """Solve a config's problem (or each of its strategies) and write the results.
+
+    The strategies are independent problems on one model, solved side by side
+    in worker processes (one per core by default); each prints its line as it
+    finishes. The results are the same as one after the other.
 
     Parameters
     ----------
@@ -58,6 +115,9 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
         Where progress lines go (``print``; ``None`` for silence).
     only : sequence of str, optional
         Run only these strategies.
+    workers : int, optional
+        Worker processes (default :func:`default_workers`; 1 solves each in
+        this process, in the config's order).
 
     Returns
     -------
@@ -88,22 +148,37 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
     problems = {n: build_problem(cfg, goals=s["goals"], model=model, deck=deck, name=n) for n, s in runs.items()}
     for p in problems.values():
         p.validate()
-    results, failed = {}, []
-    for k, (name, ocp) in enumerate(problems.items()):
+    names = list(problems)
+    single = len(problems) == 1 and not cfg.strategies
+    run = StrategyRun(cfg, problems, guess,
+                      folders={n: out_dir if single else os.path.join(out_dir, n) for n in names}, plots=plots,
+                      descriptions={n: s.get("description") for n, s in runs.items()} if cfg.strategies else {})
+    workers = default_workers(len(names)) if workers is None else max(1, min(int(workers), len(names)))
+
+    def heading(k, name):
+        ocp = problems[name]
+        return (f"[{k + 1}/{len(names)}] {name}: solving ({ocp.transcription.scheme}, "
+                f"{ocp.transcription.n_intervals} intervals, {ocp.duration:g} s horizon)")
+
+    def local(name):
         # a line before each solve: a long solve is never a silent minute
-        echo(f"[{k + 1}/{len(problems)}] {name}: solving ({ocp.transcription.scheme}, "
-             f"{ocp.transcription.n_intervals} intervals, {ocp.duration:g} s horizon)")
-        res = solve(ocp, cfg.solver_for(name), guess=guess)
-        folder = out_dir if len(problems) == 1 and not cfg.strategies else os.path.join(out_dir, name)
-        if cfg.strategies and runs[name].get("description"):
-            res.summary["description"] = runs[name]["description"]
-        res.summary["config"] = cfg.source
-        res.save(folder, plot=plots)
-        echo(report_line(name, res))
-        echo(f"  wrote {folder}")
-        results[name] = res
-        if not res.success:
-            failed.append(f"{name} ({res.status})")
+        echo(heading(names.index(name), name))
+        return solve_strategy(run, name)
+
+    def done(i, res):
+        echo(report_line(names[i], res))
+        echo(f"  wrote {run.folders[names[i]]}")
+
+    if workers > 1:
+        echo(f"solving {len(names)} problems in {workers} worker processes; each reports as it finishes")
+        for k, name in enumerate(names):
+            echo(heading(k, name))
+    with WorkerPool(workers, initializer=_set_run, initargs=(run,)) as pool:
+        solved = pool.map(_solve_in_worker, local, names, done=done)
+    results = dict(zip(names, solved))
+    if workers > 1:
+        compile_slowest(run, results)
+    failed = [f"{n} ({r.status})" for n, r in results.items() if not r.success]
     if cfg.strategies:
         table = comparison(results)
         os.makedirs(out_dir, exist_ok=True)
@@ -118,6 +193,17 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None) -> dict:
         raise SolverError(f"{len(failed)} of {len(results)} solve(s) did not converge: {', '.join(failed)}; "
                           f"results written to {out_dir}")
     return results
+
+
+def compile_slowest(run: StrategyRun, results: dict) -> None:
+    """After solves in workers: ask for the background compile of the slowest virtual-machine
+    solve whose library is not cached (one per run, so the next run gains the most)."""
+    seconds = {n: r.wall_time.get("solve_s") or 0.0 for n, r in results.items()}
+    for name in sorted(seconds, key=seconds.get, reverse=True):
+        if seconds[name] < COMPILE_PAYS_AFTER_S:
+            return                       # the rest were faster still: the virtual machine is enough
+        if compile_if_it_pays(run.problems[name].transcript, run.cfg.solver_for(name), seconds[name]):
+            return
 
 
 def comparison(results) -> dict:
