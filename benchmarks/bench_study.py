@@ -1,21 +1,31 @@
-"""The 21-case calibration study (configs/study_demo.yaml), sequentially and on a local Dask cluster.
+"""The 21-case calibration study (configs/study_demo.yaml): one by one, and on local workers.
 
 Each of the 7 demo subjects calibrated on each of its 3 trials (7 Fiso
-scales, every output written: tables, figures, .sto files). In one run: the
-study in-process (``--sequential``), then on a LocalCluster with one
-single-threaded worker process per core (cluster start included), as a
-ratio; the two must give the same numbers. Then the engine's own cost per
-case: in-process (wall time less the time inside the calibrations), and on
-Dask (a study of 21 cases that do nothing, cluster start excluded).
+scales, every output written: tables, figures, .sto files). Every run is a
+fresh process, as a user's ``nmsk study`` is (imports included):
+
+- on an empty compiled-code cache (cold: every residual on CasADi's virtual
+  machine, the slow ones compiled in the background for the next run), the
+  study in one process (``--sequential``) and on one forked worker process per
+  core (the default of ``nmsk study``), each with its own empty cache;
+- on the warm cache (the compiles of the cold run finished): the same two,
+  and the local Dask cluster (``--local-cluster``, cluster start included).
+
+The parallel runs must give the sequential numbers. Then the engine's own
+cost per case (wall time less the time inside the calibrations).
 
     python benchmarks/bench_study.py
 
-Last line: {"cases": 21, "sequential_s": ..., "dask_s": ..., "workers": ..., "ratio": ...}
+Last line: {"cases": 21, "workers": 2, "sequential_s": ..., "parallel_s": ..., "ratio": ...,
+"dask_s": ..., "ratio_dask": ..., "cold": {...}, "warm": {...}} (the top-level figures are
+the warm ones).
 """
 
 import dataclasses
+import glob
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -23,22 +33,8 @@ import time
 sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
-from nmsk_ocp.study import load_study, register_runner, run_study, study_from_dict  # noqa: E402
-
 CONFIG = os.path.join(os.path.dirname(__file__), "..", "configs", "study_demo.yaml")
-
-
-def noop_case(case_config, out_dir, config_dir):
-    """A case that does nothing: what is left of its wall time is the engine's."""
-    return {"x": case_config["x"]}
-
-
-def records(study):
-    out = []
-    for c in study.cases:
-        with open(os.path.join(study.cases_dir, c.id, "done.json")) as f:
-            out.append(json.load(f))
-    return out
+MODES = {"sequential": {"sequential": True}, "parallel": {}, "dask": {"local_cluster": True}}
 
 
 def load_average():
@@ -49,57 +45,91 @@ def load_average():
         return float("nan")
 
 
+def one_run(mode, out, workers):
+    """In this (fresh) process: run the study in ``mode``; print one JSON line of its figures."""
+    from nmsk_ocp.study import load_study, run_study
+    t0 = time.perf_counter()
+    study = dataclasses.replace(load_study(CONFIG), out=out)
+    opts = dict(MODES[mode])
+    if mode != "sequential":
+        opts["workers"] = workers
+    run = run_study(study, echo=None, **opts)
+    wall = time.perf_counter() - t0
+    recs = []
+    for c in study.cases:
+        with open(os.path.join(study.cases_dir, c.id, "done.json")) as f:
+            recs.append(json.load(f))
+    print(json.dumps({"wall_s": wall, "done": run.counts["done"], "workers": run.workers,
+                      "runner_s": sum(r["runner_s"] for r in recs),
+                      "runner_cpu_s": sum(r["runner_cpu_s"] for r in recs),
+                      "scales": {r["case"]: r["scale"] for r in run.rows}}))
+
+
+def run_fresh(mode, out, cache, workers):
+    env = dict(os.environ, NMSK_CACHE_DIR=cache)
+    proc = subprocess.run([sys.executable, __file__, "--one", mode, out, str(workers)], env=env,
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise SystemExit(f"{mode} run failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def wait_for_compiles(cache, timeout=600.0):
+    """Wait until no background compile is pending in ``cache``; returns the seconds waited."""
+    t0 = time.perf_counter()
+    while glob.glob(os.path.join(cache, ".pending-*")) and time.perf_counter() - t0 < timeout:
+        time.sleep(2.0)
+    return time.perf_counter() - t0
+
+
 def main():
     print_machine()
+    workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     print(f"load average (1 min) before: {load_average():.2f}")
-    study = load_study(CONFIG)
-    n = len(study.cases)
-    workers = os.cpu_count() or 1
+    figures = {}
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
-        seq_study = dataclasses.replace(study, out=os.path.join(tmp, "sequential"))
-        seq = run_study(seq_study, sequential=True, echo=None)
-        assert seq.counts["done"] == n, seq.counts
-        print(f"sequential: {n} cases in {seq.wall_time_s:.2f} s")
-
-        dask_study = dataclasses.replace(study, out=os.path.join(tmp, "dask"))
-        dsk = run_study(dask_study, workers=workers, echo=None)
-        assert dsk.counts["done"] == n, dsk.counts
-        print(f"dask: {n} cases in {dsk.wall_time_s:.2f} s on {dsk.workers} workers (cluster start included)")
-
-        a = {r["case"]: r for r in seq.rows}
-        worst = max(abs(r["scale"][m] - a[r["case"]]["scale"][m]) / abs(a[r["case"]]["scale"][m])
-                    for r in dsk.rows for m in r["scale"])
-        print(f"largest relative difference of a Fiso scale, dask vs sequential: {worst:.2e}")
-
-        cpu = {}
-        for name, st in (("sequential", seq_study), ("dask", dask_study)):
-            rs = records(st)
-            cpu[name] = (sum(r["runner_s"] for r in rs) / n, sum(r["runner_cpu_s"] for r in rs) / n)
-        print("per case, inside the calibration: " + "; ".join(
-            f"{k} {w:.2f} s wall, {c:.2f} s CPU" for k, (w, c) in cpu.items())
-            + " (CPU below wall: the case waited for a core)")
-        recs = records(seq_study)
-        inside = sum(r["runner_s"] for r in recs)
-        in_case = sum(r["wall_time_s"] - r["runner_s"] for r in recs) / n
-        print(f"inside the calibrations: {inside:.2f} s (mean {inside / n:.2f} s per case); engine overhead "
-              f"per case, in-process: {1e3 * (seq.wall_time_s - inside) / n:.1f} ms "
-              f"({1e3 * in_case:.1f} ms of it in the case's folder: temporary folder, done.json, rename)")
-
-        register_runner("noop", noop_case)
-        noop = study_from_dict({"command": "noop", "base": {}, "sweep": {"x": list(range(n))},
-                                "out": os.path.join(tmp, "noop")})
-        from distributed import Client, LocalCluster
-        t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cl, \
-                Client(cl) as client:
-            start = time.perf_counter() - t0
-            run = run_study(noop, client=client, echo=None)
-        print(f"dask: cluster start {start:.2f} s; engine overhead per case on {workers} workers "
-              f"(21 empty cases): {1e3 * run.wall_time_s / n:.1f} ms")
+        caches = {m: os.path.join(tmp, f"cache_{m}") for m in ("sequential", "parallel")}
+        runs = {}
+        for phase in ("cold", "warm"):
+            modes = ("sequential", "parallel") if phase == "cold" else ("sequential", "parallel", "dask")
+            for mode in modes:
+                cache = caches.get(mode, caches["parallel"])
+                r = run_fresh(mode, os.path.join(tmp, f"{phase}_{mode}"), cache, workers)
+                assert r["done"] == 21, r
+                runs[(phase, mode)] = r
+                print(f"{phase} cache, {mode}: {r['done']} cases in {r['wall_s']:.2f} s "
+                      f"({r['workers']} worker{'s' if r['workers'] > 1 else ''}); inside the calibrations "
+                      f"{r['runner_s'] / 21:.2f} s wall, {r['runner_cpu_s'] / 21:.2f} s CPU per case")
+            if phase == "cold":
+                waited = max(wait_for_compiles(c) for c in caches.values())
+                print(f"waited {waited:.0f} s for the cold runs' background compiles")
+            seq, par = runs[(phase, "sequential")], runs[(phase, "parallel")]
+            figures[phase] = {"sequential_s": round(seq["wall_s"], 3), "parallel_s": round(par["wall_s"], 3),
+                              "ratio": round(seq["wall_s"] / par["wall_s"], 3)}
+            if (phase, "dask") in runs:
+                dsk = runs[(phase, "dask")]
+                figures[phase].update(dask_s=round(dsk["wall_s"], 3),
+                                      ratio_dask=round(seq["wall_s"] / dsk["wall_s"], 3))
+        worst = 0.0
+        ref = runs[("warm", "sequential")]["scales"]
+        for r in runs.values():
+            for case, sc in r["scales"].items():
+                worst = max(worst, max(abs(sc[m] - ref[case][m]) / abs(ref[case][m]) for m in sc))
+        print(f"largest relative difference of a Fiso scale between any two runs: {worst:.2e}")
+        seq = runs[("warm", "sequential")]
+        print(f"engine overhead per case, in-process (wall less inside the calibrations, imports included): "
+              f"{1e3 * (seq['wall_s'] - seq['runner_s']) / 21:.1f} ms")
+    for phase, f in figures.items():
+        print(f"{phase}: sequential {f['sequential_s']:.1f} s, {workers} local workers {f['parallel_s']:.1f} s "
+              f"(ratio {f['ratio']:.2f})" + (f", Dask LocalCluster {f['dask_s']:.1f} s (ratio {f['ratio_dask']:.2f})"
+                                              if "dask_s" in f else ""))
     print(f"load average (1 min) after: {load_average():.2f}")
-    print(json.dumps({"cases": n, "sequential_s": round(seq.wall_time_s, 3), "dask_s": round(dsk.wall_time_s, 3),
-                      "workers": dsk.workers, "ratio": round(seq.wall_time_s / dsk.wall_time_s, 3)}))
+    warm = figures["warm"]
+    print(json.dumps({"cases": 21, "workers": workers, **warm, "cold": figures["cold"], "warm": warm}))
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) == 5 and sys.argv[1] == "--one":
+        one_run(sys.argv[2], sys.argv[3], int(sys.argv[4]))
+    else:
+        main()

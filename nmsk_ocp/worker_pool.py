@@ -78,44 +78,81 @@ class WorkerPool:
         self.initializer, self.initargs = initializer, tuple(initargs)
         self.pool = None
 
-    def map(self, remote, local, jobs, order=None, done=None) -> list:
+    def map(self, remote, local, jobs, order=None, done=None, lost=None) -> list:
         """Run every job; return the results in the jobs' order.
 
         ``remote(job)`` runs in a worker (it must be a module-level function
         and its job and result picklable); ``local(job)`` is the same work in
-        this process, used with one worker, one job, or after a worker died.
-        ``order`` gives the submission order (the slowest first keeps both
-        cores busy to the end); ``done(i, result)`` is called as each finishes.
+        this process, used with one worker or one job. ``order`` gives the
+        order in which jobs start (the slowest first keeps every core busy to
+        the end); at most one job per worker is handed out at a time, so a
+        worker that dies takes at most the jobs then running with it.
+        ``done(i, result)`` is called as each finishes.
+
+        When a worker dies, ``lost(job, error)`` (if given) is the result of
+        each job then running, and a new pool runs the rest; without it, they
+        and the rest run in this process.
         """
         results = [None] * len(jobs)
-        finished = [False] * len(jobs)
-        order = list(range(len(jobs))) if order is None else list(order)
+        queue = list(range(len(jobs))) if order is None else list(order)
+        queue.reverse()                                   # pop() takes the next job from the end
+
+        def finish(i, value):
+            results[i] = value
+            if done:
+                done(i, value)
+
         if self.workers > 1 and len(jobs) > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from concurrent.futures import FIRST_COMPLETED, wait
             from concurrent.futures.process import BrokenProcessPool
+            in_flight = {}
             try:
-                if self.pool is None:
-                    import multiprocessing as mp
-                    method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-                    self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method),
-                                                    initializer=_start_worker,
-                                                    initargs=(self.initializer, self.initargs))
-                futures = {self.pool.submit(remote, jobs[i]): i for i in order}
-                for fut in as_completed(futures):
-                    i = futures[fut]
-                    results[i], finished[i] = fut.result(), True
-                    if done:
-                        done(i, results[i])
-                return results
-            except (BrokenProcessPool, OSError):
+                while queue or in_flight:
+                    while queue and len(in_flight) < self.workers:
+                        i = queue.pop()
+                        in_flight[self.executor().submit(remote, jobs[i])] = i
+                    ready, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                    broken = []
+                    for fut in ready:
+                        i = in_flight.pop(fut)
+                        try:
+                            finish(i, fut.result())
+                        except BrokenProcessPool as e:
+                            broken.append((i, e))
+                    if broken:
+                        # the pool is gone: every job it was running is lost with it
+                        rest, _ = wait(in_flight)
+                        for fut in rest:
+                            i = in_flight.pop(fut)
+                            try:
+                                finish(i, fut.result())
+                            except BrokenProcessPool as e:
+                                broken.append((i, e))
+                        self.close()
+                        if lost is None:
+                            self.workers = 1           # finish in this process
+                            queue.extend(i for i, _ in sorted(broken, reverse=True))
+                            break
+                        for i, e in broken:
+                            finish(i, lost(jobs[i], e))
+            except OSError:                             # no processes on this platform: run here
                 self.close()
-                self.workers = 1                 # a worker died: finish in this process
-        for i in order:
-            if not finished[i]:
-                results[i], finished[i] = local(jobs[i]), True
-                if done:
-                    done(i, results[i])
+                self.workers = 1
+                queue.extend(sorted(in_flight.values(), reverse=True))
+        while queue:
+            i = queue.pop()
+            finish(i, local(jobs[i]))
         return results
+
+    def executor(self):
+        """The process pool (started on first use)."""
+        if self.pool is None:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method),
+                                            initializer=_start_worker, initargs=(self.initializer, self.initargs))
+        return self.pool
 
     def close(self) -> None:
         """Stop the workers (waiting for running jobs; queued ones are dropped)."""

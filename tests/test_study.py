@@ -139,8 +139,9 @@ def test_dask_gives_the_sequential_numbers_and_contains_failures(study_dir):
     study = load_study(os.path.join(study_dir, "study.yaml"))
     seq = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "seq")), sequential=True, echo=None)
     lines = []
-    dsk = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "dask")), workers=2, echo=lines.append)
-    assert dsk.workers == 2
+    dsk = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "dask")), workers=2, echo=lines.append,
+                    local_cluster=True)
+    assert dsk.workers == 2 and any("Dask cluster" in line for line in lines)
     good = ["S1_squat", "S1_surge_chirp", "S2_squat", "S2_surge_chirp"]
     bad = ["S3_squat", "S3_surge_chirp"]
     for run in (seq, dsk):
@@ -229,6 +230,39 @@ def test_a_killed_study_resumes_with_the_remaining_cases(tmp_path):
     assert not [c for c in os.listdir(cases) if c.startswith(".")]      # leftovers cleaned
 
 
+def test_local_worker_processes_give_the_sequential_numbers_and_contain_a_crash(study_dir, tmp_path):
+    """The default local executor: forked workers. A case that kills its worker (as a crash in
+    compiled code would) fails alone, or with the case running beside it, and the study goes on."""
+    from nmsk_ocp.study import register_runner
+    study = load_study(os.path.join(study_dir, "study.yaml"))
+    lines = []
+    loc = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "local")), workers=2, echo=lines.append)
+    assert loc.workers == 2 and any("2 local worker processes" in line for line in lines)
+    assert loc.counts == {"done": 4, "failed": 2, "pending": 0}
+    seq = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "seq")), sequential=True, echo=None)
+    rows_seq = {r["case"]: r for r in seq.rows}
+    for row in loc.rows:
+        if row["outcome"] == "done":
+            a, b = numbers(rows_seq[row["case"]]), numbers(row)
+            np.testing.assert_allclose([b[k] for k in a], [a[k] for k in a], rtol=1e-9, atol=1e-12)
+            assert row["worker"].split(":")[1] != str(os.getpid())
+
+    register_runner("crash_on_three", _crash_on_three)
+    crashing = study_from_dict({"command": "crash_on_three", "base": {}, "sweep": {"x": list(range(6))},
+                                "out": str(tmp_path / "crash")})
+    run = run_study(crashing, workers=2, echo=None)
+    rows = {r["case"]: r for r in run.rows}
+    lost = [c for c, r in rows.items() if r["outcome"] == "failed"]
+    assert "3" in lost and len(lost) <= 2 and run.counts["done"] == 6 - len(lost)
+    assert "worker process running this case died" in rows["3"]["error"]
+
+
+def _crash_on_three(case_config, out_dir, config_dir):
+    if case_config["x"] == 3:
+        os._exit(1)
+    return {"x": case_config["x"]}
+
+
 def test_an_interrupted_dask_study_resumes(tmp_path):
     """A hook that raises after the first case stops the study (futures cancelled, cluster closed)."""
     folder = str(tmp_path)
@@ -249,3 +283,16 @@ def test_an_interrupted_dask_study_resumes(tmp_path):
     run = run_study(study, sequential=True, echo=None)
     assert sorted(run.skipped) == sorted(done) and len(run.ran) == 3 - len(done)
     assert run.counts["done"] == 3
+
+
+def test_cases_start_longest_data_first(study_dir):
+    """The local workers start the cases with the most data first, so no long case starts last."""
+    from nmsk_ocp.study.scheduling import data_bytes
+    study = load_study(os.path.join(study_dir, "study.yaml"))
+    size = {c.id: data_bytes({"config": c.config, "config_dir": study.config_dir}) for c in study.cases}
+    data = os.path.join(study_dir, "data")
+    for cid in ("S1_squat", "S2_surge_chirp"):
+        trial = os.path.getsize(os.path.join(data, f"{cid}.csv.gz"))
+        subject = os.path.getsize(os.path.join(DEMO, cid[:2], f"{cid[:2]}.yaml"))
+        assert size[cid] == trial + subject
+    assert size["S3_squat"] == os.path.getsize(os.path.join(DEMO, "S3", "S3.yaml"))   # its trial is missing

@@ -52,3 +52,17 @@ def test_workers_run_blas_on_one_thread():
     if threads[0] is None:
         pytest.skip("this CasADi ships no OpenBLAS")
     assert threads == [1, 1]
+
+
+def test_with_lost_a_dead_workers_jobs_are_reported_and_a_new_pool_runs_the_rest():
+    order = []
+    with WorkerPool(2) as pool:
+        out = pool.map(_die_on_three, _square, [1, 2, 3, 4, 5, 6], done=lambda i, r: order.append(i),
+                       lost=lambda job, error: f"lost {job}: {type(error).__name__}")
+        assert pool.workers == 2                   # the rest ran in a new pool, not here
+    assert out[2] == "lost 3: BrokenProcessPool"
+    # at most one other job ran beside the one that died; whatever was not lost is right
+    assert sum(isinstance(v, str) for v in out) <= 2
+    assert [v for v in out if not isinstance(v, str)] == [x * x for x in (1, 2, 4, 5, 6) if
+                                                          f"lost {x}: BrokenProcessPool" not in out]
+    assert sorted(order) == list(range(6))

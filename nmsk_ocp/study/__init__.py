@@ -55,11 +55,16 @@ The study table gathers the results: ``out/study.csv`` and ``out/study.json``
 
 Execution
 ---------
-On Dask (``dask.distributed``): by default a ``LocalCluster`` with one
-single-threaded worker process per core (``--workers N`` to choose), or an
-existing cluster (``--scheduler tcp://host:8786``, or the path of a scheduler
-file). ``--sequential`` runs the cases one by one in this process, without
-Dask (the reference). Cases travel as plain configs and every worker rebuilds
+By default on this machine: one worker process per core (``--workers N`` to
+choose), forked from the ``nmsk study`` process, one case at a time each, their
+BLAS on one thread. A worker that dies (a crash in compiled code, out of
+memory) fails the cases it and its peers were running, and a new pool runs the
+rest. On Dask (``dask.distributed``): an existing cluster (``--scheduler
+tcp://host:8786``, or the path of a scheduler file, or a client), or a local
+``LocalCluster`` with one single-threaded worker process per core
+(``--local-cluster``: its scheduler and logs, each case about a quarter slower
+on 2 cores than in a forked worker). ``--sequential`` runs the cases one by one
+in this process (the reference). Cases travel as plain configs and every worker rebuilds
 its models from them (CasADi Functions are never shipped); the generated-code
 cache of :mod:`nmsk_ocp.codegen` (``$NMSK_CACHE_DIR``) installs its entries
 atomically, so workers on one machine share it safely. On a cluster the

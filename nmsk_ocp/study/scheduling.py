@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 from ..errors import DataError
 from ..jsonio import jsonable
+from ..worker_pool import WorkerPool, usable_cores
 from .caseio import (
     case_record,
     clean_leftovers,
@@ -71,15 +72,16 @@ class StudyRun:
 
 def run_study(study: Study, *, workers: int | None = None, scheduler: str | None = None, client=None,
               sequential: bool = False, retry_failed: bool = False, echo=print,
-              on_case_done: Callable[[dict], None] | None = None) -> StudyRun:
+              on_case_done: Callable[[dict], None] | None = None, local_cluster: bool = False) -> StudyRun:
     """Run the cases not done yet, then write the study table and figure.
 
     Parameters
     ----------
     study : Study
     workers : int, optional
-        Worker processes of the local Dask cluster (default: the machine's
-        cores), one thread each.
+        Worker processes on this machine (default: one per usable core), one
+        case at a time each. They are forked from this process (no cluster
+        to start, no imports per worker), their BLAS on one thread.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``) or the path
         of its scheduler file.
@@ -94,6 +96,10 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
     on_case_done : callable, optional
         Called with each finished case's record (an exception it raises stops
         the study; finished cases stay done).
+    local_cluster : bool
+        Run the local workers as a Dask ``LocalCluster`` instead (its
+        scheduler, dashboard and logs; each case about a quarter slower on 2
+        cores, see docs/benchmarks.md).
 
     Returns
     -------
@@ -110,8 +116,11 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
     >>> run.counts                                                                  # doctest: +SKIP
     {'done': 21, 'failed': 0, 'pending': 0}
     """
-    if sequential and (workers or scheduler or client is not None):
-        raise DataError("--sequential runs in this process: it takes no --workers, --scheduler or client")
+    if sequential and (workers or scheduler or client is not None or local_cluster):
+        raise DataError("--sequential runs in this process: it takes no --workers, --scheduler, "
+                        "--local-cluster or client")
+    if local_cluster and (scheduler or client is not None):
+        raise DataError("--local-cluster starts a Dask cluster here: it takes no --scheduler or client")
     if sum(x is not None for x in (workers, scheduler, client)) > 1:
         raise DataError("give one of --workers (a local cluster), --scheduler (an existing one) or a client")
     if workers is not None and workers < 1:
@@ -159,6 +168,10 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
                 for task in tasks:
                     progress.running = 1
                     finished(settle_record(execute_case(task), task))
+            elif scheduler is None and client is None and not local_cluster:
+                n_workers = min(workers or usable_cores(), len(tasks))
+                echo(header + f" on {n_workers} local worker process{'es' if n_workers > 1 else ''}")
+                _run_on_processes(tasks, finished, progress, n_workers)
             else:
                 with _dask_client(workers, scheduler, client) as (cl, desc):
                     echo(header + f" on {desc}")
@@ -196,7 +209,7 @@ def _dask_client(workers, scheduler, client):
                 raise DataError(f"cannot reach the Dask scheduler at {scheduler}: {e}") from None
             desc = f"the Dask cluster at {cl.scheduler.address}"
         else:
-            n = workers or os.cpu_count() or 1
+            n = workers or usable_cores()
             # processes, one thread each: CasADi and Ipopt hold the GIL, and a crash stays in its worker
             # silence_logs: the workers' warnings on a cancelled study are noise to the user
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -210,6 +223,49 @@ def _dask_client(workers, scheduler, client):
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def _lost_case(task, error) -> dict:
+    return record_failure(task, error_record(error, "the worker process running this case died (a crash in "
+                                                    "compiled code, or out of memory); --retry-failed runs it again"))
+
+
+def data_bytes(task) -> int:
+    """The size [bytes] of the data files a case's config names (trials, recordings): the
+    longer its data, the longer a case runs, so the cases start longest first."""
+    total, stack = 0, [task["config"]]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, dict):
+            stack.extend(v.values())
+        elif isinstance(v, (list, tuple)):
+            stack.extend(v)
+        elif isinstance(v, str) and len(v) < 4096:
+            path = v if os.path.isabs(v) else os.path.join(task["config_dir"], v)
+            try:
+                if os.path.isfile(path):
+                    total += os.path.getsize(path)
+            except (OSError, ValueError):
+                pass
+    return total
+
+
+def _run_on_processes(tasks, finished, progress, workers) -> None:
+    """The cases on forked worker processes, longest data first, one case per worker at a time,
+    each recorded as it finishes; a worker that dies fails only the cases it and its peers were
+    running."""
+    progress.threads = workers
+    left = [len(tasks)]
+    sizes = [data_bytes(t) for t in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: -sizes[i])      # stable: ties keep the study's order
+
+    def done(i, rec):
+        left[0] -= 1
+        progress.running = min(left[0], workers)
+        finished(settle_record(rec, tasks[i]))
+
+    with WorkerPool(workers) as pool:
+        pool.map(execute_case, execute_case, tasks, order=order, done=done, lost=_lost_case)
 
 
 def _run_on_dask(client, tasks, finished, progress) -> int:
