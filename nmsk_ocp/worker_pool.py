@@ -106,28 +106,27 @@ class WorkerPool:
             from concurrent.futures import FIRST_COMPLETED, wait
             from concurrent.futures.process import BrokenProcessPool
             in_flight = {}
+
+            def collect(futures) -> list:
+                """Finish the jobs of ``futures``; return (index, error) of those a dead worker lost."""
+                broken = []
+                for fut in futures:
+                    i = in_flight.pop(fut)
+                    try:
+                        finish(i, fut.result())
+                    except BrokenProcessPool as e:
+                        broken.append((i, e))
+                return broken
+
             try:
                 while queue or in_flight:
                     while queue and len(in_flight) < self.workers:
                         i = queue.pop()
                         in_flight[self.executor().submit(remote, jobs[i])] = i
-                    ready, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-                    broken = []
-                    for fut in ready:
-                        i = in_flight.pop(fut)
-                        try:
-                            finish(i, fut.result())
-                        except BrokenProcessPool as e:
-                            broken.append((i, e))
+                    broken = collect(wait(in_flight, return_when=FIRST_COMPLETED)[0])
                     if broken:
                         # the pool is gone: every job it was running is lost with it
-                        rest, _ = wait(in_flight)
-                        for fut in rest:
-                            i = in_flight.pop(fut)
-                            try:
-                                finish(i, fut.result())
-                            except BrokenProcessPool as e:
-                                broken.append((i, e))
+                        broken += collect(wait(in_flight)[0])
                         self.close()
                         if lost is None:
                             self.workers = 1           # finish in this process
