@@ -57,15 +57,19 @@ out: out
     return path
 
 
-@pytest.fixture(scope="module")
-def study_dir(tmp_path_factory):
+def make_study_dir(folder):
     """S1 and S2 sliced; S3 has no data, so its two cases fail (missing file)."""
-    folder = str(tmp_path_factory.mktemp("study"))
     for s in ("S1", "S2"):
         for t in ("squat", "surge_chirp"):
             slice_trial(s, t, os.path.join(folder, "data"))
     write_study(folder, ["S1", "S2", "S3"])
     return folder
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    """:func:`make_study_dir` in a folder the module's tests share (one of them adds S3's data)."""
+    return make_study_dir(str(tmp_path_factory.mktemp("study")))
 
 
 def numbers(row):
@@ -230,10 +234,11 @@ def test_a_killed_study_resumes_with_the_remaining_cases(tmp_path):
     assert not [c for c in os.listdir(cases) if c.startswith(".")]      # leftovers cleaned
 
 
-def test_local_worker_processes_give_the_sequential_numbers_and_contain_a_crash(study_dir, tmp_path):
+def test_local_worker_processes_give_the_sequential_numbers_and_contain_a_crash(tmp_path):
     """The default local executor: forked workers. A case that kills its worker (as a crash in
     compiled code would) fails alone, or with the case running beside it, and the study goes on."""
     from nmsk_ocp.study import register_runner
+    study_dir = make_study_dir(str(tmp_path / "study"))
     study = load_study(os.path.join(study_dir, "study.yaml"))
     lines = []
     loc = run_study(dataclasses.replace(study, out=os.path.join(study_dir, "local")), workers=2, echo=lines.append)
@@ -285,9 +290,10 @@ def test_an_interrupted_dask_study_resumes(tmp_path):
     assert run.counts["done"] == 3
 
 
-def test_cases_start_longest_data_first(study_dir):
+def test_cases_start_longest_data_first(tmp_path):
     """The local workers start the cases with the most data first, so no long case starts last."""
     from nmsk_ocp.study.scheduling import data_bytes
+    study_dir = make_study_dir(str(tmp_path))
     study = load_study(os.path.join(study_dir, "study.yaml"))
     size = {c.id: data_bytes({"config": c.config, "config_dir": study.config_dir}) for c in study.cases}
     data = os.path.join(study_dir, "data")
