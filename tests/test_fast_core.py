@@ -55,6 +55,26 @@ def test_a_first_solve_does_not_wait_for_the_compiler(cache, monkeypatch):
     np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
 
 
+def test_compiles_asked_for_while_one_runs_wait_in_its_queue(cache, monkeypatch):
+    """One background compile at a time per cache: the second and third are queued and compiled
+    by the same process after the first, and each library then answers like its Function."""
+    import casadi as ca
+    import numpy as np
+    monkeypatch.setenv("NMSK_COMPILE", "background")
+    y = ca.SX.sym("y", 2)
+    fns = [ca.Function(f"bg_q{k}", [y], [ca.sin(y) * y[0] + k]) for k in range(3)]
+    for f in fns:
+        assert codegen.compiled(f, background=True) is f          # the virtual machine's, for now
+    # no further request: without the queue only the first would be compiled (one at a time)
+    for f in fns:
+        _wait_for_library(cache, f"{f.name()}-*/*.so")
+    assert not list((cache / ".queue").glob("*.json"))
+    for f in fns:
+        ext = codegen.compiled(f, background=True)
+        assert ext is not f
+        np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
+
+
 def test_calibration_on_compiled_code_equals_vm(cache):
     from importlib import resources
     demo = resources.files("nmsk_ocp") / "data" / "demo" / "S2"

@@ -10,6 +10,8 @@ recipe, the sources in the build folder, the library name, the entry's folder an
 manifest's fields. :func:`nmsk_ocp.codegen.toolchain.cached_build` writes the spec and
 starts this script when the compile policy is ``background``. It runs at the lowest
 scheduling priority, so it takes only the CPU that the work in front of it leaves idle.
+When it is done it takes the compiles asked for meanwhile from the cache's queue
+(``.queue/``, written by ``_start_background`` while this one ran), one after another.
 """
 
 from __future__ import annotations
@@ -64,11 +66,50 @@ def finish(spec: dict) -> int:
             pass
 
 
-if __name__ == "__main__":
+def next_queued(queue: str):
+    """Claim the oldest spec waiting in the queue folder (a rename, so two processes never take
+    the same one); returns the spec, or None when the queue is empty."""
     try:
-        # the lowest priority: a compile for the next run never slows the solves of this one
+        names = sorted(n for n in os.listdir(queue) if n.endswith(".json"))
+    except OSError:
+        return None
+    for name in names:
+        claimed = os.path.join(queue, name[:-5] + f".claimed-{os.getpid()}")
+        try:
+            os.rename(os.path.join(queue, name), claimed)
+        except OSError:
+            continue                     # another process took it
+        try:
+            with open(claimed, encoding="utf-8") as fh:
+                spec_path = fh.read().strip()
+            with open(spec_path, encoding="utf-8") as fh:
+                return json.load(fh)
+        except (OSError, ValueError):
+            continue                     # its build folder is gone: nothing to do
+        finally:
+            try:
+                os.remove(claimed)
+            except OSError:
+                pass
+    return None
+
+
+def main(spec_path: str) -> int:
+    """Compile the spec at ``spec_path``, then every spec queued meanwhile; 0 when all installed."""
+    with open(spec_path, encoding="utf-8") as fh:
+        spec = json.load(fh)
+    status = 0
+    while spec is not None:
+        status |= finish(spec)
+        spec = next_queued(spec["queue"]) if spec.get("queue") else None
+    return status
+
+
+if __name__ == "__main__":
+    # the lowest priority: a compile for the next run never slows the solves of this one (it runs
+    # in the caller's session: see toolchain.detached)
+    try:
         os.nice(19)
     except (AttributeError, OSError):
         pass
-    with open(sys.argv[1], encoding="utf-8") as fh:
-        sys.exit(finish(json.load(fh)))
+    sys.exit(main(sys.argv[1]))

@@ -250,32 +250,65 @@ def _other_compile_running(root: Path, mine: Path) -> bool:
     return False
 
 
+#: Compiles asked for while another runs wait here (one spec file each) for that one to finish.
+QUEUE_DIR = ".queue"
+
+
+def detached() -> dict:
+    """``subprocess.Popen`` options for a compile that outlives its caller and Ctrl-C: a process
+    group of its own, but the caller's session. Linux's autogroup scheduler shares the CPU
+    between sessions as equals, whatever their nice values: in a session of its own a compile
+    at nice 19 took a full core of two from the solves (measured: a busy loop's share 1.00
+    there, 0.03 in the caller's session)."""
+    if os.name != "posix":
+        return {"creationflags": getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
+    if sys.version_info >= (3, 11):
+        return {"process_group": 0}
+    return {"preexec_fn": os.setpgrp}
+
+
 def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background, spawn=True):
-    """Generate sources now, compile them in a detached process; returns the fallback object."""
+    """Generate sources now, compile them in a detached process; returns the fallback object.
+
+    One compile runs at a time per cache: while one runs, the spec of another goes into the
+    queue (:data:`QUEUE_DIR`), which the running process works through before it exits.
+    """
     pending = root / f".pending-{label}-{key[:24]}"
     root.mkdir(parents=True, exist_ok=True)
     try:
         fresh = pending.exists() and (time.time() - pending.stat().st_mtime) < PENDING_TIMEOUT_S
     except OSError:
         fresh = False
-    if fresh or not spawn or _other_compile_running(root, pending):
-        # another process compiles this entry already, the caller only wants the fallback now
-        # (it decides later whether compiling pays), or one compile is running: one at a time,
-        # so background compiles never take more than one core from the work in front of them
+    if fresh or not spawn:
+        # another process compiles (or has queued) this entry already, or the caller only wants
+        # the fallback now (it decides later whether compiling pays)
         return background(None)[1]
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{label}-", dir=root))
     sources, fallback = background(tmp)
     spec = {"tmp": str(tmp), "entry": str(entry), "library": f"lib{label}-{uuid.uuid4().hex[:12]}.so",
             "sources": [str(s) for s in sources or ()], "package_root": str(Path(__file__).resolve().parents[2]),
             "compiler": list(compiler), "flags": list(flags),
-            "recipe": list(COMPILE_RECIPE), "pending": str(pending),
+            "recipe": list(COMPILE_RECIPE), "pending": str(pending), "queue": str(root / QUEUE_DIR),
             "manifest": {"format": CACHE_FORMAT, "key": key, "casadi_version": CASADI_VERSION, "label": label}}
     spec_path = tmp / "build.json"
     spec_path.write_text(json.dumps(spec), encoding="utf-8")
     pending.write_text(str(os.getpid()), encoding="utf-8")
+    if _other_compile_running(root, pending):
+        queue = root / QUEUE_DIR
+        queue.mkdir(exist_ok=True)
+        ticket = queue / f"{time.time():.6f}-{label}-{key[:24]}.json"
+        ticket.write_text(str(spec_path), encoding="utf-8")
+        if _other_compile_running(root, pending):
+            return fallback          # the running compile takes it from the queue when it is done
+        # it finished meanwhile, perhaps without seeing the queue: take the ticket back and compile
+        # here, unless a compile took it in between
+        try:
+            ticket.unlink()
+        except OSError:
+            return fallback
     script = Path(__file__).with_name("background.py")
     subprocess.Popen([sys.executable, str(script), str(spec_path)], cwd=str(tmp), stdin=subprocess.DEVNULL,
-                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **detached())
     return fallback
 
 
@@ -296,7 +329,7 @@ def cached_build(root: Path, label: str, key: str, build, load, check=lambda obj
     the fallback (the virtual machine's Function) is returned now; the next run finds
     the library in the cache. With ``spawn=False`` nothing is started (the caller
     asks again with ``spawn=True`` once it knows compiling pays); at most one
-    background compile runs at a time per cache.
+    background compile runs at a time per cache, the others wait in its queue.
     """
     entry = root / f"{label}-{key[:24]}"
     obj = load_entry(entry, key, load, check)

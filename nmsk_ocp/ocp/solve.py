@@ -240,10 +240,11 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     resimulate : bool
         Re-simulate the optimal controls and report the dynamics error.
     compile_if_slow : bool
-        Start the background compile of the NLP when this solve ran on the
-        virtual machine for longer than :data:`COMPILE_PAYS_AFTER_S` (false
-        when the caller decides later, e.g. after parallel solves, so that no
-        compiler takes a core from them).
+        Ask for the background compile of the NLP (for the next run) when
+        this solve ran on the virtual machine for longer than
+        :data:`COMPILE_PAYS_AFTER_S`; false when the caller asks later
+        itself, e.g. once parallel solves are done, so that no compile runs
+        beside them.
 
     Returns
     -------

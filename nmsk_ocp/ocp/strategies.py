@@ -92,8 +92,19 @@ def solve_strategy(run: StrategyRun, name: str, compile_if_slow: bool = True):
 
 
 def _solve_in_worker(name: str):
-    # the compile for the next run is started by the parent once every solve is done
     return solve_strategy(_RUN, name, compile_if_slow=False)
+
+
+def request_compile(run: StrategyRun, job) -> bool:
+    """Ask for the background compile of strategy ``job = (name, solve_s)``'s NLP (for the next
+    run) if that solve was slow; the compiles queue and run one at a time, at the lowest
+    priority."""
+    name, seconds = job
+    return compile_if_it_pays(run.problems[name].transcript, run.cfg.solver_for(name), seconds)
+
+
+def _request_compile_in_worker(job) -> bool:
+    return request_compile(_RUN, job)
 
 
 def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=None) -> dict:
@@ -163,7 +174,7 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
     def local(name):
         # a line before each solve: a long solve is never a silent minute
         echo(heading(names.index(name), name))
-        return solve_strategy(run, name)
+        return solve_strategy(run, name, compile_if_slow=False)
 
     def done(i, res):
         echo(report_line(names[i], res))
@@ -175,19 +186,21 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
             echo(heading(k, name))
     with WorkerPool(workers, initializer=_set_run, initargs=(run,)) as pool:
         solved = pool.map(_solve_in_worker, local, names, done=done)
-    results = dict(zip(names, solved))
-    if workers > 1:
-        compile_slowest(run, results)
+        results = dict(zip(names, solved))
+        # the slow solves' compiles for the next run, slowest first, asked for only now: a compile
+        # beside a solve slowed it by 40 % on 2 cores, even at the lowest priority (they share the
+        # caches). The workers hold the problems and ask while this process writes the comparison;
+        # the pool waits for them as it closes.
+        slow = sorted(((n, r.wall_time.get("solve_s") or 0.0) for n, r in results.items()
+                       if (r.wall_time.get("solve_s") or 0.0) >= COMPILE_PAYS_AFTER_S), key=lambda j: -j[1])
+        if pool.workers > 1:
+            for job in slow:
+                pool.executor().submit(_request_compile_in_worker, job)
+        write_comparison(cfg, results, out_dir, plots, echo)
+        if pool.workers == 1:
+            for job in slow:
+                request_compile(run, job)
     failed = [f"{n} ({r.status})" for n, r in results.items() if not r.success]
-    if cfg.strategies:
-        table = comparison(results)
-        os.makedirs(out_dir, exist_ok=True)
-        with open(os.path.join(out_dir, "comparison.json"), "w") as f:
-            json.dump(jsonable(table, infinity=1e308), f, indent=2)
-        write_comparison_csv(table, os.path.join(out_dir, "comparison.csv"))
-        echo(format_comparison(table))
-        if plots:
-            echo(f"  wrote {comparison_figure(results, os.path.join(out_dir, 'comparison.png'))}")
     echo(f"total {time.perf_counter() - t0:.1f} s")
     if failed:
         raise SolverError(f"{len(failed)} of {len(results)} solve(s) did not converge: {', '.join(failed)}; "
@@ -195,15 +208,19 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
     return results
 
 
-def compile_slowest(run: StrategyRun, results: dict) -> None:
-    """After solves in workers: ask for the background compile of the slowest virtual-machine
-    solve whose library is not cached (one per run, so the next run gains the most)."""
-    seconds = {n: r.wall_time.get("solve_s") or 0.0 for n, r in results.items()}
-    for name in sorted(seconds, key=seconds.get, reverse=True):
-        if seconds[name] < COMPILE_PAYS_AFTER_S:
-            return                       # the rest were faster still: the virtual machine is enough
-        if compile_if_it_pays(run.problems[name].transcript, run.cfg.solver_for(name), seconds[name]):
-            return
+def write_comparison(cfg, results, out_dir, plots, echo) -> None:
+    """With strategies: ``comparison.json``, ``.csv`` and (with ``plots``) ``.png`` in ``out_dir``,
+    and the table on ``echo``."""
+    if not cfg.strategies:
+        return
+    table = comparison(results)
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "comparison.json"), "w") as f:
+        json.dump(jsonable(table, infinity=1e308), f, indent=2)
+    write_comparison_csv(table, os.path.join(out_dir, "comparison.csv"))
+    echo(format_comparison(table))
+    if plots:
+        echo(f"  wrote {comparison_figure(results, os.path.join(out_dir, 'comparison.png'))}")
 
 
 def comparison(results) -> dict:
