@@ -106,8 +106,8 @@ def main(spec_path: str) -> int:
 
 
 if __name__ == "__main__":
-    # the lowest priority: a compile for the next run never slows the solves of this one (it runs
-    # in the caller's session: see toolchain.detached)
+    # the lowest priority: a compile for the next run never slows the solves of this one (the
+    # caller started it without setsid(), where nice counts: see toolchain.detached)
     try:
         os.nice(19)
     except (AttributeError, OSError):

@@ -256,10 +256,10 @@ QUEUE_DIR = ".queue"
 
 def detached() -> dict:
     """``subprocess.Popen`` options for a compile that outlives its caller and Ctrl-C: a process
-    group of its own, but the caller's session. Linux's autogroup scheduler shares the CPU
-    between sessions as equals, whatever their nice values: in a session of its own a compile
-    at nice 19 took a full core of two from the solves (measured: a busy loop's share 1.00
-    there, 0.03 in the caller's session)."""
+    group of its own, without ``setsid()``. Linux's autogroup scheduler shares the CPU between
+    ``setsid()`` groups as equals, whatever their nice values: after a ``setsid()`` a compile at
+    nice 19 took a full core of two from the solves (measured: a busy loop's share 1.00 there,
+    0.03 without it)."""
     if os.name != "posix":
         return {"creationflags": getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
     if sys.version_info >= (3, 11):
