@@ -15,7 +15,7 @@ from .diagnosis_hypotheses import Criterion, dependence, enters
 from .effects import get_effect
 from .errors import DataError, SolverError
 from .names import JOINTS
-from .worker_pool import WorkerPool
+from .worker_pool import WorkerPool, usable_cores
 
 # ----------------------------------------------------------------------------- fits, in worker processes
 
@@ -124,7 +124,7 @@ def default_workers() -> int:
     env = os.environ.get("NMSK_DIAGNOSE_WORKERS", "").strip()
     if env:
         return max(1, int(env))
-    return max(1, min(4, os.cpu_count() or 1))
+    return min(4, usable_cores())
 
 
 class FitRunner:

@@ -207,22 +207,16 @@ def _solver(tr, options: IpoptOptions):
 COMPILE_PAYS_AFTER_S = 2.0
 
 
-def compile_if_it_pays(tr, options: IpoptOptions, solve_s: float) -> bool:
-    """Start the background compile of a transcript's NLP when its solve took longer than
-    :data:`COMPILE_PAYS_AFTER_S`.
-
-    Returns True when a compile was asked for (started now, or left for the next run because
-    another compile is running); False when the solve was fast, the library is cached already,
-    or compiled code is off.
-    """
+def compile_if_it_pays(tr, options: IpoptOptions, solve_s: float) -> None:
+    """Ask for the background compile of a transcript's NLP when its solve took longer than
+    :data:`COMPILE_PAYS_AFTER_S`: started now, or queued behind a compile already running (a
+    no-op when it is cached already, or compiled code is off)."""
     from ..codegen import compiled_nlpsol, fast_core_enabled, nlpsol_cached
     if solve_s < COMPILE_PAYS_AFTER_S or not fast_core_enabled():
-        return False
+        return
     opts = options.nlpsol_options(tr)
-    if nlpsol_cached("ocp", "ipopt", tr.nlp, opts, flags=("-O1",)):
-        return False
-    compiled_nlpsol("ocp", "ipopt", tr.nlp, opts, flags=("-O1",), background=True, spawn=True)
-    return True
+    if not nlpsol_cached("ocp", "ipopt", tr.nlp, opts, flags=("-O1",)):
+        compiled_nlpsol("ocp", "ipopt", tr.nlp, opts, flags=("-O1",), background=True, spawn=True)
 
 
 def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool = False,

@@ -21,6 +21,7 @@ import csv
 import json
 import os
 import time
+from concurrent.futures import wait
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,16 +96,16 @@ def _solve_in_worker(name: str):
     return solve_strategy(_RUN, name, compile_if_slow=False)
 
 
-def request_compile(run: StrategyRun, job) -> bool:
+def request_compile(run: StrategyRun, job) -> None:
     """Ask for the background compile of strategy ``job = (name, solve_s)``'s NLP (for the next
     run) if that solve was slow; the compiles queue and run one at a time, at the lowest
     priority."""
     name, seconds = job
-    return compile_if_it_pays(run.problems[name].transcript, run.cfg.solver_for(name), seconds)
+    compile_if_it_pays(run.problems[name].transcript, run.cfg.solver_for(name), seconds)
 
 
-def _request_compile_in_worker(job) -> bool:
-    return request_compile(_RUN, job)
+def _request_compile_in_worker(job) -> None:
+    request_compile(_RUN, job)
 
 
 def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=None) -> dict:
@@ -189,15 +190,14 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
         results = dict(zip(names, solved))
         # the slow solves' compiles for the next run, slowest first, asked for only now: a compile
         # beside a solve slowed it by 40 % on 2 cores, even at the lowest priority (they share the
-        # caches). The workers hold the problems and ask while this process writes the comparison;
-        # the pool waits for them as it closes.
-        slow = sorted(((n, r.wall_time.get("solve_s") or 0.0) for n, r in results.items()
-                       if (r.wall_time.get("solve_s") or 0.0) >= COMPILE_PAYS_AFTER_S), key=lambda j: -j[1])
-        if pool.workers > 1:
-            for job in slow:
-                pool.executor().submit(_request_compile_in_worker, job)
+        # caches). The workers hold the problems and ask while this process writes the comparison.
+        seconds = {n: r.wall_time.get("solve_s") or 0.0 for n, r in results.items()}
+        slow = sorted(((n, s) for n, s in seconds.items() if s >= COMPILE_PAYS_AFTER_S), key=lambda j: -j[1])
+        asked = [pool.executor().submit(_request_compile_in_worker, job) for job in slow] if pool.workers > 1 else []
         write_comparison(cfg, results, out_dir, plots, echo)
-        if pool.workers == 1:
+        if asked:
+            wait(asked)              # closing the pool would drop the requests not yet started
+        else:
             for job in slow:
                 request_compile(run, job)
     failed = [f"{n} ({r.status})" for n, r in results.items() if not r.success]

@@ -122,7 +122,8 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
     if local_cluster and (scheduler or client is not None):
         raise DataError("--local-cluster starts a Dask cluster here: it takes no --scheduler or client")
     if sum(x is not None for x in (workers, scheduler, client)) > 1:
-        raise DataError("give one of --workers (a local cluster), --scheduler (an existing one) or a client")
+        raise DataError("give one of --workers (local worker processes), --scheduler (an existing Dask cluster) "
+                        "or a client")
     if workers is not None and workers < 1:
         raise DataError(f"--workers must be at least 1, got {workers}")
     echo = echo or (lambda *a, **k: None)
