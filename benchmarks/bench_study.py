@@ -14,11 +14,19 @@ fresh process, as a user's ``nmsk study`` is (imports included):
 The parallel runs must give the sequential numbers. Then the engine's own
 cost per case (wall time less the time inside the calibrations).
 
+The machine's own ceiling is measured in the same run, before and after the
+studies: a fixed CPU-bound loop (pure Python, no memory traffic, nothing of this
+package) in one fresh process alone, then in one fresh process per core at once.
+``workers * t_alone / t_slowest_of_the_simultaneous`` is the most any parallel
+run of independent processes can reach here; on a virtual machine whose cores
+share a physical core's caches and pipelines it is well under ``workers``.
+
     python benchmarks/bench_study.py
 
 Last line: {"cases": 21, "workers": 2, "sequential_s": ..., "parallel_s": ..., "ratio": ...,
-"dask_s": ..., "ratio_dask": ..., "cold": {...}, "warm": {...}} (the top-level figures are
-the warm ones).
+"dask_s": ..., "ratio_dask": ..., "machine_ceiling": ..., "ratio_of_ceiling": ...,
+"ceilings": [...], "cold": {...}, "warm": {...}} (the top-level figures are the warm ones;
+``ratio_of_ceiling`` is the warm ratio over the median ceiling).
 """
 
 import dataclasses
@@ -29,6 +37,8 @@ import subprocess
 import sys
 import tempfile
 import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
@@ -74,6 +84,27 @@ def run_fresh(mode, out, cache, workers):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+BUSY_LOOP = ("import time\nt = time.process_time()\ns = 0\nfor i in range(20_000_000):\n    s += i * i\n"
+             "print(time.process_time() - t)")
+
+
+def machine_ceiling(workers, repeats=4):
+    """The parallel ratio this machine gives ``workers`` independent CPU-bound processes: per
+    repeat, the busy loop alone, then ``workers`` copies at once; ``workers * alone / slowest``,
+    from each process's own CPU time (what the same instructions cost when every core runs,
+    whatever else the host does to the wall clock)."""
+    def run(n):
+        procs = [subprocess.Popen([sys.executable, "-c", BUSY_LOOP], stdout=subprocess.PIPE, text=True)
+                 for _ in range(n)]
+        return [float(p.communicate()[0]) for p in procs]
+    out = []
+    for _ in range(repeats):
+        alone = run(1)[0]
+        together = run(workers)
+        out.append(workers * alone / max(together))
+    return out
+
+
 def wait_for_compiles(cache, timeout=600.0):
     """Wait until no background compile is pending in ``cache``; returns the seconds waited."""
     t0 = time.perf_counter()
@@ -86,6 +117,9 @@ def main():
     print_machine()
     workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     print(f"load average (1 min) before: {load_average():.2f}")
+    ceilings = machine_ceiling(workers)
+    print("machine ceiling before (independent busy loops, " + f"{workers} at once against one alone): "
+          + ", ".join(f"{c:.2f}" for c in ceilings))
     figures = {}
     with tempfile.TemporaryDirectory(prefix="bench_study_") as tmp:
         caches = {m: os.path.join(tmp, f"cache_{m}") for m in ("sequential", "parallel")}
@@ -123,9 +157,17 @@ def main():
         print(f"{phase}: sequential {f['sequential_s']:.1f} s, {workers} local workers {f['parallel_s']:.1f} s "
               f"(ratio {f['ratio']:.2f})" + (f", Dask LocalCluster {f['dask_s']:.1f} s (ratio {f['ratio_dask']:.2f})"
                                               if "dask_s" in f else ""))
+    after = machine_ceiling(workers)
+    print("machine ceiling after: " + ", ".join(f"{c:.2f}" for c in after))
+    ceilings += after
+    ceiling = float(np.median(ceilings))
     print(f"load average (1 min) after: {load_average():.2f}")
     warm = figures["warm"]
-    print(json.dumps({"cases": 21, "workers": workers, **warm, "cold": figures["cold"], "warm": warm}))
+    print(f"warm ratio {warm['ratio']:.2f} against the machine's ceiling {ceiling:.2f} (median of "
+          f"{len(ceilings)}): {100 * warm['ratio'] / ceiling:.0f} % of what independent processes reach here")
+    print(json.dumps({"cases": 21, "workers": workers, **warm, "machine_ceiling": round(ceiling, 3),
+                      "ratio_of_ceiling": round(warm["ratio"] / ceiling, 3),
+                      "ceilings": [round(c, 3) for c in ceilings], "cold": figures["cold"], "warm": warm}))
 
 
 if __name__ == "__main__":
