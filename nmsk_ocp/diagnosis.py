@@ -23,7 +23,11 @@ ranked in one table.
    held-out norm must fall by at least the **noise floor's uncertainty** [N m]
    (:func:`nmsk_ocp.diagnosis_noise.noise_floor`: the standard deviation, over
    Monte-Carlo draws of the measured angle noise, of the held-out norm that noise
-   alone produces): ``norm_base - norm >= noise_floor.uncertainty``.
+   alone produces): ``norm_base - norm >= noise_floor.uncertainty``. A hypothesis
+   whose parameters enter the inverse dynamics (segment inertia, anthropometry)
+   scales the angle noise in the target: its floor is drawn again through its own
+   model, and the tests count only the fall that is not the floor's own
+   (:func:`nmsk_ocp.diagnosis_noise.noise_corrected_drop`).
    ``verdict`` is the top significant hypothesis, or ``"none"``. Hypotheses
    whose fits explain the same part of the residual **rank together**.
    **Measurement hypotheses** (``emg_offset``, ``emg_crosstalk``:
@@ -93,8 +97,8 @@ from .diagnosis_hypotheses import (
     measurement_hypothesis,
     parameter_hypothesis,
 )
-from .diagnosis_measurement import choose_corrections, corrected_baseline
-from .diagnosis_noise import cutoff_checks, noise_floor
+from .diagnosis_measurement import choose_corrections, corrected_baseline, failed_test
+from .diagnosis_noise import cutoff_checks, noise_corrected_drop, noise_floor
 from .diagnosis_report import format_ranking, write_outputs
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
@@ -114,9 +118,12 @@ __all__ = ["diagnose", "run_diagnosis", "load_config", "normalize_config", "chec
            "MEASUREMENT_HYPOTHESES", "measurement_hypothesis"]
 
 
-def _entry(h, fit, baseline, criterion, analysis, floor_uncertainty=0.0) -> dict:
-    """A ranking entry (the ``diagnosis.json`` form) from a fit; ``floor_uncertainty`` [N m]: the
-    noise floor's uncertainty, below which a held-out improvement is never significant."""
+def _entry(h, fit, baseline, criterion, analysis, floor=None) -> dict:
+    """A ranking entry (the ``diagnosis.json`` form) from a fit. ``floor``: the base model's noise
+    floor (:func:`~nmsk_ocp.diagnosis_noise.noise_floor`); an improvement smaller than its
+    uncertainty is never significant, and a fit with a floor of its own (it changes the target)
+    is tested on the fall that is not its floor's (:func:`failed_test`)."""
+    floor = floor or {}
     entry = {"effect": h.name, "kind": h.kind}
     if "error" in fit:
         entry.update(rmse=None, norm=None, improvement=None, significant=False, parameters={}, error=fit["error"])
@@ -131,15 +138,15 @@ def _entry(h, fit, baseline, criterion, analysis, floor_uncertainty=0.0) -> dict
         entry.update(rmse=fit["rmse"], norm=fit["norm"],
                      improvement=(baseline["norm"] - fit["norm"]) / baseline["norm"],
                      parameters=own, nominal=nominal, bic=fit["bic"])
-        d_bic = entry["bic"] - baseline["bic"]
-        ok_imp = entry["improvement"] >= criterion.min_improvement
-        ok_bic = d_bic <= -criterion.bic_margin
-        ok_floor = baseline["norm"] - fit["norm"] >= (floor_uncertainty or 0.0)
-        entry["significant"] = bool(ok_imp and ok_bic and ok_floor)
-        entry["delta_bic"] = d_bic
-        if not entry["significant"]:
-            entry["why_not"] = _why_not(entry["improvement"], d_bic, baseline["norm"] - fit["norm"], criterion,
-                                       floor_uncertainty)
+        ref = {**baseline, "floor": floor.get("norm")}
+        if fit.get("own_floor"):
+            entry["noise_floor"] = fit["own_floor"]
+            entry["noise_corrected_improvement"] = noise_corrected_drop(ref, fit) / baseline["norm"]
+        why = failed_test(criterion, ref, fit, floor.get("uncertainty") or 0.0)
+        entry["significant"] = why is None
+        entry["delta_bic"] = entry["bic"] - baseline["bic"]
+        if why is not None:
+            entry["why_not"] = why
     entry["seconds"] = fit["seconds"]
     entry["evidence"] = evidence_text(h, entry, baseline, analysis)
     return entry
@@ -250,7 +257,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             f"{j} {floor['rmse'][j]:.2f}" for j in JOINTS) + f" (norm {floor['norm']:.2f} +- {floor_unc:.2f} N m)")
     workers = default_workers() if workers is None else max(1, int(workers))
     ctx = FitContext(base, P, subject, cal, val, free, solver_opts, criterion, n_eff,
-                   {t: r["activation"] for t, r in base_val.items()}, {t: r["target"] for t, r in base_val.items()})
+                   {t: r["activation"] for t, r in base_val.items()}, {t: r["target"] for t, r in base_val.items()},
+                   floor if floor.get("norm") is not None else None)
     runner = FitRunner(ctx, min(workers, max(1, len(hyps))))
     say(f"[diagnose] {len(eff_names)} effects and {len(par_names)} parameter hypotheses, "
         f"{runner.workers} worker process{'es' if runner.workers > 1 else ''}")
@@ -261,7 +269,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     ref = baseline
 
     def done(i, fit):
-        entries[i] = _entry(hyps[i], fit, ref, criterion, analysis, floor_unc)
+        entries[i] = _entry(hyps[i], fit, ref, criterion, analysis, floor)
         e = entries[i]
         say(f"[diagnose] {e['effect']:34s} " + (f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
                                                 if e.get("norm") is not None else e.get("error", ""))
@@ -271,7 +279,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         fits = runner.map([(h,) for h in m_hyps + hyps],
                           lambda i, f: done(i - len(m_hyps), f) if i >= len(m_hyps) else None)
         m_fits, fits = fits[:len(m_hyps)], fits[len(m_hyps):]
-        m_entries = [_entry(h, f, baseline, criterion, analysis, floor_unc) for h, f in zip(m_hyps, m_fits)]
+        m_entries = [_entry(h, f, baseline, criterion, analysis, floor) for h, f in zip(m_hyps, m_fits)]
         for e in m_entries:
             say(f"[diagnose] measurement {e['effect']:22s} " + (
                 f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)" if e.get("norm") is not None
@@ -319,7 +327,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         if greedy and verdict != "none":
             t1 = time.perf_counter()
             result["greedy"], g_series = _greedy(runner, hyps, by_name, ranking, verdict, ref, criterion, say,
-                                                 together, floor_unc, tuple(corrections))
+                                                 together, floor, tuple(corrections))
             result["greedy"]["seconds"] = time.perf_counter() - t1
             final_names, final_series = result["greedy"]["selected"], g_series
     finally:
@@ -346,17 +354,6 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     return result
 
 
-def _why_not(improvement, d_bic, drop, criterion, floor_uncertainty=0.0, where="") -> str:
-    """Why a hypothesis is not significant: the first of the criterion's three tests it fails
-    (``improvement`` [1], ``d_bic``, ``drop`` the held-out norm's fall [N m])."""
-    if improvement < criterion.min_improvement:
-        return f"held-out improvement {100 * improvement:.1f}%{where} (needs >= {100 * criterion.min_improvement:.0f}%)"
-    if d_bic > -criterion.bic_margin:
-        return f"training BIC falls by {-d_bic:.1f} (needs >= {criterion.bic_margin:g})"
-    return (f"held-out norm falls by {drop:.2f} N m{where}, less than the noise floor's uncertainty "
-            f"({floor_uncertainty:.2f} N m)")
-
-
 def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
     model = base.with_effects(*effects).build(P, subject)
     free = free_parameters(model, free_spec)
@@ -364,7 +361,7 @@ def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
     return model, res
 
 
-def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=(), floor_unc=0.0,
+def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, together=(), floor=None,
             prefix=()):
     """Forward selection from the verdict; returns the ``greedy`` dict and the final fit's series.
 
@@ -372,10 +369,13 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
     the single fits' :func:`rank_together` pairs) is swapped for it when the swapped set's
     held-out norm is lower: with two causes at once, the best single explanation of one of them
     may be its look-alike (slower activation dynamics for a longer delay), which the second
-    cause then exposes. ``prefix``: the measurement corrections, in every fit."""
+    cause then exposes. ``prefix``: the measurement corrections, in every fit. ``floor``: the base
+    model's noise floor; each addition passes the tests of :func:`failed_test` against the set
+    before it."""
+    floor_unc = (floor or {}).get("uncertainty") or 0.0
     h0, f0 = by_name[verdict]
     chosen = [h0]
-    cur_norm, cur_bic, cur_series = f0["norm"], f0["bic"], f0["series"]
+    cur_norm, cur_bic, cur_series, cur_floor = f0["norm"], f0["bic"], f0["series"], f0.get("floor")
     steps = [{"effects": [verdict], "norm": cur_norm, "added": verdict,
               "improvement": (baseline["norm"] - cur_norm) / baseline["norm"], "significant": True,
               "delta_bic": f0["bic"] - baseline["bic"]}]
@@ -391,15 +391,15 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
                 continue
             imp = (cur_norm - f["norm"]) / cur_norm
             d_bic = f["bic"] - cur_bic
-            tried.append((c, f, imp, d_bic, imp >= criterion.min_improvement and d_bic <= -criterion.bic_margin
-                          and cur_norm - f["norm"] >= floor_unc))
-        sig = [t for t in tried if t[4]]
+            why = failed_test(criterion, {"norm": cur_norm, "bic": cur_bic, "floor": cur_floor}, f, floor_unc,
+                              " on top")
+            tried.append((c, f, imp, d_bic, why))
+        sig = [t for t in tried if t[4] is None]
         if not sig:
             if tried:
-                c, f, imp, d_bic, _ = min(tried, key=lambda t: t[1]["norm"])
+                c, f, imp, d_bic, why = min(tried, key=lambda t: t[1]["norm"])
                 rejected = {"added": c.name, "effects": [h.name for h in chosen] + [c.name], "norm": f["norm"],
-                            "improvement": imp, "delta_bic": d_bic, "significant": False,
-                            "why_not": _why_not(imp, d_bic, cur_norm - f["norm"], criterion, floor_unc, " on top")}
+                            "improvement": imp, "delta_bic": d_bic, "significant": False, "why_not": why}
             break
         c, f, imp, d_bic, _ = min(sig, key=lambda t: t[1]["norm"])
         chosen.append(c)
@@ -436,7 +436,7 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
                 steps.append({"effects": [h.name for h in chosen], "norm": f["norm"], "added": alt.name,
                               "removed": old.name, "improvement": (cur_norm - f["norm"]) / cur_norm,
                               "significant": True, "delta_bic": f["bic"] - cur_bic})
-                cur_norm, cur_bic, cur_series = f["norm"], f["bic"], f["series"]
+                cur_norm, cur_bic, cur_series, cur_floor = f["norm"], f["bic"], f["series"], f.get("floor")
                 say(f"[diagnose] greedy: {old.name} -> {alt.name} (they rank together) -> held-out norm "
                     f"{cur_norm:.2f} N m")
     return ({"selected": [h.name for h in chosen], "steps": steps, "norm": cur_norm,

@@ -37,6 +37,9 @@ class FitContext:
     #: free nothing they depend on)
     val_activation: dict = dataclasses.field(default_factory=dict)
     val_target: dict = dataclasses.field(default_factory=dict)
+    #: the base model's noise floor on the validation trials (:func:`~nmsk_ocp.diagnosis_noise.noise_floor`),
+    #: drawn again for fits that change the target; None: no floor
+    floor: dict | None = None
 
 
 _CTX: FitContext | None = None
@@ -56,7 +59,10 @@ def fit_hypotheses(ctx: FitContext, hyps) -> dict:
 
     Returns ``norm``, ``rmse``, ``x``, ``p``, ``bic``, ``k``, ``nominal`` (the free
     variables' starting values), ``series`` (per validation trial: target and model torques,
-    float32) and ``seconds``; or ``error``.
+    float32), ``floor`` (the noise floor's norm [N m] that applies to this fit, or None),
+    ``own_floor`` (when the freed parameters change the inverse-dynamics target: that floor,
+    drawn through this fit's model, :func:`~nmsk_ocp.diagnosis_noise.hypothesis_floor`; else
+    None) and ``seconds``; or ``error``.
     """
     t0 = time.perf_counter()
     try:
@@ -97,7 +103,15 @@ def fit_hypotheses(ctx: FitContext, hyps) -> dict:
             n += tr.n
             series[tr.name] = (tg.astype(np.float32), md.astype(np.float32))
         rm = np.sqrt(ss / n)
+        floor = (ctx.floor or {}).get("norm")
+        own = None
+        if dep["target"] and floor is not None:
+            from .diagnosis_noise import hypothesis_floor
+            own = hypothesis_floor(model, ctx.val, r.p, ctx.floor,
+                                   None if dep["activation"] else ctx.val_activation)
+            floor = own["norm"]
         return {"norm": float(np.linalg.norm(rm)), "rmse": dict(zip(JOINTS, map(float, rm))), "x": r.x,
+                "floor": floor, "own_floor": own,
                 "p": np.asarray(r.p, float), "bic": bic(r, ctx.cal, ctx.criterion, ctx.n_eff), "k": len(free),
                 "nominal": {f.name: float(v) for f, v in zip(free, x0)}, "series": series,
                 "iterations": r.iterations, "seconds": time.perf_counter() - t0}

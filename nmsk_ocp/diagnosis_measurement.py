@@ -12,11 +12,15 @@ significant on top of that physical hypothesis.
 from __future__ import annotations
 
 
-def failed_test(criterion, ref, fit, floor_uncertainty=0.0):
+def failed_test(criterion, ref, fit, floor_uncertainty=0.0, where=""):
     """The first of the diagnosis's three tests that ``fit`` fails against ``ref`` (each a dict
-    with ``norm`` [N m] and ``bic``), in words, or None when it passes them all: the held-out norm
-    falls by at least ``criterion.min_improvement`` (a fraction) and by at least
-    ``floor_uncertainty`` [N m], and the training BIC by at least ``criterion.bic_margin``.
+    with ``norm`` [N m], ``bic`` and optionally ``floor``, the noise floor's norm that applies to
+    it [N m]), in words, or None when it passes them all: the held-out norm falls by at least
+    ``criterion.min_improvement`` (a fraction) and by at least ``floor_uncertainty`` [N m], and
+    the training BIC by at least ``criterion.bic_margin``. The fall counted is
+    :func:`nmsk_ocp.diagnosis_noise.noise_corrected_drop`: a fit that changes the inverse-dynamics
+    target (so its own floor) does not pass by scaling the angle noise in the target.
+    ``where`` is added to the words (" on top").
 
     Example
     -------
@@ -25,16 +29,24 @@ def failed_test(criterion, ref, fit, floor_uncertainty=0.0):
     True
     >>> failed_test(Criterion(), {"norm": 10.0, "bic": 0.0}, {"norm": 9.0, "bic": -5.0})
     'training BIC falls by 5.0 (needs >= 10)'
+    >>> failed_test(Criterion(), {"norm": 10.0, "bic": 0.0, "floor": 8.0}, {"norm": 9.0, "bic": -20.0, "floor": 6.6})
+    "held-out improvement -0.8% once the noise floor's own fall (8.00 -> 6.60 N m) is taken out (needs >= 3%)"
     """
+    from .diagnosis_noise import noise_corrected_drop
     if "error" in fit or fit.get("norm") is None:
         return f"the fit failed ({fit.get('error', 'no result')})"
-    drop = ref["norm"] - fit["norm"]
+    drop = noise_corrected_drop(ref, fit)
+    corrected = drop != ref["norm"] - fit["norm"]
+    own = (f" once the noise floor's own fall ({ref['floor']:.2f} -> {fit['floor']:.2f} N m) is taken out"
+           if corrected else "")
     if drop / ref["norm"] < criterion.min_improvement:
-        return f"held-out improvement {100 * drop / ref['norm']:.1f}% (needs >= {100 * criterion.min_improvement:.0f}%)"
+        return (f"held-out improvement {100 * drop / ref['norm']:.1f}%{where}{own} "
+                f"(needs >= {100 * criterion.min_improvement:.0f}%)")
     if fit["bic"] - ref["bic"] > -criterion.bic_margin:
         return f"training BIC falls by {ref['bic'] - fit['bic']:.1f} (needs >= {criterion.bic_margin:g})"
     if drop < (floor_uncertainty or 0.0):
-        return f"held-out norm falls by {drop:.2f} N m, less than the noise floor's uncertainty"
+        return (f"held-out norm falls by {drop:.2f} N m{where}{own}, less than the noise floor's uncertainty "
+                f"({floor_uncertainty or 0.0:.2f} N m)")
     return None
 
 

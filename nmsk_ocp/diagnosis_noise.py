@@ -137,18 +137,9 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
     if not usable:
         return {"rmse": None, "norm": None, "uncertainty": None, "trials": [],
                 "note": "no validation trial has raw angles: the noise floor is unknown"}
-    rng = np.random.default_rng(seed)
     ref = {t.name: held_out_torques(model, t, p, activation.get(t.name)) for t in usable}
     sigma = {t.name: np.radians([checks[t.name]["per_joint"][j]["noise_deg"] for j in JOINTS]) for t in usable}
-    n = sum(t.n for t in usable)
-    per_draw = []
-    for _ in range(max(2, int(draws))):
-        ss = np.zeros(3)
-        for t in usable:
-            dR = angle_noise_torques(model, t, p, sigma[t.name], rng, activation.get(t.name), ref[t.name])
-            ss += np.sum(dR ** 2, axis=1)
-        per_draw.append(np.sqrt(ss / n))
-    per_draw = np.array(per_draw)
+    per_draw, rng = _angle_draws(model, usable, p, sigma, activation, ref, draws, seed)
     angles = per_draw.mean(axis=0)
     emg = _emg_floor(model, usable, p, ref, rng, draws)
     total = angles if emg.get("rmse") is None else np.sqrt(angles**2 + np.array([emg["rmse"][j] for j in JOINTS])**2)
@@ -160,6 +151,75 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
             "angles": {"rmse": dict(zip(JOINTS, map(float, angles))), "norm": float(np.linalg.norm(angles))},
             "emg": emg, "angle_noise_deg": {k: dict(zip(JOINTS, map(float, np.degrees(v)))) for k, v in sigma.items()},
             "draws": int(per_draw.shape[0]), "trials": [t.name for t in usable]}
+
+
+def _angle_draws(model, trials, p, sigma, activation, ref, draws, seed):
+    """Per Monte-Carlo draw, the RMS change [N m] (3,) of the residual that the angle noise
+    ``sigma`` (per trial, (3,) [rad]) makes, pooled over ``trials``; and the generator, which the
+    EMG's share draws on next. The same ``seed`` gives the same noise for any model."""
+    from .diagnosis_analysis import held_out_torques
+    rng = np.random.default_rng(seed)
+    ref = ref or {t.name: held_out_torques(model, t, p, activation.get(t.name)) for t in trials}
+    n = sum(t.n for t in trials)
+    per_draw = []
+    for _ in range(max(2, int(draws))):
+        ss = np.zeros(3)
+        for t in trials:
+            dR = angle_noise_torques(model, t, p, sigma[t.name], rng, activation.get(t.name), ref[t.name])
+            ss += np.sum(dR ** 2, axis=1)
+        per_draw.append(np.sqrt(ss / n))
+    return np.array(per_draw), rng
+
+
+def hypothesis_floor(model, trials, p, floor, activation=None, seed: int = 0) -> dict:
+    """The noise floor of a fit whose free parameters change the inverse-dynamics target
+    (segment inertia, anthropometry): the base floor's angle noise (``floor``: a
+    :func:`noise_floor` result, its ``angle_noise_deg`` per trial and draws), drawn again with the
+    same ``seed`` through ``model`` at ``p``, plus the base floor's EMG share, which the target
+    does not carry. Such a fit scales the noise that twice-differentiated angles put into the
+    target, so its held-out error falls with its own floor even when it explains nothing.
+
+    Returns ``rmse`` per joint [N m] and ``norm`` [N m] (None without an angle floor).
+
+    Example
+    -------
+    >>> hypothesis_floor(model_h, val, fit_p, noise_floor(base, val, p, checks))["norm"]   # doctest: +SKIP
+    12.6
+    """
+    from .names import JOINTS
+    deg = floor.get("angle_noise_deg") or {}
+    usable = [t for t in trials if t.name in deg]
+    if floor.get("norm") is None or not usable:
+        return {"rmse": None, "norm": None}
+    sigma = {t.name: np.radians([deg[t.name][j] for j in JOINTS]) for t in usable}
+    per_draw, _ = _angle_draws(model, usable, p, sigma, activation or {}, None, floor.get("draws", FLOOR_DRAWS),
+                               seed)
+    total = per_draw.mean(axis=0)
+    emg = (floor.get("emg") or {}).get("rmse")
+    if emg is not None:
+        total = np.sqrt(total ** 2 + np.array([emg[j] for j in JOINTS]) ** 2)
+    return {"rmse": dict(zip(JOINTS, map(float, total))), "norm": float(np.linalg.norm(total))}
+
+
+def noise_corrected_drop(ref: dict, fit: dict) -> float:
+    """The fall of the held-out norm [N m] from ``ref`` to ``fit`` that is not the noise floor's
+    own fall: each a dict with ``norm`` and ``floor`` (the noise floor's norm that applies to it,
+    [N m], or None). With equal floors (a fit that leaves the target alone) it is the plain
+    ``ref["norm"] - fit["norm"]``. Otherwise the measurement noise is taken as independent of the
+    model's error (``norm**2 = error**2 + floor**2``): the norm ``ref`` would have with ``fit``'s
+    floor, ``sqrt(ref_norm**2 - ref_floor**2 + fit_floor**2)``, less ``fit``'s norm.
+
+    Example
+    -------
+    >>> noise_corrected_drop({"norm": 10.0, "floor": 8.0}, {"norm": 9.0, "floor": 8.0})
+    1.0
+    >>> round(noise_corrected_drop({"norm": 10.0, "floor": 8.0}, {"norm": 9.0, "floor": 6.6}), 2)
+    -0.08
+    """
+    fr, ff = ref.get("floor"), fit.get("floor")
+    if fr is None or ff is None or fr == ff:
+        return ref["norm"] - fit["norm"]
+    return float(np.sqrt(max(ref["norm"] ** 2 - fr ** 2 + ff ** 2, 0.0)) - fit["norm"])
 
 
 def _emg_floor(model, trials, p, ref, rng, draws):

@@ -233,10 +233,11 @@ def test_a_physical_effect_under_lab_offsets_and_crosstalk_is_still_named():
                                                        for e in d["ranking"]]
 
 
-def _lab_case(effect=None, magnitude=0.0, detect=None):
+def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_damping", "electromechanical_delay"),
+              parameters="none"):
     """Lab-typical noise (synth.NOISE_LEVELS["lab"]); a truth hiding ``effect`` at ``magnitude`` (in
-    units of a moderate effect, diagnosis_detect.effect_values) or nothing; diagnosed with two
-    candidate effects and no parameter or measurement hypotheses."""
+    units of a moderate effect, diagnosis_detect.effect_values) or nothing; diagnosed with the
+    ``candidates`` effects, the ``parameters`` hypotheses and no measurement hypotheses."""
     import nmsk_ocp as nm
     from nmsk_ocp.calibration import prepare_trial
     from nmsk_ocp.diagnosis import diagnose
@@ -253,8 +254,8 @@ def _lab_case(effect=None, magnitude=0.0, detect=None):
              TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
     trials = [prepare_trial(generate_trial(truth, s, noise=NOISE_LEVELS["lab"], seed=410 + i)[0], truth)
               for i, s in enumerate(specs)]
-    return diagnose("consistent", subject, trials[:2], trials[2:], effects=["joint_damping", "electromechanical_delay"],
-                    candidate_parameters="none", measurement="none", progress=None, workers=2, detect=detect)
+    return diagnose("consistent", subject, trials[:2], trials[2:], effects=list(candidates),
+                    candidate_parameters=parameters, measurement="none", progress=None, workers=2, detect=detect)
 
 
 @pytest.mark.slow
@@ -272,3 +273,20 @@ def test_at_lab_noise_the_floor_and_detectability_agree_with_the_ranking():
     assert not next(e for e in below["ranking"] if e["effect"] == "electromechanical_delay")["significant"]
     above = _lab_case("electromechanical_delay", 3.0 * s)
     assert above["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"]) for e in above["ranking"]]
+
+
+@pytest.mark.slow
+def test_at_lab_noise_a_lighter_body_does_not_pass_for_an_explanation():
+    # segment inertia and the trunk's mass enter the inverse dynamics, so a fit of them scales the
+    # angle noise that the twice-differentiated angles put into the target: at lab noise, where that
+    # noise is most of the held-out error, the raw held-out norm falls without anything being
+    # explained. Their own noise floor, drawn through the fit's model, takes that fall out, and the
+    # control (no hidden effect) stays at none.
+    d = _lab_case(candidates=("segment_inertia", "joint_damping"), parameters=["anthropometry.hat.mass"])
+    assert d["verdict"] == "none", [(e["effect"], e["improvement"], e.get("why_not")) for e in d["ranking"]]
+    for name in ("segment_inertia", "parameter:anthropometry.hat.mass"):
+        e = next(e for e in d["ranking"] if e["effect"] == name)
+        assert e["noise_floor"]["norm"] is not None and not e["significant"]
+        assert e["noise_corrected_improvement"] < e["improvement"] or e["improvement"] < 0.03
+    damping = next(e for e in d["ranking"] if e["effect"] == "joint_damping")
+    assert "noise_floor" not in damping and "noise_corrected_improvement" not in damping
