@@ -15,6 +15,36 @@ def sinusoids(n, fs=FS):
     return sum(a * np.sin(2 * np.pi * f * t + ph) for a, f, ph in zip((10.0, 4.0, 2.0), SIGNAL_HZ, (0.0, 1.0, 2.0)))
 
 
+def _rms(x):
+    return float(np.sqrt(np.mean(x ** 2)))
+
+
+def test_the_noise_corrected_fall_takes_out_a_scaled_noise_and_keeps_an_explained_error():
+    # a residual of a model error e plus independent noise n; a "fit" that only scales the noise (as a
+    # lighter body scales the amplified angle noise in the target) explains nothing, one that removes
+    # half of e explains that half: the closed form of norm^2 = error^2 + floor^2
+    from nmsk_ocp.diagnosis_hypotheses import Criterion
+    from nmsk_ocp.diagnosis_measurement import failed_test
+    from nmsk_ocp.diagnosis_noise import noise_corrected_drop
+    rng = np.random.default_rng(3)
+    e = 2.0 * np.sin(np.linspace(0, 40 * np.pi, 200_000))
+    n = 20.0 * rng.standard_normal(e.size)
+    base = {"norm": _rms(e + n), "floor": _rms(n), "bic": 0.0}
+    scaled = {"norm": _rms(e + 0.8 * n), "floor": _rms(0.8 * n), "bic": -50.0}
+    explained = {"norm": _rms(0.5 * e + n), "floor": _rms(n), "bic": -50.0}
+    assert (base["norm"] - scaled["norm"]) / base["norm"] > 0.15              # the raw fall fools the criterion
+    assert abs(noise_corrected_drop(base, scaled)) < 0.02 * (base["norm"] - scaled["norm"])
+    assert noise_corrected_drop(base, explained) == base["norm"] - explained["norm"]
+    crit = Criterion(min_improvement=0.001)
+    assert "noise floor's own fall" in failed_test(crit, base, scaled)
+    assert failed_test(crit, base, explained) is None
+    # the same error explained while the noise is scaled: the fall of the error is what is left
+    both = {"norm": _rms(0.5 * e + 0.8 * n), "floor": _rms(0.8 * n), "bic": -50.0}
+    want = np.sqrt(base["norm"] ** 2 - base["floor"] ** 2 + both["floor"] ** 2) - both["norm"]
+    assert noise_corrected_drop(base, both) == pytest.approx(want)
+    assert noise_corrected_drop(base, both) == pytest.approx(_rms(e + 0.8 * n) - _rms(0.5 * e + 0.8 * n), rel=0.05)
+
+
 @pytest.mark.parametrize("sigma", [0.01, 0.05, 0.2])
 def test_winter_intercept_recovers_the_white_noise_and_the_cutoff_lies_between_the_bands(sigma):
     # a sum of sinusoids up to 2 Hz plus white noise of known RMS: the noise line's intercept is the
