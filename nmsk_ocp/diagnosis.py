@@ -197,9 +197,10 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     measurement : list of names or "none", optional
         Measurement hypotheses (default :data:`MEASUREMENT_HYPOTHESES`): fitted first and
         reported in ``measurement``; the significant ones correct every later fit.
-    detect : list of effect names or "all", optional
-        Also estimate each named candidate effect's **detectability**, the smallest magnitude
-        these recordings could reveal (:mod:`nmsk_ocp.diagnosis_detect`; two calibrations per
+    detect : list of hypothesis names or "all", optional
+        Also estimate each named candidate's **detectability** (effects, and parameter
+        hypotheses such as ``"parameter:curves.vmax"``), the smallest magnitude these recordings
+        could reveal (:mod:`nmsk_ocp.diagnosis_detect`; two calibrations per
         magnitude tried, so off by default); reported in ``detectability``.
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
@@ -335,7 +336,13 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     if detect:
         from .diagnosis_detect import detect_all
         chosen = [h for h in hyps if detect == "all" or h.name in detect]
-        result["detectability"] = detect_all(ctx, chosen, base_model, base_res.p, checks, floor_unc, say)
+        d_model, d_p = base_model, base_res.p
+        if corrections:
+            # the truth of the injections is the corrected base model; every fit carries the corrections
+            d_model = base.with_effects(*[e for h in corrections for e in h.effects]).build(P, subject)
+            d_p = corr_fit["p"]
+        result["detectability"] = detect_all(ctx, chosen, d_model, d_p, checks, floor_unc, say,
+                                             corrections=tuple(corrections))
     regs = state_regressors(base_val)
     if final_series is None:
         final_R = base_R

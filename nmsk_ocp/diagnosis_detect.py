@@ -13,8 +13,15 @@ the middle of their moderate range (:data:`nmsk_ocp.synth_truths.MODERATE_RANGES
 is a moderate effect. The detectability is the smallest ``s`` on a doubling grid where the
 criterion fires, refined by one bisection.
 
-Effects that change the inverse dynamics rather than the joint torques (``segment_inertia``)
-cannot be injected this way and are reported as such.
+A **parameter hypothesis** is injected the same way: its parameters move from their calibrated
+values (``s = 0``) towards the middle of their realistic range
+(:data:`nmsk_ocp.synth_truths.PARAMETER_RANGES`: ``s = 1``); one without such a range is
+reported as such. With **measurement corrections** (``corrections``), the truth is the corrected
+base model (the fitted offsets and crosstalk part of it) and every fit carries the corrections,
+as the ranking's fits do.
+
+Hypotheses that change the inverse dynamics rather than the joint torques (``segment_inertia``,
+the anthropometry) cannot be injected into the torques and are reported as such.
 """
 
 from __future__ import annotations
@@ -51,6 +58,29 @@ def effect_values(model, effect, s: float) -> dict:
     return out
 
 
+def parameter_values(model, p, hypothesis, s: float) -> dict:
+    """A parameter hypothesis's parameters at magnitude ``s`` (0: their values in ``p``; 1: the
+    middle of their realistic range, :data:`nmsk_ocp.synth_truths.PARAMETER_RANGES`), by flat
+    name, within the hypothesis's bounds; those without a range are left out.
+
+    Example
+    -------
+    >>> import nmsk_ocp as nm
+    >>> from nmsk_ocp.diagnosis_hypotheses import parameter_hypothesis
+    >>> m = nm.build_model("consistent")
+    >>> parameter_values(m, m.p0, parameter_hypothesis(m, "curves.vmax"), 1.0)
+    {'curves.vmax': 6.5}
+    """
+    from .synth_truths import PARAMETER_RANGES
+    out = {}
+    for f in hypothesis.free:
+        for t in f.targets:
+            if t in PARAMETER_RANGES and not f.scale:
+                v0 = float(np.asarray(p, float)[model.index[t]])
+                out[t] = float(np.clip(v0 + s * (0.5 * sum(PARAMETER_RANGES[t]) - v0), f.lower, f.upper))
+    return out
+
+
 def _synthetic(model_h, p_h, trials, noise):
     """The trials with measured torques: model_h's at p_h plus the noise torques."""
     from .diagnosis_analysis import held_out_torques
@@ -61,27 +91,33 @@ def _synthetic(model_h, p_h, trials, noise):
     return out
 
 
-def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=0.0, magnitudes=MAGNITUDES) -> dict:
-    """The smallest visible magnitude of one effect hypothesis (see the module docstring).
+def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=0.0, magnitudes=MAGNITUDES,
+                  corrections=()) -> dict:
+    """The smallest visible magnitude of one effect or parameter hypothesis (see the module
+    docstring).
 
     Parameters
     ----------
     ctx : FitContext
         The diagnosis's (base model, trials, free parameters, solver, criterion).
     hypothesis : Hypothesis
-        An effect hypothesis.
-    base_model, base_p : the base model and its calibrated parameter vector
+        An effect or parameter hypothesis.
+    base_model, base_p : the base model and its calibrated parameter vector (with
+        ``corrections``: the corrected base model's)
     noise : dict
         Per trial name, the noise torques (3, N) [N m] to add.
     floor_uncertainty : float
         [N m], the criterion's third test.
+    corrections : tuple of Hypothesis
+        The measurement corrections the ranking applied (part of the truth and of every fit).
 
     Returns
     -------
     dict
         ``magnitude`` (the smallest ``s`` where the criterion fires, or None when none of
-        ``magnitudes`` does), ``parameters`` (the effect's values there, by short name),
-        ``tried`` (each: ``s``, ``improvement`` [1], ``significant``), ``text``; or ``error``.
+        ``magnitudes`` does), ``parameters`` (the values there: an effect's by short name, a
+        parameter hypothesis's by flat name), ``tried`` (each: ``s``, ``improvement`` [1],
+        ``significant``), ``text``; or ``error``.
 
     Example
     -------
@@ -89,21 +125,37 @@ def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=
     0.5
     """
     from .diagnosis_fits import fit_hypotheses
+    from .diagnosis_hypotheses import dependence
     from .diagnosis_measurement import failed_test
     name = hypothesis.name
-    model_h = ctx.base.with_effects(*hypothesis.effects).build(ctx.P, ctx.subject)
-    dep = _changes_target(model_h, hypothesis)
-    if dep:
-        return {"magnitude": None, "error": f"{name} changes the inverse dynamics, not the joint torques: "
-                                            f"it cannot be injected into the torques"}
+    prefix = tuple(corrections)
+    model_h = ctx.base.with_effects(*[e for h in prefix + (hypothesis,) for e in h.effects]).build(ctx.P, ctx.subject)
+    if hypothesis.kind == "parameter":
+        freed = [t for f in hypothesis.free for t in f.targets]
+        if dependence(model_h, freed)["target"]:
+            return {"magnitude": None, "error": f"{name} changes the inverse dynamics, not the joint torques: "
+                                                f"it cannot be injected into the torques"}
+        if not parameter_values(model_h, base_p, hypothesis, 1.0):
+            return {"magnitude": None, "error": f"{name} has no realistic range to scale a change by "
+                                                f"(nmsk_ocp.synth_truths.PARAMETER_RANGES)"}
+
+        def values(s):
+            return parameter_values(model_h, base_p, hypothesis, s)
+    else:
+        if _changes_target(model_h, hypothesis):
+            return {"magnitude": None, "error": f"{name} changes the inverse dynamics, not the joint torques: "
+                                                f"it cannot be injected into the torques"}
+
+        def values(s):
+            return effect_values(model_h, hypothesis.effects[0], s)
     base_vals = {k: v for k, v in base_model.values(base_p).items() if k in model_h.index}
     tried = []
 
     def fires(s):
-        p_h = model_h.pvector(**base_vals, **effect_values(model_h, name, s))
+        p_h = model_h.pvector(**{**base_vals, **values(s)})
         c = dataclasses.replace(ctx, cal=_synthetic(model_h, p_h, ctx.cal, noise),
                                 val=_synthetic(model_h, p_h, ctx.val, noise), val_activation={}, val_target={})
-        fb, fh = fit_hypotheses(c, ()), fit_hypotheses(c, (hypothesis,))
+        fb, fh = fit_hypotheses(c, prefix), fit_hypotheses(c, prefix + (hypothesis,))
         if "error" in fb or "error" in fh:
             tried.append({"s": s, "error": fb.get("error") or fh.get("error")})
             return False
@@ -118,16 +170,20 @@ def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=
             break
         lo = s
     if hi is None:
-        text = f"with this recording, {name} would not be visible even at {magnitudes[-1]:g} x a moderate effect"
+        what = "change" if hypothesis.kind == "parameter" else "effect"
+        text = f"with this recording, {name} would not be visible even at {magnitudes[-1]:g} x a moderate {what}"
         return {"magnitude": None, "parameters": {}, "tried": tried, "text": text}
     if lo > 0:
         mid = float(np.sqrt(lo * hi))
         if fires(mid):
             hi = mid
-    vals = {k.split(".", 1)[1]: v for k, v in effect_values(model_h, name, hi).items()}
+    vals = values(hi)
+    if hypothesis.kind != "parameter":
+        vals = {k.split(".", 1)[1]: v for k, v in vals.items()}
     shown = ", ".join(f"{k} {v:.3g}" for k, v in list(vals.items())[:3])
+    what = "change" if hypothesis.kind == "parameter" else "effect"
     return {"magnitude": hi, "parameters": vals, "tried": tried,
-            "text": f"with this recording, {name} below about {hi:.2g} x a moderate effect ({shown}) "
+            "text": f"with this recording, {name} below about {hi:.2g} x a moderate {what} ({shown}) "
                     f"would not be visible"}
 
 
@@ -138,10 +194,12 @@ def _changes_target(model, hypothesis) -> bool:
     return bool(dependence(model, names)["target"]) if names else False
 
 
-def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.0, say=None, seed=1) -> dict:
-    """:func:`detectability` of each effect hypothesis, with one draw of the measured angle noise
-    (``checks``: :func:`nmsk_ocp.diagnosis_noise.cutoff_checks`) shared by all; parameter
-    hypotheses are left out. Returns name -> its result.
+def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.0, say=None, seed=1,
+               corrections=()) -> dict:
+    """:func:`detectability` of each hypothesis (effects and parameters), with one draw of the
+    measured angle noise (``checks``: :func:`nmsk_ocp.diagnosis_noise.cutoff_checks`) shared by
+    all. With measurement ``corrections``, ``base_model``/``base_p`` are the corrected base
+    model's. Returns name -> its result.
 
     Example
     -------
@@ -159,8 +217,6 @@ def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.
             noise[t.name] = angle_noise_torques(base_model, t, base_p, sigma, rng)
     out = {}
     for h in hypotheses:
-        if h.kind != "effect":
-            continue
-        out[h.name] = detectability(ctx, h, base_model, base_p, noise, floor_uncertainty)
+        out[h.name] = detectability(ctx, h, base_model, base_p, noise, floor_uncertainty, corrections=corrections)
         say(f"[diagnose] detectability: {out[h.name].get('text') or out[h.name].get('error')}")
     return out

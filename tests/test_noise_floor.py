@@ -200,7 +200,7 @@ FEW_EFFECTS = ["joint_damping", "electromechanical_delay", "passive_joint_moment
 FEW_PARAMETERS = ["curves.vmax", "L0"]
 
 
-def _diagnosed(noise, effects=(), seed=31, **kw):
+def _diagnosed(noise, effects=(), seed=31, detect=None, **kw):
     """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine held
     out (6 s, 12 s), of a truth hiding ``effects`` and measured with ``noise``; diagnosed."""
     from nmsk_ocp.calibration import prepare_trial
@@ -214,7 +214,7 @@ def _diagnosed(noise, effects=(), seed=31, **kw):
     trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=10 * seed + i)[0], truth)
               for i, s in enumerate(specs)]
     return diagnose("consistent", subject, trials[:2], trials[2:], effects=FEW_EFFECTS,
-                    candidate_parameters=FEW_PARAMETERS, progress=None, workers=2), rec
+                    candidate_parameters=FEW_PARAMETERS, progress=None, workers=2, detect=detect), rec
 
 
 @pytest.mark.slow
@@ -225,8 +225,19 @@ def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
     import dataclasses
 
     from nmsk_ocp.synth import MODERATE_NOISE
-    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,)))
+    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,)),
+                      detect=["parameter:curves.vmax", "parameter:L0"])
     assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
+    # detectability of a parameter hypothesis, on the corrected base model: a flatter force-velocity
+    # curve injected from the calibrated value (s = 0) towards the middle of its realistic range
+    # (s = 1) is visible from some magnitude on, the held-out improvement growing with it; L0 has
+    # no realistic range and says so
+    det = d["detectability"]["parameter:curves.vmax"]
+    assert det["magnitude"] is not None and det["magnitude"] <= 2.0, det
+    assert "would not be visible" in det["text"] and "curves.vmax" in det["parameters"]
+    grid = sorted((t["s"], t["improvement"]) for t in det["tried"] if "improvement" in t)
+    assert all(a[1] < b[1] for a, b in zip(grid, grid[1:])), grid
+    assert "no realistic range" in d["detectability"]["parameter:L0"]["error"]
     m = {e["effect"]: e for e in d["measurement"]}
     assert set(m) == {"emg_offset", "emg_crosstalk"} and m["emg_offset"]["correction"]
     assert m["emg_offset"]["parameters"]["SOL"] == pytest.approx(0.03, abs=0.01)
