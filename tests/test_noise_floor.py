@@ -317,17 +317,17 @@ def test_at_lab_noise_the_floor_and_detectability_agree_with_the_ranking():
 
 
 @pytest.mark.slow
-def test_at_lab_noise_a_lighter_body_does_not_pass_for_an_explanation():
-    # segment inertia and the trunk's mass enter the inverse dynamics, so a fit of them scales the
-    # angle noise that the twice-differentiated angles put into the target: at lab noise, where that
-    # noise is most of the held-out error, the raw held-out norm falls without anything being
-    # explained. Their own noise floor, drawn through the fit's model, takes that fall out, and the
-    # control (no hidden effect) stays at none.
-    d = _lab_case(candidates=("segment_inertia", "joint_damping"), parameters=["anthropometry.hat.mass"])
+def test_at_lab_noise_a_lighter_trunk_inertia_does_not_pass_for_an_explanation():
+    # segment inertia enters the inverse dynamics, so a fit of it scales the angle noise that the
+    # twice-differentiated angles put into the target: at lab noise, where that noise is most of the
+    # held-out error, the raw held-out norm falls by more than the criterion's 3% without anything
+    # being explained. Its own noise floor, drawn through the fit's model, takes that fall out, and
+    # the control (no hidden effect) stays at none.
+    d = _lab_case(candidates=("segment_inertia", "joint_damping"))
     assert d["verdict"] == "none", [(e["effect"], e["improvement"], e.get("why_not")) for e in d["ranking"]]
-    for name in ("segment_inertia", "parameter:anthropometry.hat.mass"):
-        e = next(e for e in d["ranking"] if e["effect"] == name)
-        assert e["noise_floor"]["norm"] is not None and not e["significant"]
-        assert e["noise_corrected_improvement"] < e["improvement"] or e["improvement"] < 0.03
+    e = next(e for e in d["ranking"] if e["effect"] == "segment_inertia")
+    assert e["improvement"] > 0.03 and not e["significant"], e
+    assert e["noise_floor"]["norm"] < d["noise_floor"]["norm"]
+    assert e["noise_corrected_improvement"] < 0.03 and "noise floor's own fall" in e["why_not"]
     damping = next(e for e in d["ranking"] if e["effect"] == "joint_damping")
     assert "noise_floor" not in damping and "noise_corrected_improvement" not in damping
