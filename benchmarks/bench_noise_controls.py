@@ -1,0 +1,82 @@
+"""Controls at lab-typical noise: do hypotheses that change the inverse-dynamics target pass for an
+explanation when nothing is hidden?
+
+For each seed, a thesis subject with random Fiso scales and no hidden effect, measured at
+``synth.NOISE_LEVELS[level]`` (default ``lab``: 0.05 deg white and 0.3 deg drift on the angles,
+10% EMG noise, 1% MVC baselines, 3% crosstalk), on the trials of the noise tests (a 6 s squat
+and a 6 s surge-chirp sway to calibrate on, a 6 s squat and a 12 s multisine held out). The
+diagnosis ranks ``segment_inertia``, ``joint_damping``, ``parameter:anthropometry.hat.mass`` and
+``parameter:curves.vmax`` (no measurement hypotheses). Per seed it prints each hypothesis's raw
+held-out improvement, the improvement once its own noise floor's fall is taken out
+(``noise_corrected_improvement``, for those that change the target) and whether it was
+significant; the verdict should be ``none`` every time.
+
+    python benchmarks/bench_noise_controls.py [--seeds 41,42,43,44] [--level lab]
+
+Last line: {"level", "seeds", "verdicts", "false_alarms", "hypotheses": {name: {"improvement": [...],
+"noise_corrected_improvement": [...], "significant": [...]}}, "seconds_per_case"}
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _machine import print_machine  # noqa: E402
+
+CANDIDATES = ("segment_inertia", "joint_damping")
+PARAMETERS = ("anthropometry.hat.mass", "curves.vmax")
+
+
+def control(seed, level):
+    """The diagnosis of one control (no hidden effect) at noise ``level``."""
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.synth import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=seed)
+    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
+             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
+             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=NOISE_LEVELS[level], seed=410 + i)[0], truth)
+              for i, s in enumerate(specs)]
+    return diagnose("consistent", subject, trials[:2], trials[2:], effects=list(CANDIDATES),
+                    candidate_parameters=list(PARAMETERS), measurement="none", progress=None, workers=2)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="41,42,43,44", help="comma-separated subject seeds")
+    ap.add_argument("--level", default="lab", help="a noise level of synth.NOISE_LEVELS")
+    args = ap.parse_args()
+    print_machine()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    names = list(CANDIDATES) + ["parameter:" + p for p in PARAMETERS]
+    table = {n: {"improvement": [], "noise_corrected_improvement": [], "significant": []} for n in names}
+    verdicts, seconds = [], []
+    for seed in seeds:
+        t0 = time.perf_counter()
+        d = control(seed, args.level)
+        seconds.append(time.perf_counter() - t0)
+        verdicts.append(d["verdict"])
+        print(f"seed {seed}: base {d['baseline']['norm']:.2f} N m, noise floor {d['noise_floor']['norm']:.2f} N m, "
+              f"verdict {d['verdict']}")
+        for e in d["ranking"]:
+            row = table[e["effect"]]
+            row["improvement"].append(round(e["improvement"], 4))
+            nc = e.get("noise_corrected_improvement")
+            row["noise_corrected_improvement"].append(None if nc is None else round(nc, 4))
+            row["significant"].append(bool(e["significant"]))
+            print(f"  {e['effect']:34s} raw {100 * e['improvement']:+6.1f}%"
+                  + (f"  corrected {100 * nc:+6.1f}%" if nc is not None else " " * 20)
+                  + ("  significant" if e["significant"] else ""))
+    false = sum(v != "none" for v in verdicts)
+    print(f"{false} false alarm(s) in {len(seeds)} controls at {args.level} noise")
+    print(json.dumps({"level": args.level, "seeds": seeds, "verdicts": verdicts, "false_alarms": false,
+                      "hypotheses": table, "seconds_per_case": sum(seconds) / len(seconds)}))
+
+
+if __name__ == "__main__":
+    main()
