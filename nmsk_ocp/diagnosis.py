@@ -99,7 +99,7 @@ from .diagnosis_hypotheses import (
 )
 from .diagnosis_measurement import choose_corrections, corrected_baseline, failed_test
 from .diagnosis_noise import cutoff_checks, noise_corrected_drop, noise_floor
-from .diagnosis_report import format_ranking, write_outputs
+from .diagnosis_report import format_ranking, improvement_text, write_outputs
 from .effects import LIBRARY, get_effect
 from .errors import DataError, SolverError
 from .names import JOINTS
@@ -272,7 +272,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     def done(i, fit):
         entries[i] = _entry(hyps[i], fit, ref, criterion, analysis, floor)
         e = entries[i]
-        say(f"[diagnose] {e['effect']:34s} " + (f"held-out norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
+        say(f"[diagnose] {e['effect']:34s} " + (f"held-out norm {e['norm']:.2f} N m, {improvement_text(e)}"
                                                 if e.get("norm") is not None else e.get("error", ""))
             + ("  significant" if e["significant"] else "") + f"  [{e['seconds']:.1f} s]")
     try:

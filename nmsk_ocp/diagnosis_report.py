@@ -30,8 +30,10 @@ def format_ranking(d) -> str:
         if e.get("norm") is None:
             lines.append(f"{i:4d}  {e['effect']:34s} {'failed':>10s}")
             continue
+        own = (f"  ({100 * e['noise_corrected_improvement']:+.1f}% once its own noise floor falls with it)"
+               if e.get("noise_corrected_improvement") is not None else "")
         lines.append(f"{i:4d}  {e['effect']:34s} {e['norm']:10.2f} {100 * e['improvement']:10.1f}% "
-                     f"{e['delta_bic']:8.1f}  {'yes' if e['significant'] else 'no'}")
+                     f"{e['delta_bic']:8.1f}  {'yes' if e['significant'] else 'no'}{own}")
     lines.append(f"verdict: {d['verdict']}")
     top = next((e for e in d["ranking"] if e["effect"] == d["verdict"]), None)
     if top is not None:
@@ -46,6 +48,23 @@ def format_ranking(d) -> str:
     if "unexplained" in d:
         lines.append("unexplained: " + d["unexplained"]["hint"])
     return "\n".join(x for x in lines if x)
+
+
+def improvement_text(entry) -> str:
+    """A ranking entry's held-out improvement in words: the plain fall, and for a hypothesis that
+    changes the inverse-dynamics target the fall left once its own noise floor's is taken out.
+
+    Example
+    -------
+    >>> improvement_text({"improvement": 0.112, "noise_corrected_improvement": -0.013})
+    '+11.2% (-1.3% once its own noise floor falls with it)'
+    >>> improvement_text({"improvement": 0.05})
+    '+5.0%'
+    """
+    text = f"{100 * entry['improvement']:+.1f}%"
+    if entry.get("noise_corrected_improvement") is not None:
+        text += f" ({100 * entry['noise_corrected_improvement']:+.1f}% once its own noise floor falls with it)"
+    return text
 
 
 def floor_line(floor) -> str:
@@ -133,8 +152,15 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
                 f.write(f"| {i} | {e['effect']} | failed | | | | | |\n")
                 continue
             f.write(f"| {i} | {e['effect']} | {e['rmse']['ankle']:.2f} | {e['rmse']['knee']:.2f} | "
-                    f"{e['rmse']['hip']:.2f} | {e['norm']:.2f} | {100 * e['improvement']:.1f}% | "
+                    f"{e['rmse']['hip']:.2f} | {e['norm']:.2f} | {improvement_text(e)} | "
                     f"{'yes' if e['significant'] else 'no'} |\n")
+        own = [e for e in d["ranking"] if e.get("noise_floor")]
+        if own:
+            f.write("\n" + ", ".join(f"{e['effect']} (its floor {e['noise_floor']['norm']:.2f} N m)" for e in own)
+                    + (" changes" if len(own) == 1 else " change") + " the inverse-dynamics target, and with it "
+                    "how much angle noise the target carries: " + ("its" if len(own) == 1 else "their")
+                    + " improvement is judged once " + ("its" if len(own) == 1 else "their")
+                    + " own noise floor's fall is taken out.\n")
         if nf:
             f.write(f"\n{floor_line(nf)}. " + ((nf.get("emg") or {}).get("note", "") if nf.get("norm") is not None
                                                else "") + "\n")
