@@ -75,6 +75,42 @@ def test_compiles_asked_for_while_one_runs_wait_in_its_queue(cache, monkeypatch)
         np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
 
 
+def test_compiles_held_during_a_parallel_run_start_when_it_ends(cache, monkeypatch):
+    """Inside compiles_held (a parallel study's workers), asked-for compiles, also from a forked
+    worker, only queue: no compiler runs beside the workers. On leaving, one background process
+    compiles them all, and each library answers like its Function."""
+    import time
+
+    import casadi as ca
+    import numpy as np
+
+    from nmsk_ocp.codegen.toolchain import compiles_held
+    from nmsk_ocp.worker_pool import WorkerPool
+    monkeypatch.setenv("NMSK_COMPILE", "background")
+    y = ca.SX.sym("y", 2)
+    fns = [ca.Function(f"held_q{k}", [y], [ca.cos(y) * y[1] - k]) for k in range(2)]
+    with compiles_held():
+        assert codegen.compiled(fns[0], background=True) is fns[0]
+        with WorkerPool(2) as pool:        # the second from a worker forked inside the hold
+            pool.map(_ask_compile_in_worker, _ask_compile_in_worker, [1], order=[0])
+        time.sleep(3.0)
+        assert len(list((cache / ".queue").glob("*.json"))) == 2
+        assert not list(cache.glob("held_q*-*/*.so"))
+    for f in fns:
+        _wait_for_library(cache, f"{f.name()}-*/*.so")
+    assert not list((cache / ".queue").glob("*.json"))
+    for f in fns:
+        ext = codegen.compiled(f, background=True)
+        assert ext is not f
+        np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
+
+
+def _ask_compile_in_worker(k):
+    import casadi as ca
+    y = ca.SX.sym("y", 2)
+    return codegen.compiled(ca.Function(f"held_q{k}", [y], [ca.cos(y) * y[1] - k]), background=True) is not None
+
+
 def test_calibration_on_compiled_code_equals_vm(cache):
     from importlib import resources
     demo = resources.files("nmsk_ocp") / "data" / "demo" / "S2"

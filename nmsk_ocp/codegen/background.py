@@ -97,7 +97,17 @@ def next_queued(queue: str):
 def main(spec_path: str) -> int:
     """Compile the spec at ``spec_path``, then every spec queued meanwhile; 0 when all installed."""
     with open(spec_path, encoding="utf-8") as fh:
-        spec = json.load(fh)
+        return work_through(json.load(fh))
+
+
+def drain(queue: str) -> int:
+    """Compile every spec waiting in the queue folder ``queue`` (the compiles a parallel run held,
+    ``toolchain.compiles_held``); 0 when all installed."""
+    return work_through(next_queued(queue))
+
+
+def work_through(spec) -> int:
+    """Compile ``spec`` (or nothing, when None), then every spec waiting in its queue."""
     status = 0
     while spec is not None:
         status |= finish(spec)
@@ -112,4 +122,4 @@ if __name__ == "__main__":
         os.nice(19)
     except (AttributeError, OSError):
         pass
-    sys.exit(main(sys.argv[1]))
+    sys.exit(drain(sys.argv[2]) if sys.argv[1] == "--queue" else main(sys.argv[1]))

@@ -36,6 +36,7 @@ import sys
 import tempfile
 import time
 import uuid
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -267,6 +268,52 @@ def detached() -> dict:
     return {"preexec_fn": os.setpgrp}
 
 
+#: While True (inside :func:`compiles_held`, and in processes forked there), background compiles
+#: are queued and none is started.
+_HOLD = False
+
+
+@contextmanager
+def compiles_held(root: Path | None = None):
+    """Hold the background compiles asked for inside (in this process and in worker processes
+    forked inside): their specs wait in the cache's queue, and on leaving one background process
+    starts and works through them. For parallel runs that keep every core busy: a compile beside
+    them runs on a core they need, and on this kind of machine slows them even at nice 19 (they
+    share the caches; measured 40 % on a solve). The compiles are for the next run, so holding
+    them costs this run nothing.
+
+    Example
+    -------
+    >>> with compiles_held():                        # doctest: +SKIP
+    ...     pool.map(...)                            # compiles asked for here wait in .queue/
+    """
+    global _HOLD
+    before = _HOLD
+    _HOLD = True
+    try:
+        yield
+    finally:
+        _HOLD = before
+        if not before:
+            start_queued(root or cache_dir())
+
+
+def start_queued(root: Path) -> bool:
+    """Start one background process that works through the compiles waiting in ``root``'s queue
+    (:func:`compiles_held`); returns whether there were any."""
+    queue = root / QUEUE_DIR
+    try:
+        waiting = any(n.endswith(".json") for n in os.listdir(queue))
+    except OSError:
+        return False
+    if waiting:
+        script = Path(__file__).with_name("background.py")
+        subprocess.Popen([sys.executable, str(script), "--queue", str(queue)], cwd=str(root),
+                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         **detached())
+    return waiting
+
+
 def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background, spawn=True):
     """Generate sources now, compile them in a detached process; returns the fallback object.
 
@@ -293,6 +340,11 @@ def _start_background(root: Path, label: str, key: str, entry: Path, compiler, f
     spec_path = tmp / "build.json"
     spec_path.write_text(json.dumps(spec), encoding="utf-8")
     pending.write_text(str(os.getpid()), encoding="utf-8")
+    if _HOLD:
+        queue = root / QUEUE_DIR
+        queue.mkdir(exist_ok=True)
+        (queue / f"{time.time():.6f}-{label}-{key[:24]}.json").write_text(str(spec_path), encoding="utf-8")
+        return fallback              # compiles_held starts the queue's compile on leaving
     if _other_compile_running(root, pending):
         queue = root / QUEUE_DIR
         queue.mkdir(exist_ok=True)

@@ -265,7 +265,10 @@ def _run_on_processes(tasks, finished, progress, workers) -> None:
         progress.running = min(left[0], workers)
         finished(settle_record(rec, tasks[i]))
 
-    with WorkerPool(workers) as pool:
+    from ..codegen.toolchain import compiles_held
+    # the cases' background compiles (for the next run) wait until every worker is done: beside two
+    # busy workers a compile would take the cores and caches they need
+    with compiles_held(), WorkerPool(workers) as pool:
         pool.map(execute_case, execute_case, tasks, order=order, done=done, lost=_lost_case)
 
 
