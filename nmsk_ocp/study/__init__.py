@@ -59,7 +59,10 @@ By default on this machine: one worker process per core (``--workers N`` to
 choose), forked from the ``nmsk study`` process, one case at a time each, their
 BLAS on one thread. A worker that dies (a crash in compiled code, out of
 memory) fails the cases it and its peers were running, and a new pool runs the
-rest. On Dask (``dask.distributed``): an existing cluster (``--scheduler
+rest. The background compiles the local workers' cases ask for (for the next
+run: a trial's residual from 3,000 samples on) wait until every worker is done,
+then one background process compiles them (a compile beside two busy workers
+takes the cores and caches they need). On Dask (``dask.distributed``): an existing cluster (``--scheduler
 tcp://host:8786``, or the path of a scheduler file, or a client), or a local
 ``LocalCluster`` with one single-threaded worker process per core
 (``--local-cluster``: its scheduler and logs, each case about a quarter slower
