@@ -59,13 +59,19 @@ def test_compiles_asked_for_while_one_runs_wait_in_its_queue(cache, monkeypatch)
     """One background compile at a time per cache: the second and third are queued and compiled
     by the same process after the first, and each library then answers like its Function."""
     import casadi as ca
-    import numpy as np
     monkeypatch.setenv("NMSK_COMPILE", "background")
     y = ca.SX.sym("y", 2)
     fns = [ca.Function(f"bg_q{k}", [y], [ca.sin(y) * y[0] + k]) for k in range(3)]
     for f in fns:
         assert codegen.compiled(f, background=True) is f          # the virtual machine's, for now
     # no further request: without the queue only the first would be compiled (one at a time)
+    _assert_all_compiled(cache, fns)
+
+
+def _assert_all_compiled(cache, fns):
+    """Every Function of ``fns`` gets its library from the background, the queue empties, and each
+    library answers like its Function."""
+    import numpy as np
     for f in fns:
         _wait_for_library(cache, f"{f.name()}-*/*.so")
     assert not list((cache / ".queue").glob("*.json"))
@@ -82,7 +88,6 @@ def test_compiles_held_during_a_parallel_run_start_when_it_ends(cache, monkeypat
     import time
 
     import casadi as ca
-    import numpy as np
 
     from nmsk_ocp.codegen.toolchain import compiles_held
     from nmsk_ocp.worker_pool import WorkerPool
@@ -96,13 +101,7 @@ def test_compiles_held_during_a_parallel_run_start_when_it_ends(cache, monkeypat
         time.sleep(3.0)
         assert len(list((cache / ".queue").glob("*.json"))) == 2
         assert not list(cache.glob("held_q*-*/*.so"))
-    for f in fns:
-        _wait_for_library(cache, f"{f.name()}-*/*.so")
-    assert not list((cache / ".queue").glob("*.json"))
-    for f in fns:
-        ext = codegen.compiled(f, background=True)
-        assert ext is not f
-        np.testing.assert_allclose(np.array(ext([0.3, -1.2])), np.array(f([0.3, -1.2])), rtol=1e-15)
+    _assert_all_compiled(cache, fns)
 
 
 def _ask_compile_in_worker(k):
