@@ -30,10 +30,9 @@ def format_ranking(d) -> str:
         if e.get("norm") is None:
             lines.append(f"{i:4d}  {e['effect']:34s} {'failed':>10s}")
             continue
-        own = (f"  ({100 * e['noise_corrected_improvement']:+.1f}% once its own noise floor falls with it)"
-               if e.get("noise_corrected_improvement") is not None else "")
+        own = _own_floor_text(e)
         lines.append(f"{i:4d}  {e['effect']:34s} {e['norm']:10.2f} {100 * e['improvement']:10.1f}% "
-                     f"{e['delta_bic']:8.1f}  {'yes' if e['significant'] else 'no'}{own}")
+                     f"{e['delta_bic']:8.1f}  {'yes' if e['significant'] else 'no'}" + (f"  {own}" if own else ""))
     lines.append(f"verdict: {d['verdict']}")
     top = next((e for e in d["ranking"] if e["effect"] == d["verdict"]), None)
     if top is not None:
@@ -61,10 +60,14 @@ def improvement_text(entry) -> str:
     >>> improvement_text({"improvement": 0.05})
     '+5.0%'
     """
-    text = f"{100 * entry['improvement']:+.1f}%"
-    if entry.get("noise_corrected_improvement") is not None:
-        text += f" ({100 * entry['noise_corrected_improvement']:+.1f}% once its own noise floor falls with it)"
-    return text
+    own = _own_floor_text(entry)
+    return f"{100 * entry['improvement']:+.1f}%" + (f" {own}" if own else "")
+
+
+def _own_floor_text(entry) -> str:
+    """``(-1.3% once its own noise floor falls with it)`` for an entry with a floor of its own, else ``""``."""
+    nc = entry.get("noise_corrected_improvement")
+    return "" if nc is None else f"({100 * nc:+.1f}% once its own noise floor falls with it)"
 
 
 def floor_line(floor) -> str:

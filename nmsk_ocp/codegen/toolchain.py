@@ -314,6 +314,15 @@ def start_queued(root: Path) -> bool:
     return waiting
 
 
+def _queue_ticket(root: Path, label: str, key: str, spec_path: Path) -> Path:
+    """Put the build spec at ``spec_path`` in the cache's queue (oldest first); returns the ticket."""
+    queue = root / QUEUE_DIR
+    queue.mkdir(exist_ok=True)
+    ticket = queue / f"{time.time():.6f}-{label}-{key[:24]}.json"
+    ticket.write_text(str(spec_path), encoding="utf-8")
+    return ticket
+
+
 def _start_background(root: Path, label: str, key: str, entry: Path, compiler, flags, background, spawn=True):
     """Generate sources now, compile them in a detached process; returns the fallback object.
 
@@ -341,15 +350,10 @@ def _start_background(root: Path, label: str, key: str, entry: Path, compiler, f
     spec_path.write_text(json.dumps(spec), encoding="utf-8")
     pending.write_text(str(os.getpid()), encoding="utf-8")
     if _HOLD:
-        queue = root / QUEUE_DIR
-        queue.mkdir(exist_ok=True)
-        (queue / f"{time.time():.6f}-{label}-{key[:24]}.json").write_text(str(spec_path), encoding="utf-8")
+        _queue_ticket(root, label, key, spec_path)
         return fallback              # compiles_held starts the queue's compile on leaving
     if _other_compile_running(root, pending):
-        queue = root / QUEUE_DIR
-        queue.mkdir(exist_ok=True)
-        ticket = queue / f"{time.time():.6f}-{label}-{key[:24]}.json"
-        ticket.write_text(str(spec_path), encoding="utf-8")
+        ticket = _queue_ticket(root, label, key, spec_path)
         if _other_compile_running(root, pending):
             return fallback          # the running compile takes it from the queue when it is done
         # it finished meanwhile, perhaps without seeing the queue: take the ticket back and compile
