@@ -83,6 +83,8 @@ class Calibration:
         Default :func:`free_parameters` (7 Fiso scales and the effects' parameters).
     hessian : {"gauss-newton", "exact"}
     max_iter, tol : Ipopt options.
+    max_wall_time : float, optional
+        Stop Ipopt after this many seconds [s] (status ``Maximum_WallTime_Exceeded``); default: no limit.
     progress : bool
         Print one line per iteration (cost and per-joint RMSE).
     fast_core : bool, optional
@@ -100,7 +102,7 @@ class Calibration:
     """
 
     def __init__(self, model, trials, free=None, hessian="gauss-newton", max_iter=100, tol=1e-8,
-                 progress=False, stream=None, fast_core=None, ridge=1e-4):
+                 progress=False, stream=None, fast_core=None, ridge=1e-4, max_wall_time=None):
         if not trials:
             raise DataError("a calibration needs at least one training trial")
         if hessian not in ("gauss-newton", "exact"):
@@ -113,6 +115,7 @@ class Calibration:
         self.hessian = hessian
         self.max_iter = int(max_iter)
         self.tol = float(tol)
+        self.max_wall_time = None if max_wall_time is None else float(max_wall_time)
         self.progress = progress
         self.stream = stream or sys.stdout
         if fast_core is None:
@@ -172,6 +175,8 @@ class Calibration:
                 # the dual infeasibility oscillated between 7e-4 and 5e-3 for 180 more)
                 "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 10,
                 "ipopt.acceptable_obj_change_tol": 1e-6}
+        if self.max_wall_time is not None:
+            opts["ipopt.max_wall_time"] = self.max_wall_time
         # the gradient J^T r and the Gauss-Newton Hessian J^T J from one evaluation of (r, J) per
         # point: Ipopt asks for them in two calls at the same x (GaussNewtonTerms keeps the last)
         self.gauss_newton_terms = GaussNewtonTerms(ca.Function("residual_and_jacobian", [x], [r, JT]))

@@ -125,7 +125,8 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     free = free_parameters(model, cfg.get("calibrate"))
     sol = cfg.get("solver", {})
     cal = Calibration(model, train, free, hessian=sol.get("hessian", "gauss-newton"),
-                      max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream)
+                      max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream,
+                      max_wall_time=sol.get("max_wall_time"))
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]

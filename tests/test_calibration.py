@@ -182,3 +182,17 @@ def test_a_calibration_evaluates_its_jacobian_once_per_point(clean_data):
     # Ipopt asks for the gradient and the Gauss-Newton Hessian at every iterate: one evaluation of
     # (r, J) serves both (line-search trial points need r alone)
     assert res.iterations >= 3 and cal.gauss_newton_terms.evaluations <= res.iterations + 2
+
+
+def test_a_wall_time_limit_stops_the_solve_and_says_so(clean_data):
+    # solver.max_wall_time: a limit far below one iteration's time stops Ipopt with its own status;
+    # check=True turns that into an error naming it, check=False returns the point reached
+    from nmsk_ocp.errors import SolverError
+    _, squat, _ = clean_data
+    model = nm.build_model("consistent", SUBJECT)
+    trials = [prepare_trial(squat, model)]
+    stopped = Calibration(model, trials, max_wall_time=1e-6).solve(check=False)
+    assert not stopped.success and stopped.status == "Maximum_WallTime_Exceeded", stopped.status
+    with pytest.raises(SolverError, match="Maximum_WallTime_Exceeded"):
+        Calibration(model, trials, max_wall_time=1e-6).solve()
+    assert Calibration(model, trials, max_wall_time=600.0).solve().success

@@ -173,4 +173,5 @@ LEAST_SQUARES_SOLVER = Section({
     "hessian": Field(str, "gauss-newton", choices=("gauss-newton", "exact")),
     "max_iter": Field(int, 100, lo=1, hi=100000),
     "tol": Field(float, 1e-8, lo=0.0, hi=1.0, lo_open=True, hi_open=True),
+    "max_wall_time": Field(float, None, lo=0.0, lo_open=True, unit="s", nullable=True),
 })
