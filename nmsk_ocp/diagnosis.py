@@ -64,7 +64,14 @@ import time
 import numpy as np
 
 from .calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial
-from .config.diagnosis import CANDIDATE_KEYS, CONFIG_KEYS, check_candidates, load_config, normalize_config
+from .config.diagnosis import (
+    CANDIDATE_KEYS,
+    CONFIG_KEYS,
+    FIT_WALL_SECONDS,
+    check_candidates,
+    load_config,
+    normalize_config,
+)
 from .diagnosis_analysis import (
     UNEXPLAINED_R2,
     analyse_residuals,
@@ -148,6 +155,8 @@ def _entry(h, fit, baseline, criterion, analysis, floor=None) -> dict:
         if why is not None:
             entry["why_not"] = why
     entry["seconds"] = fit["seconds"]
+    if fit.get("iterations") is not None:
+        entry["iterations"] = fit["iterations"]
     entry["evidence"] = evidence_text(h, entry, baseline, analysis)
     return entry
 
@@ -208,7 +217,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     from .config import ModelConfig
     t0 = time.perf_counter()
     criterion = criterion or Criterion(cutoff_hz=cutoff_hz if isinstance(cutoff_hz, (int, float)) else 6.0)
-    solver_opts = {"max_iter": 200, "tol": 1e-8, **(solver or {})}
+    solver_opts = {"max_iter": 200, "tol": 1e-8, "max_wall_time": FIT_WALL_SECONDS, **(solver or {})}
     base = parameters if isinstance(parameters, ModelConfig) else ModelConfig(muscle_model=muscle_model)
     if muscle_model is not None and base.muscle_model is None:
         base = dataclasses.replace(base, muscle_model=muscle_model)

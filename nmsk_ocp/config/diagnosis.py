@@ -25,11 +25,19 @@ CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "cali
 CANDIDATE_KEYS = ("effects", "parameters")
 
 
+#: Seconds after which one candidate's fit is stopped (``solver.max_wall_time``). A fit that
+#: converges takes 0.3-40 s on a 10 s squat (11-67 Ipopt iterations); the ones that run into
+#: ``max_iter`` without converging took 80-420 s, and a single one of them made a case of 500 s.
+FIT_WALL_SECONDS = 120.0
+
+
 def schemas():
     """The diagnosis's ``criterion`` and ``solver`` sections."""
     criterion = Section({"min_improvement": Field(float, 0.03, lo=0.0, hi=1.0, hi_open=True, unit="(fraction)"),
                          "bic_margin": Field(float, 10.0, lo=0.0, unit="(BIC units)")})
-    solver = Section({**LEAST_SQUARES_SOLVER.fields, "max_iter": Field(int, 200, lo=1, hi=100000)})
+    solver = Section({**LEAST_SQUARES_SOLVER.fields, "max_iter": Field(int, 200, lo=1, hi=100000),
+                      "max_wall_time": Field(float, FIT_WALL_SECONDS, lo=0.0, lo_open=True, unit="s",
+                                             nullable=True)})
     return criterion, solver
 
 
