@@ -275,7 +275,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
 
     entries = [None] * len(hyps)
     m_names = MEASUREMENT_HYPOTHESES if measurement is None else (() if measurement == "none" else measurement)
-    m_hyps = [measurement_hypothesis(n) for n in m_names]
+    m_hyps = [measurement_hypothesis(n, cal) for n in m_names]
     ref = baseline
 
     def done(i, fit):

@@ -69,6 +69,9 @@ def fit_hypotheses(ctx: FitContext, hyps) -> dict:
         effects = tuple(dict.fromkeys(e for h in hyps for e in h.effects))
         model = ctx.base.with_effects(*effects).build(ctx.P, ctx.subject)
         free = free_parameters(model, ctx.free)
+        narrowed = {name: (lo, hi) for h in hyps for name, lo, hi in h.bounds}
+        free = [dataclasses.replace(f, lower=max(f.lower, narrowed[f.name][0]), upper=min(f.upper, narrowed[f.name][1]))
+                if f.name in narrowed else f for f in free]
         taken = {t: f.name for f in free for t in f.targets}
         overridden = set(getattr(model, "_overrides", {}))
         extra = [f for h in hyps for f in h.free]
@@ -90,7 +93,10 @@ def fit_hypotheses(ctx: FitContext, hyps) -> dict:
         x0 = initial_values(model, free)
         r = Calibration(model, ctx.cal, free, **ctx.solver).solve(check=False)
         if not r.success:
-            raise SolverError(f"Ipopt status '{r.status}'")
+            limit = (f"; stopped at solver.max_wall_time = {ctx.solver.get('max_wall_time') or 0:g} s"
+                     if r.status == "Maximum_WallTime_Exceeded" else "")
+            raise SolverError(f"Ipopt status '{r.status}' after {r.iterations} iterations "
+                              f"({time.perf_counter() - t0:.0f} s{limit})")
         # what the freed parameters change: the activations and the target are the base fit's otherwise
         freed = [t for f in free for t in f.targets]
         dep = dependence(model, freed)

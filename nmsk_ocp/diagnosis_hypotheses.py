@@ -47,8 +47,10 @@ class Hypothesis:
 
     ``name`` is the effect's name or ``parameter:<name>``; ``effects`` the effect names it
     switches on; ``free`` the extra :class:`~nmsk_ocp.calibration.FreeParameter` s (base
-    parameters) it frees; ``kind`` ``"effect"`` or ``"parameter"``; ``signature`` the
-    residual pattern it explains (as an effect's).
+    parameters) it frees; ``kind`` ``"effect"``, ``"parameter"`` or ``"measurement"``;
+    ``signature`` the residual pattern it explains (as an effect's); ``bounds``
+    ``((name, lower, upper), ...)`` narrows the bounds of its effects' parameters (as the
+    data require: :func:`measurement_hypothesis`).
     """
 
     name: str
@@ -56,6 +58,7 @@ class Hypothesis:
     free: tuple = ()
     kind: str = "effect"
     signature: str = ""
+    bounds: tuple = ()
 
 
 #: The residual pattern a parameter hypothesis explains, by parameter (evidence text).
@@ -76,9 +79,34 @@ def effect_hypothesis(name) -> Hypothesis:
 MEASUREMENT_HYPOTHESES = tuple(c.name for c in MEASUREMENT_EFFECTS)
 
 
-def measurement_hypothesis(name) -> Hypothesis:
+#: The percentile of a channel's envelope [%] that bounds its baseline from above.
+ENVELOPE_FLOOR_PERCENTILE = 1.0
+
+
+def envelope_floors(trials) -> dict:
+    """Per EMG channel, the quietest level of its envelope over ``trials`` (the
+    :data:`ENVELOPE_FLOOR_PERCENTILE` th percentile, fraction of MVC).
+
+    Example
+    -------
+    >>> envelope_floors(calibration_trials)["SOL"]          # doctest: +SKIP
+    0.012
+    """
+    import numpy as np
+    E = np.hstack([np.asarray(t.emg, float) for t in trials])
+    return dict(zip(MUSCLES, map(float, np.percentile(E, ENVELOPE_FLOOR_PERCENTILE, axis=1))))
+
+
+def measurement_hypothesis(name, trials=None) -> Hypothesis:
     """The hypothesis "the recording adds ``name``" (``emg_offset``, ``emg_crosstalk``), of kind
     ``"measurement"``.
+
+    With ``trials`` (the trials it is fitted on), a channel's baseline is bounded above by the
+    quietest level of its envelope there (:func:`envelope_floors`): a larger baseline would
+    leave a negative excitation once subtracted. Without that bound seven baselines mimic
+    physical effects: on data with no baseline at all, one 10 s squat fitted RF's, TA's and
+    GAS's at 0.05 MVC, where their envelopes never fall below 0.012, and took a hidden passive
+    joint moment's residual.
 
     Example
     -------
@@ -89,7 +117,12 @@ def measurement_hypothesis(name) -> Hypothesis:
     if name not in MEASUREMENT_HYPOTHESES:
         raise DataError(f"unknown measurement hypothesis '{name}'; known: {', '.join(MEASUREMENT_HYPOTHESES)}")
     eff = get_effect(name)
-    return Hypothesis(eff.name, (eff.name,), (), "measurement", eff.signature)
+    bounds = ()
+    if name == "emg_offset" and trials:
+        specs = {p[0]: p for p in eff.parameters}
+        bounds = tuple((f"{name}.{m}", specs[m][2], min(specs[m][3], max(floor, specs[m][2] + 1e-6)))
+                       for m, floor in envelope_floors(trials).items())
+    return Hypothesis(eff.name, (eff.name,), (), "measurement", eff.signature, bounds)
 
 
 def parameter_hypothesis(model, name) -> Hypothesis:

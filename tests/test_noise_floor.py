@@ -331,3 +331,31 @@ def test_at_lab_noise_a_lighter_trunk_inertia_does_not_pass_for_an_explanation()
     assert e["noise_corrected_improvement"] < 0.03 and "noise floor's own fall" in e["why_not"]
     damping = next(e for e in d["ranking"] if e["effect"] == "joint_damping")
     assert "noise_floor" not in damping and "noise_corrected_improvement" not in damping
+
+
+@pytest.mark.slow
+def test_envelope_baselines_stay_under_the_envelopes_and_do_not_take_a_passive_moment():
+    # no baseline in these data (moderate noise), a hidden passive joint moment, one 10 s squat to
+    # calibrate on, two 60 s trials held out. Free within +-0.05 MVC, seven baselines took the passive
+    # moment's residual: RF, TA and GAS went to 0.05 MVC, where their envelopes never fall below
+    # 0.012 (negative excitations once subtracted), emg_offset became a correction and the passive
+    # moment, refitted on top of it, was worse than the corrected base model. Bounded by the
+    # envelopes' quietest level, the baselines are no correction and the passive moment is the verdict.
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.diagnosis_hypotheses import envelope_floors
+    from nmsk_ocp.synth import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth(["passive_joint_moment"], [], seed=1008)
+    specs = [TrialSpec("cal_squat", "squat", duration=10.0),
+             TrialSpec("val_squat", "squat", duration=60.0, period=3.0),
+             TrialSpec("val_combined", "sway", duration=60.0, deck={"profile": "combined"})]
+    trials = [prepare_trial(generate_trial(truth, s, noise=MODERATE_NOISE, seed=10 + i)[0], truth)
+              for i, s in enumerate(specs)]
+    d = diagnose("consistent", subject, trials[:1], trials[1:], effects=["passive_joint_moment"],
+                 candidate_parameters="none", progress=None, workers=2)
+    m = {e["effect"]: e for e in d["measurement"]}
+    floors = envelope_floors(trials[:1])
+    assert all(v <= floors[ch] + 1e-9 for ch, v in m["emg_offset"]["parameters"].items()), (m["emg_offset"], floors)
+    assert not m["emg_offset"]["correction"] and "corrected_baseline" not in d
+    assert d["verdict"] == "passive_joint_moment", [(e["effect"], e["improvement"], e.get("why_not"))
+                                                     for e in d["ranking"]]
