@@ -14,12 +14,15 @@ effects and the default parameter hypotheses; pairs run the greedy selection.
 Prints the machine, one line per case, the confusion matrix (truth x
 verdict), the pairs' greedy sets, and as its last line
 
-    {"cases", "accuracy", "pair_accuracy", "parameter_accuracy", "control_false_alarms",
+    {"cases", "accuracy", "lookalike_accuracy", "pair_accuracy", "parameter_accuracy", "control_false_alarms",
      "mean_gap_closed", "seconds_per_case", "accuracy_by_noise"}
 
 ``accuracy`` is over all cases (a pair is right when the greedy set is exactly
-the pair); ``mean_gap_closed`` the mean fraction of the base-to-truth gap of the
-held-out norm that the verdict (pairs: the greedy set) closes; ``seconds_per_case``
+the pair); ``lookalike_accuracy`` also counts an answer that names a cause
+by a hypothesis the diagnosis itself reports as ranking together with it (the
+entry's ``ranks_with``: the two fits remove the same part of the residual, so
+these data cannot tell them apart; printed as "look-alike"); ``mean_gap_closed`` the mean fraction of the
+base-to-truth gap of the held-out norm that the verdict (pairs: the greedy set) closes; ``seconds_per_case``
 the mean wall time of one whole ranking (target: under 60 s on this machine),
 greedy selection timed apart. With ``--levels`` the cases run at each named noise
 level of ``synth.NOISE_LEVELS`` (clean, moderate, half_lab, lab; default moderate
@@ -77,6 +80,24 @@ def case(truths, seed, greedy, workers, noise=NOISE_LEVELS["moderate"]):
     return d, found, gap
 
 
+def right_up_to_lookalikes(d, found, want) -> bool:
+    """The answer names the truth, each cause possibly by a hypothesis the diagnosis itself says
+    ranks together with it (``ranks_with``: their fits remove the same part of the residual), one
+    name per cause."""
+    if sorted(found) == sorted(want):
+        return True
+    if len(found) != len(want):
+        return False
+    near = {e["effect"]: set(e.get("ranks_with", ())) | {e["effect"]} for e in d["ranking"]}
+    rest = list(want)
+    for f in found:
+        match = next((w for w in rest if w in near.get(f, {f})), None)
+        if match is None:
+            return False
+        rest.remove(match)
+    return True
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=2)
@@ -105,6 +126,7 @@ def main():
     rows = {}
     pair_lines = []
     score = {"single": [], "parameter": [], "pair": [], "control": []}
+    lookalike = []
     by_level = {lv: [] for lv in levels}
     gaps, times = [], []
     for level, s, (kind, truths) in [(lv, s, c) for lv in levels for s in range(args.seeds) for c in cases]:
@@ -118,6 +140,8 @@ def main():
                   f"{' + '.join(found) or 'none':50s} {'right' if ok else 'WRONG'}", flush=True)
             continue
         score[kind].append(ok)
+        near = right_up_to_lookalikes(d, found, want)
+        lookalike.append(near)
         times.append(d["ranking_seconds"])
         if gap is not None:
             gaps.append(gap)
@@ -129,12 +153,14 @@ def main():
             rows.setdefault(label, {}).setdefault(d["verdict"], 0)
             rows[label][d["verdict"]] += 1
         extra = f" + greedy {d['greedy']['seconds']:.1f} s" if "greedy" in d else ""
-        print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {'right' if ok else 'WRONG'}  gap closed "
+        status = "right" if ok else ("look-alike" if near else "WRONG")
+        print(f"{kind:9s} truth {label:50s} seed {s}: found {shown:50s} {status}  gap closed "
               f"{'-' if gap is None else f'{gap:.2f}'}  ranking {d['ranking_seconds']:.1f} s{extra} "
               f"(case {time.perf_counter() - t0:.0f} s with the data)", flush=True)
         top = [f"{e['effect']} {100 * e['improvement']:+.1f}% dBIC {e['delta_bic']:.0f}"
                + (" sig" if e["significant"] else "") for e in d["ranking"][:3] if e.get("norm") is not None]
-        print(f"          top 3: {'; '.join(top)}", flush=True)
+        corr = d.get("corrected_baseline", {}).get("corrections")
+        print(f"          top 3: {'; '.join(top)}" + (f"; corrections {', '.join(corr)}" if corr else ""), flush=True)
     if rows:
         cols = sorted({v for r in rows.values() for v in r} | {r for r in rows})
         short = {m: "".join(w[0] for w in m.replace(PARAMETER_PREFIX, "p_").replace(".", "_").split("_") if w)
@@ -153,7 +179,8 @@ def main():
 
     def frac(v):
         return float(np.mean(v)) if v else None
-    print(json.dumps({"cases": len(allc), "accuracy": frac(allc), "single_accuracy": frac(score["single"]),
+    print(json.dumps({"cases": len(allc), "accuracy": frac(allc), "lookalike_accuracy": frac(lookalike),
+                      "single_accuracy": frac(score["single"]),
                       "pair_accuracy": frac(score["pair"]), "parameter_accuracy": frac(score["parameter"]),
                       "control_false_alarms": int(sum(not v for v in score["control"])),
                       "mean_gap_closed": frac(gaps), "seconds_per_case": frac(times),
