@@ -28,11 +28,13 @@ greedy selection timed apart. With ``--levels`` the cases run at each named nois
 level of ``synth.NOISE_LEVELS`` (clean, moderate, half_lab, lab; default moderate
 alone), and ``accuracy_by_noise`` gives the share of right answers per level; the
 other numbers are those of the moderate level (of the first level when moderate is
-not run). ``--figure PATH`` draws accuracy against noise level.
+not run). ``--figure PATH`` draws accuracy against noise level. ``--calibration
+squat+sway`` adds a 10 s semi-squat on the surge chirp to the calibration data
+(the tests' pair of calibration trials), so that the two can be compared.
 
     python benchmarks/bench_diagnosis.py [--seeds 3] [--kinds single,parameter,pair,control]
                                          [--effects a,b] [--workers 2] [--levels clean,moderate,half_lab,lab]
-                                         [--figure accuracy_by_noise.png]
+                                         [--figure accuracy_by_noise.png] [--calibration squat+sway]
 """
 
 import argparse
@@ -60,20 +62,24 @@ def _label(name):
     return PARAMETER_PREFIX + name if name in PARAMETER_RANGES else name
 
 
-def case(truths, seed, greedy, workers, noise=NOISE_LEVELS["moderate"]):
+def case(truths, seed, greedy, workers, noise=NOISE_LEVELS["moderate"], sway=False):
     effects = [t for t in truths if t not in PARAMETER_RANGES]
     params = [t for t in truths if t in PARAMETER_RANGES]
     subject, truth, _ = hidden_truth(effects, params, 1000 + seed * 7 + len(truths))
     specs = [TrialSpec("cal_squat", "squat", duration=10.0),
              TrialSpec("val_squat", "squat", duration=60.0, period=3.0),
              TrialSpec("val_combined", "sway", duration=60.0, deck={"profile": "combined"})]
+    if sway:
+        # a second calibration trial: a semi-squat on the surge chirp (the tests' calibration pair)
+        specs.append(TrialSpec("cal_sway", "sway", duration=10.0, deck={"profile": "surge_chirp"}, deck_start=60.0))
     trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=seed * 10 + i)[0], truth)
               for i, s in enumerate(specs)]
-    d = diagnose("consistent", subject, trials[:1], trials[1:], greedy=greedy, progress=None, workers=workers)
+    cal, val = [trials[0]] + trials[3:], trials[1:3]
+    d = diagnose("consistent", subject, cal, val, greedy=greedy, progress=None, workers=workers)
     found = d["greedy"]["selected"] if greedy and "greedy" in d else ([d["verdict"]] if d["verdict"] != "none" else [])
     gap = None
     if truths:
-        truth_norm = pooled(residuals(truth, trials[1:]))["norm"]
+        truth_norm = pooled(residuals(truth, val))["norm"]
         after = d["greedy"]["norm"] if greedy and "greedy" in d else d["unexplained"]["norm"]
         if d["baseline"]["norm"] > truth_norm:
             gap = (d["baseline"]["norm"] - after) / (d["baseline"]["norm"] - truth_norm)
@@ -106,6 +112,8 @@ def main():
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--levels", default="moderate", help="noise levels of synth.NOISE_LEVELS (comma-separated)")
     ap.add_argument("--figure", default="", help="draw accuracy against noise level to this file")
+    ap.add_argument("--calibration", default="squat", choices=("squat", "squat+sway"),
+                    help="calibrate on the 10 s squat alone (the default case) or on it and a 10 s sway")
     args = ap.parse_args()
     levels = args.levels.split(",")
     main_level = "moderate" if "moderate" in levels else levels[0]
@@ -131,7 +139,8 @@ def main():
     gaps, times = [], []
     for level, s, (kind, truths) in [(lv, s, c) for lv in levels for s in range(args.seeds) for c in cases]:
         t0 = time.perf_counter()
-        d, found, gap = case(truths, s, kind == "pair", args.workers, NOISE_LEVELS[level])
+        d, found, gap = case(truths, s, kind == "pair", args.workers, NOISE_LEVELS[level],
+                             args.calibration == "squat+sway")
         want = sorted(_label(t) for t in truths)
         ok = sorted(found) == want
         by_level[level].append(ok)
