@@ -119,9 +119,10 @@ def measurement_hypothesis(name, trials=None) -> Hypothesis:
     eff = get_effect(name)
     bounds = ()
     if name == "emg_offset" and trials:
-        specs = {p[0]: p for p in eff.parameters}
-        bounds = tuple((f"{name}.{m}", specs[m][2], min(specs[m][3], max(floor, specs[m][2] + 1e-6)))
-                       for m, floor in envelope_floors(trials).items())
+        specs = {s.name: s for s in eff.parameter_specs()}
+        floors = envelope_floors(trials)
+        bounds = tuple((s.name, s.lower, min(s.upper, max(floors[m], s.lower + 1e-6)))
+                       for m, s in ((m, specs[f"{name}.{m}"]) for m in floors))
     return Hypothesis(eff.name, (eff.name,), (), "measurement", eff.signature, bounds)
 
 
