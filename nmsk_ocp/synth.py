@@ -47,7 +47,7 @@ from .errors import DataError
 from .layout import DECK_LAYOUT, Layout
 from .names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from .processing import butter_lowpass, spline_derivatives
-from .synth_specs import NoiseSpec, TrialSpec, measured_envelopes
+from .synth_specs import NoiseSpec, TrialSpec, angle_drift, measured_envelopes
 from .synth_truths import (
     MODERATE_NOISE,
     MODERATE_RANGES,
@@ -379,11 +379,7 @@ def generate_trial(truth, spec: TrialSpec, rate: float = 100.0, noise: NoiseSpec
         derivatives[f"{name}_acc"] = np.round(deck[D.index(f"{name}_acc"), keep], 6)
     if noise.angle_drift_deg > 0:
         # drawn after every other random number, so data without drift are as before
-        drift = np.cumsum(rng.standard_normal(q_deg.shape), axis=1)
-        drift = butter_lowpass(drift - drift.mean(axis=1, keepdims=True), rate, 0.2)
-        drift -= drift.mean(axis=1, keepdims=True)
-        q_noisy = q_noisy + noise.angle_drift_deg * drift / np.maximum(np.abs(drift).max(axis=1, keepdims=True),
-                                                                      1e-12)
+        q_noisy = q_noisy + angle_drift(rng, q_deg.shape, rate, noise.angle_drift_deg)
     lo = np.array([JOINT_RANGES_DEG[j][0] for j in JOINTS])[:, None]
     hi = np.array([JOINT_RANGES_DEG[j][1] for j in JOINTS])[:, None]
     trial = Trial.from_arrays(np.round(time, 9), np.round(deck[:3, keep], 8),

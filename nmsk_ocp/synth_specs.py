@@ -104,3 +104,31 @@ def measured_envelopes(E, noise: NoiseSpec):
     out = crosstalk_matrix(noise.emg_crosstalk) @ np.asarray(E, float) if noise.emg_crosstalk else np.asarray(E, float)
     off = np.broadcast_to(np.asarray(noise.emg_offset, float), (len(MUSCLES),))
     return np.clip(out + off[:, None], 0.0, 1.5)
+
+
+#: The corner [Hz] of the slow angle drift (:func:`angle_drift`): a marker set slipping on the skin
+#: or an inertial sensor's bias drifts over tens of seconds, well below the movement's band.
+DRIFT_CORNER_HZ = 0.2
+
+
+def angle_drift(rng, shape, rate: float, amplitude):
+    """A slow random drift of each angle row, of largest size ``amplitude`` (same unit as the
+    result; a scalar or one per row): a random walk of ``shape`` (rows, N) low-passed at
+    :data:`DRIFT_CORNER_HZ` (``rate`` [Hz]), made zero-mean and scaled so that each row's largest
+    excursion is ``amplitude``. The generator and the diagnosis's noise floor draw the same one.
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> d = angle_drift(np.random.default_rng(0), (3, 2000), 100.0, 0.3)
+    >>> float(np.abs(d).max(axis=1).round(6)[0]), abs(float(d.mean())) < 1e-12
+    (0.3, True)
+    """
+    import numpy as np
+
+    from .processing import butter_lowpass
+    drift = np.cumsum(rng.standard_normal(shape), axis=1)
+    drift = butter_lowpass(drift - drift.mean(axis=1, keepdims=True), rate, DRIFT_CORNER_HZ)
+    drift -= drift.mean(axis=1, keepdims=True)
+    amp = np.asarray(amplitude, float).reshape(-1, 1) if np.ndim(amplitude) else amplitude
+    return amp * drift / np.maximum(np.abs(drift).max(axis=1, keepdims=True), 1e-12)
