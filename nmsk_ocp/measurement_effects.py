@@ -28,6 +28,7 @@ import casadi as ca
 
 from .effects import Effect, register_effect
 from .names import MUSCLES
+from .registry import MEASUREMENT_NAMES, check_library
 from .synth_specs import crosstalk_matrix
 
 
@@ -67,5 +68,6 @@ class EmgCrosstalk(Effect):
 #: The measurement hypotheses, in the order the diagnosis fits them.
 MEASUREMENT_EFFECTS = (EmgOffset, EmgCrosstalk)
 
+check_library("measurement effect", [c.name for c in MEASUREMENT_EFFECTS], MEASUREMENT_NAMES)
 for _cls in MEASUREMENT_EFFECTS:
     register_effect(_cls)

@@ -90,6 +90,7 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChai
 
     def __init__(self, parameters: ModelParameters, effects=(), fibre_velocity="inverse",
                  activation_smoothing=None, muscle_model="thesis"):
+        from . import measurement_effects  # noqa: F401  (registers emg_offset and emg_crosstalk by name)
         from .effects import resolve_effects
         self.parameters = parameters
         self.effects = resolve_effects(effects, parameters.effects)

@@ -28,9 +28,14 @@ LIBRARY_EFFECTS = ("electromechanical_delay", "activation_nonlinearity", "activa
                    "fatigue", "passive_joint_moment", "joint_damping", "segment_inertia", "muscle_geometry",
                    "unmodelled_muscle")
 
-#: Every effect name known in this process: the library's, then those of
-#: :func:`nmsk_ocp.effects.register_effect` (which adds them here through :func:`add_effect_name`).
-_effect_names: dict[str, None] = dict.fromkeys(LIBRARY_EFFECTS)
+#: The diagnosis's measurement hypotheses: the ``name`` of each class of
+#: :data:`nmsk_ocp.measurement_effects.MEASUREMENT_EFFECTS`, in the order they are fitted. They are effects a model
+#: file may switch on, though not in the library (not physical candidates).
+MEASUREMENT_NAMES = ("emg_offset", "emg_crosstalk")
+
+#: Every effect name known in this process: the library's, the measurement effects', then those
+#: of :func:`nmsk_ocp.effects.register_effect` (which adds them here through :func:`add_effect_name`).
+_effect_names: dict[str, None] = dict.fromkeys(LIBRARY_EFFECTS + MEASUREMENT_NAMES)
 
 #: YAML ``type`` of each goal of :data:`nmsk_ocp.ocp.goals.GOAL_TYPES` -> the keys its mapping may
 #: hold (``type``, the class's keyword arguments, and the config's own forms: ``reference_deg``,
