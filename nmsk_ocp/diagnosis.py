@@ -181,7 +181,8 @@ def _candidate_names(effects, parameters, present):
 
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
              greedy=False, muscle_model=None, cutoff_hz="auto", solver=None, progress=print, out=None,
-             candidate_parameters=None, workers=None, measurement=None, detect=None) -> dict:
+             candidate_parameters=None, workers=None, measurement=None, detect=None,
+             angle_drift_deg: float = 0.0) -> dict:
     """Rank the candidate hypotheses by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
@@ -207,10 +208,15 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         Measurement hypotheses (default :data:`MEASUREMENT_HYPOTHESES`): fitted first and
         reported in ``measurement``; the significant ones correct every later fit.
     detect : list of hypothesis names or "all", optional
-        Also estimate each named candidate's **detectability** (effects, and parameter
-        hypotheses such as ``"parameter:curves.vmax"``), the smallest magnitude these recordings
+        Also estimate each named candidate's **detectability** (effects, parameter hypotheses
+        such as ``"parameter:curves.vmax"`` and measurement hypotheses such as
+        ``"emg_offset"``), the smallest magnitude these recordings
         could reveal (:mod:`nmsk_ocp.diagnosis_detect`; two calibrations per
         magnitude tried, so off by default); reported in ``detectability``.
+    angle_drift_deg : float, optional
+        The slow drift of the motion capture's angles [deg] (largest excursion), which no
+        analysis of the data can measure: counted in the noise floor and the detectability
+        when given (:func:`nmsk_ocp.diagnosis_noise.noise_floor`).
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
     """
@@ -249,6 +255,14 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     present = set(P.effects) | {e.name for e in probe.effects}
     eff_names, par_names = _candidate_names(effects, candidate_parameters, present)
     hyps = [effect_hypothesis(n) for n in eff_names] + [parameter_hypothesis(probe, n) for n in par_names]
+    m_names = MEASUREMENT_HYPOTHESES if measurement is None else (() if measurement == "none" else measurement)
+    if detect and detect != "all":
+        known = list(m_names) + [h.name for h in hyps]
+        unknown = [n for n in detect if n not in known]
+        if unknown:
+            raise DataError(f"detect: {', '.join(map(str, unknown))} not among this diagnosis's hypotheses "
+                            f"({', '.join(known)}): name a candidate effect, a parameter:<name> "
+                            f"hypothesis or a measurement hypothesis")
     say(f"[diagnose] base model: calibrating on {', '.join(t.name for t in cal)}")
     base_model, base_res = _calibrate(base, P, subject, [], cal, free, solver_opts)
     if not base_res.success:
@@ -260,7 +274,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     baseline = {"rmse": {j: v for j, v in bp.items() if j in JOINTS}, "norm": bp["norm"],
                 "parameters": base_res.x, "bic": bic(base_res, cal, criterion, n_eff)}
     analysis = analyse_residuals(base_val)
-    floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()})
+    floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()},
+                        angle_drift_deg=angle_drift_deg)
     floor_unc = floor["uncertainty"] or 0.0
     if floor["norm"] is not None:
         say("[diagnose] noise floor (measurement noise alone): " + ", ".join(
@@ -274,7 +289,6 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         f"{runner.workers} worker process{'es' if runner.workers > 1 else ''}")
 
     entries = [None] * len(hyps)
-    m_names = MEASUREMENT_HYPOTHESES if measurement is None else (() if measurement == "none" else measurement)
     m_hyps = [measurement_hypothesis(n, cal) for n in m_names]
     ref = baseline
 
@@ -344,14 +358,14 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         runner.close()
     if detect:
         from .diagnosis_detect import detect_all
-        chosen = [h for h in hyps if detect == "all" or h.name in detect]
+        chosen = [h for h in m_hyps + hyps if detect == "all" or h.name in detect]
         d_model, d_p = base_model, base_res.p
         if corrections:
             # the truth of the injections is the corrected base model; every fit carries the corrections
             d_model = base.with_effects(*[e for h in corrections for e in h.effects]).build(P, subject)
             d_p = corr_fit["p"]
         result["detectability"] = detect_all(ctx, chosen, d_model, d_p, checks, floor_unc, say,
-                                             corrections=tuple(corrections))
+                                             corrections=tuple(corrections), angle_drift_deg=angle_drift_deg)
     regs = state_regressors(base_val)
     if final_series is None:
         final_R = base_R
@@ -476,4 +490,5 @@ def run_diagnosis(cfg: dict, progress=print) -> dict:
                     cfg.get("calibrate"), crit, bool(cfg.get("greedy", False)), None,
                     cut, cfg.get("solver"), progress, cfg["out"],
                     candidate_parameters=None if params is None else (params or "none"),
-                    workers=cfg.get("workers"))
+                    workers=cfg.get("workers"), measurement=cfg.get("measurement"), detect=cfg.get("detect"),
+                    angle_drift_deg=(cfg.get("noise_floor") or {}).get("angle_drift_deg", 0.0))

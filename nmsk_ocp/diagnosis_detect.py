@@ -20,6 +20,13 @@ reported as such. With **measurement corrections** (``corrections``), the truth 
 base model (the fitted offsets and crosstalk part of it) and every fit carries the corrections,
 as the ranking's fits do.
 
+A **measurement hypothesis** (``emg_offset``, ``emg_crosstalk``) is injected as an effect: ``s = 1``
+is the lab-typical level of :data:`nmsk_ocp.synth_truths.NOISE_LEVELS` (the middle of the effect's
+``truth_range``: baselines of 0.01 MVC on every channel, 3% neighbour crosstalk). The truth then
+reads the envelopes as carrying that baseline or crosstalk, and the fit with the hypothesis is
+bounded as the ranking's is (baselines under each envelope's quietest level). Its other
+corrections, if any, stay in the truth and in both fits.
+
 Hypotheses that change the inverse dynamics rather than the joint torques (``segment_inertia``,
 the anthropometry) cannot be injected into the torques and are reported as such.
 """
@@ -128,7 +135,7 @@ def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=
     from .diagnosis_hypotheses import dependence
     from .diagnosis_measurement import failed_test
     name = hypothesis.name
-    prefix = tuple(corrections)
+    prefix = tuple(h for h in corrections if h.name != name)
     model_h = ctx.base.with_effects(*[e for h in prefix + (hypothesis,) for e in h.effects]).build(ctx.P, ctx.subject)
     if hypothesis.kind == "parameter":
         freed = [t for f in hypothesis.free for t in f.targets]
@@ -170,8 +177,8 @@ def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=
             break
         lo = s
     if hi is None:
-        what = "change" if hypothesis.kind == "parameter" else "effect"
-        text = f"with this recording, {name} would not be visible even at {magnitudes[-1]:g} x a moderate {what}"
+        what = _unit(hypothesis)
+        text = f"with this recording, {name} would not be visible even at {magnitudes[-1]:g} x {what}"
         return {"magnitude": None, "parameters": {}, "tried": tried, "text": text}
     if lo > 0:
         mid = float(np.sqrt(lo * hi))
@@ -181,10 +188,16 @@ def detectability(ctx, hypothesis, base_model, base_p, noise, floor_uncertainty=
     if hypothesis.kind != "parameter":
         vals = {k.split(".", 1)[1]: v for k, v in vals.items()}
     shown = ", ".join(f"{k} {v:.3g}" for k, v in list(vals.items())[:3])
-    what = "change" if hypothesis.kind == "parameter" else "effect"
+    what = _unit(hypothesis)
     return {"magnitude": hi, "parameters": vals, "tried": tried,
-            "text": f"with this recording, {name} below about {hi:.2g} x a moderate {what} ({shown}) "
+            "text": f"with this recording, {name} below about {hi:.2g} x {what} ({shown}) "
                     f"would not be visible"}
+
+
+def _unit(hypothesis) -> str:
+    """What ``s = 1`` is, in words."""
+    return {"parameter": "a moderate change", "measurement": "the lab-typical level"}.get(hypothesis.kind,
+                                                                                         "a moderate effect")
 
 
 def _changes_target(model, hypothesis) -> bool:
@@ -195,11 +208,12 @@ def _changes_target(model, hypothesis) -> bool:
 
 
 def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.0, say=None, seed=1,
-               corrections=()) -> dict:
-    """:func:`detectability` of each hypothesis (effects and parameters), with one draw of the
-    measured angle noise (``checks``: :func:`nmsk_ocp.diagnosis_noise.cutoff_checks`) shared by
-    all. With measurement ``corrections``, ``base_model``/``base_p`` are the corrected base
-    model's. Returns name -> its result.
+               corrections=(), angle_drift_deg=0.0) -> dict:
+    """:func:`detectability` of each hypothesis (effects, parameters, measurement), with one draw
+    of the measured angle noise (``checks``: :func:`nmsk_ocp.diagnosis_noise.cutoff_checks`; plus
+    the declared drift ``angle_drift_deg`` [deg], as in the noise floor) shared by all. With
+    measurement ``corrections``, ``base_model``/``base_p`` are the corrected base model's.
+    Returns name -> its result.
 
     Example
     -------
@@ -214,7 +228,8 @@ def detect_all(ctx, hypotheses, base_model, base_p, checks, floor_uncertainty=0.
     for t in list(ctx.cal) + list(ctx.val):
         if t.name in checks and getattr(t, "cutoff_hz", None):
             sigma = np.radians([checks[t.name]["per_joint"][j]["noise_deg"] for j in JOINTS])
-            noise[t.name] = angle_noise_torques(base_model, t, base_p, sigma, rng)
+            noise[t.name] = angle_noise_torques(base_model, t, base_p, sigma, rng,
+                                                drift_rad=np.radians(float(angle_drift_deg or 0.0)))
     out = {}
     for h in hypotheses:
         out[h.name] = detectability(ctx, h, base_model, base_p, noise, floor_uncertainty, corrections=corrections)

@@ -35,21 +35,27 @@ REST_WINDOW_S = 1.0
 REST_SPEED = np.radians(2.0)
 
 
-def _angle_noise(trial, sigma_rad, rng):
-    """The kinematics of ``trial`` with white angle noise of RMS ``sigma_rad`` (3,) [rad] passed
-    through its own pipeline: the low-pass at its cut-off and the quintic spline are linear, so
-    the noisy kinematics are the trial's plus the pipeline's image of the noise."""
+def _angle_noise(trial, sigma_rad, rng, drift_rad=0.0):
+    """The kinematics of ``trial`` with white angle noise of RMS ``sigma_rad`` (3,) [rad] (and a
+    slow drift of largest size ``drift_rad`` [rad], :func:`nmsk_ocp.synth_specs.angle_drift`)
+    passed through its own pipeline: the low-pass at its cut-off and the quintic spline are
+    linear, so the noisy kinematics are the trial's plus the pipeline's image of the noise."""
     import dataclasses
 
     from .processing import butter_lowpass, spline_derivatives
     n = np.asarray(sigma_rad, float)[:, None] * rng.standard_normal(trial.q.shape)
+    if drift_rad:
+        from .synth_specs import angle_drift
+        n = n + angle_drift(rng, trial.q.shape, 1.0 / trial.dt, drift_rad)
     dq, dqd, dqdd = spline_derivatives(trial.time, butter_lowpass(n, 1.0 / trial.dt, trial.cutoff_hz))
     return dataclasses.replace(trial, q=trial.q + dq, qdot=trial.qdot + dqd, qddot=trial.qddot + dqdd)
 
 
-def angle_noise_torques(model, trial, p, sigma_rad, rng, activation=None, reference=None) -> np.ndarray:
-    """How white angle noise of RMS ``sigma_rad`` (3,) [rad] changes a trial's torque residual
-    (target minus model, (3, N) [N m]): one draw, through the trial's own filter and spline and
+def angle_noise_torques(model, trial, p, sigma_rad, rng, activation=None, reference=None,
+                        drift_rad=0.0) -> np.ndarray:
+    """How white angle noise of RMS ``sigma_rad`` (3,) [rad], plus a declared slow drift of
+    largest size ``drift_rad`` [rad], changes a trial's torque residual (target minus model,
+    (3, N) [N m]): one draw, through the trial's own filter and spline and
     :func:`nmsk_ocp.diagnosis_analysis.held_out_torques` at ``p``. ``reference``: the trial's
     ``(target, model)`` torques without the added noise (computed when not given).
 
@@ -61,7 +67,7 @@ def angle_noise_torques(model, trial, p, sigma_rad, rng, activation=None, refere
     """
     from .diagnosis_analysis import held_out_torques
     ref = held_out_torques(model, trial, p, activation) if reference is None else reference
-    tg, md = held_out_torques(model, _angle_noise(trial, sigma_rad, rng), p, activation)
+    tg, md = held_out_torques(model, _angle_noise(trial, sigma_rad, rng, drift_rad), p, activation)
     return (tg - md) - (ref[0] - ref[1])
 
 
@@ -88,7 +94,8 @@ def rest_window(trial, window_s: float = REST_WINDOW_S, speed: float = REST_SPEE
     return None
 
 
-def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DRAWS, seed: int = 0) -> dict:
+def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DRAWS, seed: int = 0,
+                angle_drift_deg: float = 0.0) -> dict:
     """The held-out RMSE [N m] that measurement noise alone produces, beside the model's error.
 
     **Angles.** Each trial's white angle noise ``sigma`` per joint is Winter's intercept
@@ -100,6 +107,12 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
     pooled over the trials. The floor is the mean over ``draws``; its uncertainty the standard
     deviation over draws (how much the noise's share of a held-out RMSE changes from one noise
     realization to the next).
+
+    **Drift.** Slow drift of the angles (a marker set slipping, a sensor's bias) lies in the
+    movement's own band, so no analysis of the data can measure it. A drift the user declares
+    (``angle_drift_deg``, the largest excursion of each angle [deg], e.g. 0.3 for lab motion
+    capture) is drawn into every draw with the generator's own model
+    (:func:`nmsk_ocp.synth_specs.angle_drift`); without one, ``drift`` says that it is left out.
 
     **EMG.** From a rest window (:func:`rest_window`) of a trial, when there is one: each
     channel's envelope RMS about its mean there [fraction of MVC], propagated the same way (the
@@ -120,8 +133,9 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
     dict
         ``rmse`` per joint [N m], ``norm`` [N m], ``uncertainty`` (of the norm) [N m],
         ``angle_noise_deg`` (per trial and joint, the sigma used), ``draws``, ``trials``
-        (those with raw angles), ``emg`` (``rest_window`` and ``rmse`` per joint, or ``note``)
-        and ``angles`` (``rmse``, ``norm``: the angles' share alone). All None with a ``note``
+        (those with raw angles), ``emg`` (``rest_window`` and ``rmse`` per joint, or ``note``),
+        ``angles`` (``rmse``, ``norm``: the angles' share alone, drift included) and ``drift``
+        (``angle_drift_deg`` and ``note``). All None with a ``note``
         when no trial has raw angles.
 
     Example
@@ -139,7 +153,8 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
                 "note": "no validation trial has raw angles: the noise floor is unknown"}
     ref = {t.name: held_out_torques(model, t, p, activation.get(t.name)) for t in usable}
     sigma = {t.name: np.radians([checks[t.name]["per_joint"][j]["noise_deg"] for j in JOINTS]) for t in usable}
-    per_draw, rng = _angle_draws(model, usable, p, sigma, activation, ref, draws, seed)
+    drift = np.radians(float(angle_drift_deg or 0.0))
+    per_draw, rng = _angle_draws(model, usable, p, sigma, activation, ref, draws, seed, drift)
     angles = per_draw.mean(axis=0)
     emg = _emg_floor(model, usable, p, ref, rng, draws)
     total = angles if emg.get("rmse") is None else np.sqrt(angles**2 + np.array([emg["rmse"][j] for j in JOINTS])**2)
@@ -150,13 +165,25 @@ def noise_floor(model, trials, p, checks, activation=None, draws: int = FLOOR_DR
     return {"rmse": dict(zip(JOINTS, map(float, total))), "norm": float(np.linalg.norm(total)), "uncertainty": unc,
             "angles": {"rmse": dict(zip(JOINTS, map(float, angles))), "norm": float(np.linalg.norm(angles))},
             "emg": emg, "angle_noise_deg": {k: dict(zip(JOINTS, map(float, np.degrees(v)))) for k, v in sigma.items()},
-            "draws": int(per_draw.shape[0]), "trials": [t.name for t in usable]}
+            "draws": int(per_draw.shape[0]), "trials": [t.name for t in usable], "drift": drift_note(angle_drift_deg)}
 
 
-def _angle_draws(model, trials, p, sigma, activation, ref, draws, seed):
+def drift_note(angle_drift_deg) -> dict:
+    """The floor's ``drift`` entry: the declared drift [deg] and what it means."""
+    d = float(angle_drift_deg or 0.0)
+    if d > 0:
+        return {"angle_drift_deg": d, "note": f"a declared slow drift of {d:g} deg on every angle is in the floor"}
+    return {"angle_drift_deg": 0.0,
+            "note": "slow drift of the angles is not in the floor: it lies in the movement's band, so the data "
+                    "cannot show it; declare it (noise_floor.angle_drift_deg, e.g. 0.3 deg for lab motion "
+                    "capture) to count it"}
+
+
+def _angle_draws(model, trials, p, sigma, activation, ref, draws, seed, drift_rad=0.0):
     """Per Monte-Carlo draw, the RMS change [N m] (3,) of the residual that the angle noise
-    ``sigma`` (per trial, (3,) [rad]) makes, pooled over ``trials``; and the generator, which the
-    EMG's share draws on next. The same ``seed`` gives the same noise for any model."""
+    ``sigma`` (per trial, (3,) [rad]) and the drift ``drift_rad`` make, pooled over ``trials``;
+    and the generator, which the EMG's share draws on next. The same ``seed`` gives the same
+    noise for any model."""
     from .diagnosis_analysis import held_out_torques
     rng = np.random.default_rng(seed)
     ref = ref or {t.name: held_out_torques(model, t, p, activation.get(t.name)) for t in trials}
@@ -165,7 +192,8 @@ def _angle_draws(model, trials, p, sigma, activation, ref, draws, seed):
     for _ in range(max(2, int(draws))):
         ss = np.zeros(3)
         for t in trials:
-            dR = angle_noise_torques(model, t, p, sigma[t.name], rng, activation.get(t.name), ref[t.name])
+            dR = angle_noise_torques(model, t, p, sigma[t.name], rng, activation.get(t.name), ref[t.name],
+                                     drift_rad)
             ss += np.sum(dR ** 2, axis=1)
         per_draw.append(np.sqrt(ss / n))
     return np.array(per_draw), rng
@@ -192,8 +220,9 @@ def hypothesis_floor(model, trials, p, floor, activation=None, seed: int = 0) ->
     if floor.get("norm") is None or not usable:
         return {"rmse": None, "norm": None}
     sigma = {t.name: np.radians([deg[t.name][j] for j in JOINTS]) for t in usable}
+    drift = np.radians((floor.get("drift") or {}).get("angle_drift_deg", 0.0))
     per_draw, _ = _angle_draws(model, usable, p, sigma, activation or {}, None, floor.get("draws", FLOOR_DRAWS),
-                               seed)
+                               seed, drift)
     total = per_draw.mean(axis=0)
     emg = (floor.get("emg") or {}).get("rmse")
     if emg is not None:

@@ -85,7 +85,10 @@ def floor_line(floor) -> str:
     line = ("noise floor (measurement noise alone): " + ", ".join(f"{j} {floor['rmse'][j]:.2f}" for j in JOINTS)
             + f"  (norm {floor['norm']:.2f} +- {floor['uncertainty']:.2f} N m)")
     emg = floor.get("emg") or {}
-    return line + ("; EMG noise left out: no rest window" if emg.get("rmse") is None and "emg" in floor else "")
+    drift = (floor.get("drift") or {}).get("angle_drift_deg")
+    return (line + ("; EMG noise left out: no rest window" if emg.get("rmse") is None and "emg" in floor else "")
+            + (f"; {drift:g} deg angle drift declared" if drift else "; angle drift not counted" if "drift" in floor
+               else ""))
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -165,8 +168,8 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
                     + " improvement is judged once " + ("its" if len(own) == 1 else "their")
                     + " own noise floor's fall is taken out.\n")
         if nf:
-            f.write(f"\n{floor_line(nf)}. " + ((nf.get("emg") or {}).get("note", "") if nf.get("norm") is not None
-                                               else "") + "\n")
+            notes = [(nf.get(k) or {}).get("note", "") for k in ("emg", "drift")] if nf.get("norm") is not None else []
+            f.write(f"\n{floor_line(nf)}. " + " ".join(n[:1].upper() + n[1:] + "." for n in notes if n) + "\n")
         if d.get("measurement"):
             f.write("\n## Measurement hypotheses\n\nFitted apart from the physical ones; a significant one "
                     "corrects every later fit.\n\n| hypothesis | norm [N m] | improvement | significant |\n"

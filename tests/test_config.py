@@ -137,6 +137,11 @@ def test_calibration_config_values_are_checked_before_any_work(changes, words):
     ({"criterion": {"min_improvement": -1}}, ["criterion.min_improvement", "out of range"]),
     ({"greedy": "yes"}, ["greedy", "true or false"]),
     ({"effects": "tendon_compliance"}, ["effects", "list"]),
+    ({"measurement": ["emg_ofset"]}, ["measurement", "unknown measurement hypothesis 'emg_ofset'",
+                                      "did you mean 'emg_offset'", "emg_crosstalk"]),
+    ({"detect": "joint_damping"}, ["detect", "all, none or a list", "[joint_damping]"]),
+    ({"noise_floor": {"angle_drift_deg": -0.3}}, ["noise_floor.angle_drift_deg", "out of range", "deg"]),
+    ({"noise_floor": {"drift_deg": 0.3}}, ["noise_floor.drift_deg", "did you mean 'angle_drift_deg'"]),
 ])
 def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
     from nmsk_ocp.diagnosis import normalize_config
@@ -145,6 +150,20 @@ def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
         normalize_config({"calibration": [trial], "validation": [trial], **changes}, ".", "dia.yaml")
     for w in words:
         assert w in str(e.value), str(e.value)
+
+
+def test_diagnosis_config_reads_the_measurement_detect_and_noise_floor_keys():
+    from nmsk_ocp.diagnosis import normalize_config
+    trial = os.path.join(DEMO, "S1_squat.csv.gz")
+    base = {"calibration": [trial], "validation": [trial]}
+    c = normalize_config(base, ".", "dia.yaml")
+    assert c["measurement"] is None and c["detect"] is None and c["noise_floor"] == {"angle_drift_deg": 0.0}
+    c = normalize_config({**base, "measurement": "none", "detect": ["emg_offset", "joint_damping"],
+                          "noise_floor": {"angle_drift_deg": 0.3}}, ".", "dia.yaml")
+    assert c["measurement"] == "none" and c["detect"] == ["emg_offset", "joint_damping"]
+    assert c["noise_floor"]["angle_drift_deg"] == 0.3
+    c = normalize_config({**base, "detect": "all", "measurement": ["emg_offset"]}, ".", "dia.yaml")
+    assert c["detect"] == "all" and c["measurement"] == ["emg_offset"]
 
 
 def _ocp_yaml(tmp_path, text):
@@ -239,6 +258,20 @@ def test_checking_a_shipped_config_imports_no_casadi_scipy_or_matplotlib(name, t
     assert out.stdout.strip() == "", f"checking {name}.yaml imported {out.stdout.strip()}"
 
 
+def test_a_model_with_a_measurement_effect_builds_in_a_fresh_process():
+    # the measurement effects live outside the library; building a model registers them, so a model
+    # file or config that switches one on needs nothing else imported first
+    import subprocess
+    import sys
+    code = ("import nmsk_ocp as nm; m = nm.build_model('consistent', effects=['emg_offset', 'emg_crosstalk']); "
+            "import numpy as np; E = np.full((7, 4), 0.2); "
+            "p = m.pvector(**{'emg_offset.SOL': 0.05}); "
+            "print(float(m.activations(E, 0.01, p)[6, -1] < m.activations(E, 0.01)[6, -1]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "1.0"
+
+
 def test_name_registries_equal_the_classes_names():
     import inspect
 
@@ -250,6 +283,8 @@ def test_name_registries_equal_the_classes_names():
 
     assert tuple(c.name for c in LIBRARY) == registry.LIBRARY_EFFECTS
     assert registry.effect_names()[:len(LIBRARY)] == list(registry.LIBRARY_EFFECTS)
+    from nmsk_ocp.measurement_effects import MEASUREMENT_EFFECTS
+    assert tuple(c.name for c in MEASUREMENT_EFFECTS) == registry.MEASUREMENT_NAMES
     assert tuple(GOAL_TYPES) == registry.GOAL_NAMES
     extra = {"posture_tracking": ["reference_deg"], "kinematics_tracking": ["trial", "cutoff_hz"],
              "emg_tracking": ["trial"]}
@@ -328,3 +363,15 @@ def test_synth_noise_takes_one_emg_offset_per_channel():
     cfg["noise"]["emg_offset"] = [0.01, 0.02]
     with pytest.raises(DataError, match=r"synth.yaml: noise.emg_offset must be one number or a list of 7 \(GLU"):
         check_synth_config(cfg, "synth.yaml")
+
+
+@pytest.mark.parametrize("flags, words", [
+    (["--angle-drift-deg", "-0.3"], ["noise_floor.angle_drift_deg", "out of range"]),
+    (["--measurement", "emg_ofset"], ["unknown measurement hypothesis 'emg_ofset'", "did you mean 'emg_offset'"]),
+])
+def test_diagnose_noise_flags_over_a_config_are_checked(flags, words, capsys):
+    from nmsk_ocp.cli import main
+    assert main(["diagnose", os.path.join(CONFIGS, "diagnose_demo.yaml"), *flags]) == 2
+    err = capsys.readouterr().err
+    for w in words:
+        assert w in err, err

@@ -168,6 +168,17 @@ def test_parameter_hypotheses_are_named_and_bounded_by_the_specs():
         parameter_hypothesis(model, "curves.vmx")
 
 
+def test_a_detect_name_that_is_no_hypothesis_of_the_run_is_an_error_before_any_fit():
+    from nmsk_ocp.errors import DataError
+    from nmsk_ocp.synth import hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=2)
+    t = prepare_trial(generate_trial(truth, TrialSpec("squat", "squat", duration=3.0),
+                                     noise=NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0))[0], truth)
+    with pytest.raises(DataError, match="detect: passive_joint_moment not among.*emg_offset.*joint_damping"):
+        diagnose("consistent", subject, [t], [t], effects=["joint_damping"], candidate_parameters="none",
+                 detect=["passive_joint_moment"], progress=None, workers=1)
+
+
 def test_candidates_config_key(tmp_path):
     from nmsk_ocp.diagnosis import DEFAULT_PARAMETERS, normalize_config
     from nmsk_ocp.errors import DataError

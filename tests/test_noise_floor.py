@@ -96,6 +96,34 @@ def test_noise_floor_is_what_angle_noise_alone_leaves_in_the_truth_models_error(
     assert f["emg"]["rmse"] is None and "no rest window" in f["emg"]["note"]
 
 
+def test_a_declared_drift_widens_the_floor_to_cover_what_the_generators_drift_does():
+    # white angle noise of 0.05 deg plus the generator's slow drift of 0.3 deg, nothing else: drift
+    # lies in the movement's band, so Winter's intercept cannot see it. In quadrature it adds
+    # little to the floor's mean (about 1.5 of 17 N m at the ankle), but it does not average out
+    # over a trial, so it widens the floor's spread from one realization to the next. Declared,
+    # the floor's uncertainty is 2-3 times larger, and the truth model's own held-out error lies
+    # within 1.5 of it from the floor for three data sets (without it: 1.4-2.4 of the narrower one)
+    from nmsk_ocp.calibration import prepare_trial
+    from nmsk_ocp.diagnosis import pooled, residuals
+    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor
+    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=5)
+    noise = NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0, angle_drift_deg=0.3)
+    specs = [TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
+             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
+    for seed in (50, 60, 70):
+        trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=seed + i)[0], truth)
+                  for i, s in enumerate(specs)]
+        checks = cutoff_checks(trials)
+        plain = noise_floor(truth, trials, truth.p0, checks)
+        drift = noise_floor(truth, trials, truth.p0, checks, angle_drift_deg=0.3)
+        measured = pooled(residuals(truth, trials))["norm"]
+        assert drift["uncertainty"] > 1.8 * plain["uncertainty"]
+        assert drift["norm"] == pytest.approx(plain["norm"], rel=0.05)
+        assert abs(measured - drift["norm"]) < 1.5 * drift["uncertainty"], (seed, measured, drift["norm"])
+        assert drift["drift"]["angle_drift_deg"] == 0.3 and "not in the floor" in plain["drift"]["note"]
+
+
 def test_emg_noise_is_read_from_a_rest_window_when_there_is_one():
     # a trial standing still for its first 2 s, with envelopes there of 5% MVC plus 6 Hz noise of
     # RMS 0.01: the rest window is found and the envelope noise read from it
@@ -196,6 +224,20 @@ def test_measurement_effects_undo_the_generators_offsets_and_crosstalk():
     assert np.abs(base.activations(measured, 0.01) - base.activations(E, 0.01)).max() > 0.01
 
 
+def test_a_measurement_hypothesis_injected_at_one_is_the_lab_level():
+    # detectability's unit for the measurement hypotheses is the generator's lab level
+    import nmsk_ocp as nm
+    from nmsk_ocp.diagnosis_detect import effect_values
+    from nmsk_ocp.names import MUSCLES
+    from nmsk_ocp.synth import NOISE_LEVELS
+    lab = NOISE_LEVELS["lab"]
+    m = nm.build_model("consistent", effects=["emg_offset", "emg_crosstalk"])
+    off = effect_values(m, "emg_offset", 1.0)
+    assert off == {f"emg_offset.{k}": pytest.approx(lab.emg_offset) for k in MUSCLES}
+    assert effect_values(m, "emg_crosstalk", 1.0) == {"emg_crosstalk.c": pytest.approx(lab.emg_crosstalk)}
+    assert effect_values(m, "emg_crosstalk", 0.0) == {"emg_crosstalk.c": 0.0}
+
+
 FEW_EFFECTS = ["joint_damping", "electromechanical_delay", "passive_joint_moment"]
 FEW_PARAMETERS = ["curves.vmax", "L0"]
 
@@ -264,14 +306,42 @@ def test_small_offsets_and_crosstalk_leave_the_control_at_none():
 @pytest.mark.slow
 def test_a_physical_effect_under_lab_offsets_and_crosstalk_is_still_named():
     # baselines of 0.01 MVC on every channel and 3% crosstalk (the lab level) over the moderate angle
-    # and EMG noise, hiding a longer electromechanical delay: the verdict is still the delay
+    # and EMG noise, hiding a longer electromechanical delay: the verdict is still the delay. The
+    # crosstalk's reported detectability is above the lab level (in the torques it looks like the
+    # baselines and like the muscles' strengths), and the ranking agrees: it is no correction
     import dataclasses
 
     from nmsk_ocp.synth import MODERATE_NOISE
     d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.01, emg_crosstalk=0.03),
+                      ["electromechanical_delay"], detect=["emg_offset", "emg_crosstalk"])
+    assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
+                                                       for e in d["ranking"]]
+    det = d["detectability"]["emg_crosstalk"]
+    assert det["magnitude"] is None or det["magnitude"] > 1.0, det
+    assert "lab-typical level" in det["text"]
+    m = {e["effect"]: e for e in d["measurement"]}
+    assert not m["emg_crosstalk"]["correction"]
+    assert "emg_offset" in d["detectability"] and "tried" in d["detectability"]["emg_offset"]
+
+
+@pytest.mark.slow
+def test_baselines_well_above_their_detectability_are_found_and_corrected():
+    # baselines of 0.03 MVC on every channel (three times the lab level, twice or three times what
+    # such a recording reveals) and 3% crosstalk over the moderate noise, hiding a longer delay: the
+    # baselines are found and corrected, and the delay is still the verdict. The torques see the
+    # baselines' overall level, not how it splits between antagonists (GLU's and BF's trade at the
+    # hip): the mean is found within 0.005, each channel within 0.02 RMS (no correction: 0.03)
+    import dataclasses
+
+    from nmsk_ocp.synth import MODERATE_NOISE
+    d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.03, emg_crosstalk=0.03),
                       ["electromechanical_delay"])
     assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
                                                        for e in d["ranking"]]
+    m = {e["effect"]: e for e in d["measurement"]}
+    assert m["emg_offset"]["correction"] and d["corrected_baseline"]["corrections"][0] == "emg_offset"
+    b = np.array(list(m["emg_offset"]["parameters"].values()))
+    assert abs(b.mean() - 0.03) < 0.005 and _rms(b - 0.03) < 0.02, m["emg_offset"]["parameters"]
 
 
 def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_damping", "electromechanical_delay"),

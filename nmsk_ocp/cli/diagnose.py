@@ -8,6 +8,7 @@ from .common import add_config_command, command_config, config_from_flags
 
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
+    from ..config.diagnosis import NOISE_FLOOR, check_detect, check_measurement
     from ..diagnosis import check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
 
     def from_flags():
@@ -19,6 +20,7 @@ def run(args) -> int:
                                 {"subject": "subject", "model": "model", "greedy": "greedy", "workers": "workers"})
         if args.effects or args.parameters:
             cfg["candidates"] = _candidates(args)
+        cfg.update(_noise_flags(args))
         return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
@@ -30,6 +32,14 @@ def run(args) -> int:
                                                   "command line")
         if args.workers:
             cfg["workers"] = args.workers
+        flags = _noise_flags(args)
+        if "measurement" in flags:
+            cfg["measurement"] = check_measurement(flags["measurement"], "command line")
+        if "detect" in flags:
+            cfg["detect"] = check_detect(flags["detect"], "command line")
+        if "noise_floor" in flags:
+            cfg["noise_floor"] = NOISE_FLOOR.check({**(cfg.get("noise_floor") or {}), **flags["noise_floor"]},
+                                                   "command line", "noise_floor.")
     d = run_diagnosis(cfg)
     print(format_ranking(d))
     print(f"wrote {cfg['out']}/diagnosis.json and report.md ({d['seconds']:.1f} s)")
@@ -46,6 +56,18 @@ def _candidates(args) -> dict:
     return out
 
 
+def _noise_flags(args) -> dict:
+    """``--measurement``, ``--detect`` and ``--angle-drift-deg`` as config keys (those given)."""
+    out = {}
+    for key in ("measurement", "detect"):
+        v = getattr(args, key)
+        if v:
+            out[key] = v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
+    if args.angle_drift_deg is not None:
+        out["noise_floor"] = {"angle_drift_deg": args.angle_drift_deg}
+    return out
+
+
 def register(sub) -> None:
     """Add ``nmsk diagnose`` to the ``nmsk`` subparsers."""
     s = add_config_command(sub, "diagnose", "rank what the model is missing (effects and parameters) by held-out error",
@@ -57,4 +79,10 @@ def register(sub) -> None:
     s.add_argument("--parameters", help="parameter hypotheses: none, or name,name (e.g. curves.vmax,L0); "
                                         "default the built-in list")
     s.add_argument("--workers", type=int, help="worker processes for the fits (default: the cores, at most 4)")
+    s.add_argument("--measurement", help="measurement hypotheses: none, or name,name "
+                                         "(default emg_offset,emg_crosstalk)")
+    s.add_argument("--detect", help="estimate the detectability of these hypotheses: all, or name,name "
+                                    "(e.g. electromechanical_delay,emg_offset); two fits per magnitude tried")
+    s.add_argument("--angle-drift-deg", type=float, help="the motion capture's slow angle drift [deg], counted "
+                                                         "in the noise floor (the data cannot show it)")
     s.set_defaults(func=run)

@@ -14,14 +14,15 @@ from __future__ import annotations
 import os
 
 from ..errors import DataError
-from ..registry import DEFAULT_PARAMETERS, PARAMETER_PREFIX, check_effect_name
+from ..registry import DEFAULT_PARAMETERS, MEASUREMENT_NAMES, PARAMETER_PREFIX, check_effect_name
 from .files import read_yaml, resolve_path
 from .keys import check_keys, nearest_hint
 from .model import flat_model_config
 from .schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section
 
 CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
-               "kinematics", "solver", "muscle_model", "out", "candidates", "workers")
+               "kinematics", "solver", "muscle_model", "out", "candidates", "workers", "measurement", "detect",
+               "noise_floor")
 CANDIDATE_KEYS = ("effects", "parameters")
 
 
@@ -74,8 +75,46 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out["greedy"] = Field(bool, False).check(out.get("greedy", False), "greedy", where)
     out["candidates"] = check_candidates(out.get("candidates"), effects, where)
     out["workers"] = Field(int, None, lo=1, hi=64, nullable=True).check(out.get("workers"), "workers", where)
+    out["measurement"] = check_measurement(out.get("measurement"), where)
+    out["detect"] = check_detect(out.get("detect"), where)
+    out["noise_floor"] = NOISE_FLOOR.check(out.get("noise_floor"), where, "noise_floor.")
     out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
     return out
+
+
+#: ``noise_floor:``: what the data cannot show about their own noise, declared.
+NOISE_FLOOR = Section({"angle_drift_deg": Field(float, 0.0, lo=0.0, hi=10.0, unit="deg")})
+
+
+def check_measurement(m, where):
+    """``measurement: none | [emg_offset, emg_crosstalk]`` (default both): the measurement
+    hypotheses fitted; returns None (the default), ``"none"`` or a list of names."""
+    if m is None:
+        return None
+    if m == "none" or m == []:
+        return "none"
+    if isinstance(m, str):
+        m = [m]
+    m = [str(n) for n in Field(list).check(m, "measurement", where)]
+    for n in m:
+        if n not in MEASUREMENT_NAMES:
+            raise DataError(f"{where}: measurement: unknown measurement hypothesis '{n}'"
+                            f"{nearest_hint(n, list(MEASUREMENT_NAMES))}; known: {', '.join(MEASUREMENT_NAMES)}, "
+                            f"or none")
+    return m
+
+
+def check_detect(d, where):
+    """``detect: all | none | [names]`` (default none): the hypotheses whose detectability is
+    estimated (effect names, ``parameter:<name>``, measurement names); returns None, ``"all"`` or
+    a list. Whether each is a candidate of the run is checked when it runs."""
+    if d is None or d == "none" or d == []:
+        return None
+    if d == "all":
+        return "all"
+    if isinstance(d, str):
+        raise DataError(f"{where}: detect must be all, none or a list of hypothesis names (e.g. [{d}])")
+    return [str(n) for n in Field(list).check(d, "detect", where)]
 
 
 def check_candidates(c, effects, where):
