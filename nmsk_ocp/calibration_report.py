@@ -59,8 +59,18 @@ def torque_series(model, trial: CalibrationTrial, p=None):
     """
     p = model.p0 if p is None else np.asarray(p, float)
     a = np.array(model.activation_series(trial.n, trial.dt)(trial.emg, p)[2])
-    tau_model = model.evaluate("joint_torques", p=p, **_muscle_inputs(model, trial, p, a))["tau"]
-    return target_torques(model, trial, p), tau_model
+    return _torques(model, trial, p, _muscle_inputs(model, trial, p, a))
+
+
+def _torques(model, trial, p, args):
+    """``(target, model)`` torques of a trial given its muscle inputs ``args``; for a tracking
+    target, the model's torques along the kinematics it tracked, and those plus the residual
+    torque it needed (:func:`nmsk_ocp.state_estimation.track_states`)."""
+    if trial.target == "tracking":
+        from .state_estimation import track_states
+        est = track_states(model, trial, p, args["a"], sigma_r=trial.residual_sigma, fibre_lengths=args.get("LM"))
+        return est.target, est.muscle_torque
+    return target_torques(model, trial, p), model.evaluate("joint_torques", p=p, **args)["tau"]
 
 
 def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
@@ -70,8 +80,7 @@ def trial_series(model, trial: CalibrationTrial, p=None) -> dict:
     Ed, U, A = (np.array(v) for v in model.activation_series(trial.n, trial.dt)(trial.emg, p))
     args = _muscle_inputs(model, trial, p, A)
     mt = model.evaluate("musculotendon", p=p, **args)
-    tau_model = model.evaluate("joint_torques", p=p, **args)["tau"]
-    tau_target = target_torques(model, trial, p)
+    tau_target, tau_model = _torques(model, trial, p, args)
     ener = model.evaluate("energetics", p=p, **{**args, "u": U})
     joint_power = model.evaluate("joint_power", p=p, tau=tau_target, qdot=trial.qdot)["power"].ravel()
     return {"time": trial.time, "tau_target": tau_target, "tau_model": tau_model, "activation": A,

@@ -28,7 +28,10 @@ class CalibrationTrial:
 
     ``target`` is ``"inverse_dynamics"`` (computed from the kinematics by the
     model, so segment parameters can be calibrated too) or ``"measured"``
-    (the trial's torque columns).
+    (the trial's torque columns); a held-out trial of the diagnosis may be
+    ``"tracking"`` (:mod:`nmsk_ocp.state_estimation`: the model tracks the raw
+    angles with a residual torque of scale ``residual_sigma`` [N m]), which is
+    compared with, never fitted.
     """
 
     name: str
@@ -48,6 +51,8 @@ class CalibrationTrial:
     #: analysis and the noise floor of the diagnosis read
     raw_q: np.ndarray | None = None
     cutoff_hz: float | None = None
+    #: with ``target == "tracking"``: the residual torque [N m] the model is expected to leave
+    residual_sigma: float = 3.0
 
     @property
     def n(self):
@@ -270,6 +275,10 @@ def trial_residual(model, trial: CalibrationTrial, x, base, A, x0, fast_core=Fal
     mapped SX function returns each sample's residual and exact Jacobian rows;
     otherwise the Jacobian comes from CasADi's MX differentiation of the whole.
     """
+    if trial.target == "tracking":
+        raise DataError(f"trial {trial.name}: a tracking target is a held-out comparison (nmsk diagnose "
+                        f"held_out.target), not a fitting target; calibrate on inverse dynamics or measured "
+                        f"torques")
     n = trial.n
     p = ca.DM(base) + ca.mtimes(ca.DM(A), x)
 

@@ -68,6 +68,7 @@ from .config.diagnosis import (
     CANDIDATE_KEYS,
     CONFIG_KEYS,
     FIT_WALL_SECONDS,
+    TRACKING_RESIDUAL_SIGMA,
     check_candidates,
     load_config,
     normalize_config,
@@ -85,6 +86,7 @@ from .diagnosis_analysis import (
     regression_table,
     residuals,
     state_regressors,
+    tracking_bic,
     unexplained_hint,
 )
 from .diagnosis_fits import FitContext, FitRunner, default_workers
@@ -182,7 +184,8 @@ def _candidate_names(effects, parameters, present):
 def diagnose(parameters, subject, calibration, validation, effects=None, free=None, criterion=None,
              greedy=False, muscle_model=None, cutoff_hz="auto", solver=None, progress=print, out=None,
              candidate_parameters=None, workers=None, measurement=None, detect=None,
-             angle_drift_deg: float = 0.0) -> dict:
+             angle_drift_deg: float = 0.0, held_out: str = "inverse_dynamics",
+             residual_sigma: float = TRACKING_RESIDUAL_SIGMA) -> dict:
     """Rank the candidate hypotheses by how much each explains; returns the ``diagnosis.json`` dict.
 
     Parameters
@@ -217,6 +220,12 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         The slow drift of the motion capture's angles [deg] (largest excursion), which no
         analysis of the data can measure: counted in the noise floor and the detectability
         when given (:func:`nmsk_ocp.diagnosis_noise.noise_floor`).
+    held_out : str
+        How the validation trials are compared with each fit: ``"inverse_dynamics"`` (the
+        torques of the twice-differentiated, filtered angles) or ``"tracking"``: each fit's
+        model tracks the raw angles with its own dynamics and a residual torque of scale
+        ``residual_sigma`` [N m] (:mod:`nmsk_ocp.state_estimation`), and its held-out error is
+        that residual torque. Fitting stays on the calibration trials' own target.
     out : str, optional
         Folder for diagnosis.json, report.md and the figures.
     """
@@ -247,6 +256,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     val = [prepare(t) for t in validation]
     if not cal or not val:
         raise DataError("diagnose needs at least one calibration trial and one validation trial")
+    val = held_out_trials(val, held_out, residual_sigma)
     say = progress or (lambda *a: None)
     checks = cutoff_checks(cal + val)
     for name, c in checks.items():
@@ -269,10 +279,15 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
         raise SolverError(f"the base model's calibration failed: Ipopt status '{base_res.status}'")
     base_val = residuals(base_model, val, base_res.p)
     # the independent samples of the training residual, counted once for every candidate
-    n_eff = effective_sample_size([r["residual"] for r in residuals(base_model, cal, base_res.p).values()])
+    # with a tracking comparison, the training trials are judged by tracking too (their BIC)
+    cal_tracked = held_out_trials(cal, held_out, residual_sigma) if held_out == "tracking" else None
+    n_eff = effective_sample_size([r["residual"] for r in residuals(base_model, cal_tracked or cal,
+                                                                      base_res.p).values()])
     bp = pooled(base_val)
     baseline = {"rmse": {j: v for j, v in bp.items() if j in JOINTS}, "norm": bp["norm"],
-                "parameters": base_res.x, "bic": bic(base_res, cal, criterion, n_eff)}
+                "parameters": base_res.x,
+                "bic": (tracking_bic(base_model, cal_tracked, base_res.p, len(base_res.free), n_eff) if cal_tracked
+                        else bic(base_res, cal, criterion, n_eff))}
     analysis = analyse_residuals(base_val)
     floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()},
                         angle_drift_deg=angle_drift_deg)
@@ -283,7 +298,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     workers = default_workers() if workers is None else max(1, int(workers))
     ctx = FitContext(base, P, subject, cal, val, free, solver_opts, criterion, n_eff,
                    {t: r["activation"] for t, r in base_val.items()}, {t: r["target"] for t, r in base_val.items()},
-                   floor if floor.get("norm") is not None else None)
+                   floor if floor.get("norm") is not None else None, cal_tracked)
     runner = FitRunner(ctx, min(workers, max(1, len(hyps))))
     say(f"[diagnose] {len(eff_names)} effects and {len(par_names)} parameter hypotheses, "
         f"{runner.workers} worker process{'es' if runner.workers > 1 else ''}")
@@ -338,6 +353,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
                                 "independent_samples_per_sample": n_eff / (3 * sum(t.n for t in cal)),
                                 "independent_samples": n_eff, "noise_floor_uncertainty": floor_unc},
                   "noise_floor": floor,
+                  "held_out": {"target": held_out, **({"residual_sigma": float(residual_sigma)}
+                                                      if held_out == "tracking" else {})},
                   "candidates": {"effects": eff_names, "parameters": [PARAMETER_PREFIX + n for n in par_names]},
                   "rank_together": together,
                   "calibration_trials": [t.name for t in cal], "validation_trials": [t.name for t in val],
@@ -356,7 +373,13 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             final_names, final_series = result["greedy"]["selected"], g_series
     finally:
         runner.close()
-    if detect:
+    if detect and held_out == "tracking":
+        result["detectability"] = {
+            h.name: {"magnitude": None, "error": "detectability is estimated for the inverse-dynamics comparison "
+                                                 "only (its injected truths carry the noise through the filtered "
+                                                 "angles); run once with held_out.target inverse_dynamics"}
+            for h in m_hyps + hyps if detect == "all" or h.name in detect}
+    elif detect:
         from .diagnosis_detect import detect_all
         chosen = [h for h in m_hyps + hyps if detect == "all" or h.name in detect]
         d_model, d_p = base_model, base_res.p
@@ -478,6 +501,39 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
 # CONFIG_KEYS, CANDIDATE_KEYS, imported above), with no CasADi, so that checking it is fast.
 
 
+#: How the validation trials can be compared with each fit (``diagnose(held_out=...)``).
+HELD_OUT_TARGETS = ("inverse_dynamics", "tracking")
+
+
+def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RESIDUAL_SIGMA):
+    """The validation trials as the diagnosis compares with them: unchanged for
+    ``"inverse_dynamics"``; for ``"tracking"``, each marked to be tracked by the model with a
+    residual torque of scale ``residual_sigma`` [N m] (it needs its raw angles).
+
+    Example
+    -------
+    >>> [t.target for t in held_out_trials(val, "tracking")]      # doctest: +SKIP
+    ['tracking', 'tracking']
+    """
+    if held_out not in HELD_OUT_TARGETS:
+        raise DataError(f"held_out.target must be one of {', '.join(HELD_OUT_TARGETS)}, got {held_out!r}")
+    if held_out == "inverse_dynamics":
+        return list(val)
+    if not residual_sigma or residual_sigma <= 0:
+        raise DataError(f"held_out.residual_sigma must be a positive torque [N m], got {residual_sigma!r}")
+    out = []
+    for t in val:
+        if t.raw_q is None:
+            raise DataError(f"validation trial {t.name}: a tracking comparison needs its measured angles, but the "
+                            f"trial gives angle derivatives (nothing was filtered); drop them or use "
+                            f"held_out.target inverse_dynamics")
+        if t.target == "measured":
+            raise DataError(f"validation trial {t.name}: it has measured torques; a tracking comparison replaces "
+                            f"inverse dynamics, so use held_out.target inverse_dynamics")
+        out.append(dataclasses.replace(t, target="tracking", residual_sigma=float(residual_sigma)))
+    return out
+
+
 def run_diagnosis(cfg: dict, progress=print) -> dict:
     """Run a normalized diagnosis config; writes ``cfg['out']/diagnosis.json`` and the report."""
     mc = cfg["model_config"]
@@ -491,4 +547,6 @@ def run_diagnosis(cfg: dict, progress=print) -> dict:
                     cut, cfg.get("solver"), progress, cfg["out"],
                     candidate_parameters=None if params is None else (params or "none"),
                     workers=cfg.get("workers"), measurement=cfg.get("measurement"), detect=cfg.get("detect"),
-                    angle_drift_deg=(cfg.get("noise_floor") or {}).get("angle_drift_deg", 0.0))
+                    angle_drift_deg=(cfg.get("noise_floor") or {}).get("angle_drift_deg", 0.0),
+                    held_out=(cfg.get("held_out") or {}).get("target", "inverse_dynamics"),
+                    residual_sigma=(cfg.get("held_out") or {}).get("residual_sigma", TRACKING_RESIDUAL_SIGMA))

@@ -25,13 +25,21 @@ def mapped_function(model, name, n):
 
 def held_out_torques(model, trial, p, activation=None, target=None):
     """``(target, model)`` torques (3, N) [N m] of one trial at ``p``, reusing the activations
-    and the target torques when given (when the free parameters do not change them)."""
+    and the target torques when given (when the free parameters do not change them). A trial
+    whose ``target`` is ``"tracking"`` is tracked by the model (:mod:`nmsk_ocp.state_estimation`):
+    the model's torques along the kinematics it estimated, and those plus the residual torque it
+    needed (``target`` is then not reused: it depends on the model)."""
     p = np.asarray(p, float)
     A = np.array(model.activation_series(trial.n, trial.dt)(trial.emg, p)[2]) if activation is None else activation
     args = [trial.q, trial.qdot, A]
     if model.compliant:
         from .series import compliant_fibre_series
         args.append(compliant_fibre_series(model, trial.q, trial.qdot, A, trial.dt, p))
+    if getattr(trial, "target", None) == "tracking":
+        from .state_estimation import track_states
+        est = track_states(model, trial, p, A, sigma_r=trial.residual_sigma,
+                           fibre_lengths=args[3] if model.compliant else None)
+        return est.target, est.muscle_torque
     tau = np.array(mapped_function(model, "joint_torques", trial.n)(*args, p))
     if target is None:
         from .calibration_report import target_torques
@@ -295,6 +303,27 @@ def rank_together(explained: dict, entries, threshold: float = RANK_TOGETHER_SIM
                 if s >= threshold:
                     out.append([a, b, s])
     return out
+
+
+def tracking_bic(model, trials, p, k: int, n_eff: float) -> float:
+    """BIC of a fit from the residual torques [N m] its model leaves tracking ``trials`` (the
+    calibration trials marked ``target = "tracking"``) at ``p``, with ``k`` free parameters
+    over ``n_eff`` independent samples: the same form as :func:`bic`, ``n_eff ln(RSS / 3) +
+    k ln(n_eff)`` with ``RSS`` the mean squared residual per sample summed over the joints. The
+    fit itself stays on the calibration target; with angle noise that target's own noise would
+    otherwise decide the BIC test.
+
+    Example
+    -------
+    >>> tracking_bic(model, tracked_cal, res.p, len(res.free), 950.0)          # doctest: +SKIP
+    2107.3
+    """
+    ss, n = 0.0, 0
+    for t in trials:
+        tg, md = held_out_torques(model, t, p)
+        ss += float(np.sum((tg - md) ** 2))
+        n += t.n
+    return float(n_eff * np.log(ss / n / 3) + k * np.log(n_eff))
 
 
 def bic(cal_result, trials, criterion: Criterion, n_eff: float | None = None) -> float:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .calibration import Calibration, free_parameters
-from .diagnosis_analysis import bic, held_out_torques
+from .diagnosis_analysis import bic, held_out_torques, tracking_bic
 from .diagnosis_hypotheses import Criterion, dependence, enters
 from .effects import get_effect
 from .errors import DataError, SolverError
@@ -40,6 +40,9 @@ class FitContext:
     #: the base model's noise floor on the validation trials (:func:`~nmsk_ocp.diagnosis_noise.noise_floor`),
     #: drawn again for fits that change the target; None: no floor
     floor: dict | None = None
+    #: with a tracking comparison: the calibration trials marked for tracking, whose residual
+    #: torques give the training BIC (:func:`~nmsk_ocp.diagnosis_analysis.tracking_bic`); else None
+    cal_tracked: list | None = None
 
 
 _CTX: FitContext | None = None
@@ -116,9 +119,12 @@ def fit_hypotheses(ctx: FitContext, hyps) -> dict:
             own = hypothesis_floor(model, ctx.val, r.p, ctx.floor,
                                    None if dep["activation"] else ctx.val_activation)
             floor = own["norm"]
+        # with a tracking comparison, the training BIC is the tracking residual's too
+        fit_bic = (tracking_bic(model, ctx.cal_tracked, r.p, len(free), ctx.n_eff) if ctx.cal_tracked
+                   else bic(r, ctx.cal, ctx.criterion, ctx.n_eff))
         return {"norm": float(np.linalg.norm(rm)), "rmse": dict(zip(JOINTS, map(float, rm))), "x": r.x,
                 "floor": floor, "own_floor": own,
-                "p": np.asarray(r.p, float), "bic": bic(r, ctx.cal, ctx.criterion, ctx.n_eff), "k": len(free),
+                "p": np.asarray(r.p, float), "bic": fit_bic, "k": len(free),
                 "nominal": {f.name: float(v) for f, v in zip(free, x0)}, "series": series,
                 "iterations": r.iterations, "seconds": time.perf_counter() - t0}
     except (SolverError, DataError, RuntimeError, ValueError) as e:

@@ -48,7 +48,9 @@ def _angle_noise(trial, sigma_rad, rng, drift_rad=0.0):
         from .synth_specs import angle_drift
         n = n + angle_drift(rng, trial.q.shape, 1.0 / trial.dt, drift_rad)
     dq, dqd, dqdd = spline_derivatives(trial.time, butter_lowpass(n, 1.0 / trial.dt, trial.cutoff_hz))
-    return dataclasses.replace(trial, q=trial.q + dq, qdot=trial.qdot + dqd, qddot=trial.qddot + dqdd)
+    # the raw angles carry the noise itself: a tracking target reads them
+    raw = None if trial.raw_q is None else trial.raw_q + n
+    return dataclasses.replace(trial, q=trial.q + dq, qdot=trial.qdot + dqd, qddot=trial.qddot + dqdd, raw_q=raw)
 
 
 def angle_noise_torques(model, trial, p, sigma_rad, rng, activation=None, reference=None,

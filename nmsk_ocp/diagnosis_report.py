@@ -11,9 +11,24 @@ from .diagnosis_analysis import state_regressors
 from .names import JOINTS
 
 
+def held_out_line(h) -> str:
+    """How the held-out trials were compared, in words ('' for inverse dynamics, the default).
+
+    Example
+    -------
+    >>> held_out_line({"target": "tracking", "residual_sigma": 3.0})[:60]
+    'held-out error: the residual torque of each model tracking t'
+    """
+    if not h or h.get("target") != "tracking":
+        return ""
+    return (f"held-out error: the residual torque of each model tracking the measured angles "
+            f"(sigma_r {h['residual_sigma']:g} N m), not inverse dynamics")
+
+
 def format_ranking(d) -> str:
     """The short ranked table printed on the terminal."""
-    lines = ["baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
+    lines = [held_out_line(d.get("held_out")),
+             "baseline held-out RMSE: " + ", ".join(f"{j} {d['baseline']['rmse'][j]:.2f}" for j in JOINTS)
              + f"  (norm {d['baseline']['norm']:.2f} N m)",
              floor_line(d.get("noise_floor")),
              *[f"measurement {e['effect']:22s} " + (f"norm {e['norm']:.2f} N m ({100 * e['improvement']:+.1f}%)"
@@ -124,8 +139,10 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
         f.write("# Diagnosis\n\n")
         if un is not None:
             f.write(f"**What stays unexplained:** {un['hint']}.\n\n")
+        hl = held_out_line(d.get("held_out"))
         f.write(f"Calibrated on {', '.join(d['calibration_trials'])}; errors on the held-out "
-                f"{', '.join(d['validation_trials'])}.\n\n**Verdict: {d['verdict']}**\n\n")
+                f"{', '.join(d['validation_trials'])}" + (f"; {hl}" if hl else "")
+                + f".\n\n**Verdict: {d['verdict']}**\n\n")
         if "greedy" in d:
             g = d["greedy"]
             f.write(f"Greedy selection: **{' + '.join(g['selected'])}**, held-out norm {g['norm']:.2f} N m "

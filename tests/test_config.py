@@ -142,6 +142,8 @@ def test_calibration_config_values_are_checked_before_any_work(changes, words):
     ({"detect": "joint_damping"}, ["detect", "all, none or a list", "[joint_damping]"]),
     ({"noise_floor": {"angle_drift_deg": -0.3}}, ["noise_floor.angle_drift_deg", "out of range", "deg"]),
     ({"noise_floor": {"drift_deg": 0.3}}, ["noise_floor.drift_deg", "did you mean 'angle_drift_deg'"]),
+    ({"held_out": {"target": "trackng"}}, ["held_out.target", "tracking"]),
+    ({"held_out": {"residual_sigma": 0.0}}, ["held_out.residual_sigma", "out of range", "N m"]),
 ])
 def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
     from nmsk_ocp.diagnosis import normalize_config
@@ -158,6 +160,7 @@ def test_diagnosis_config_reads_the_measurement_detect_and_noise_floor_keys():
     base = {"calibration": [trial], "validation": [trial]}
     c = normalize_config(base, ".", "dia.yaml")
     assert c["measurement"] is None and c["detect"] is None and c["noise_floor"] == {"angle_drift_deg": 0.0}
+    assert c["held_out"] == {"target": "inverse_dynamics", "residual_sigma": 3.0}
     c = normalize_config({**base, "measurement": "none", "detect": ["emg_offset", "joint_damping"],
                           "noise_floor": {"angle_drift_deg": 0.3}}, ".", "dia.yaml")
     assert c["measurement"] == "none" and c["detect"] == ["emg_offset", "joint_damping"]
@@ -368,6 +371,7 @@ def test_synth_noise_takes_one_emg_offset_per_channel():
 @pytest.mark.parametrize("flags, words", [
     (["--angle-drift-deg", "-0.3"], ["noise_floor.angle_drift_deg", "out of range"]),
     (["--measurement", "emg_ofset"], ["unknown measurement hypothesis 'emg_ofset'", "did you mean 'emg_offset'"]),
+    (["--held-out", "tracking", "--residual-sigma", "-1"], ["held_out.residual_sigma", "out of range"]),
 ])
 def test_diagnose_noise_flags_over_a_config_are_checked(flags, words, capsys):
     from nmsk_ocp.cli import main

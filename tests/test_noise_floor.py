@@ -345,10 +345,11 @@ def test_baselines_well_above_their_detectability_are_found_and_corrected():
 
 
 def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_damping", "electromechanical_delay"),
-              parameters="none"):
-    """Lab-typical noise (synth.NOISE_LEVELS["lab"]); a truth hiding ``effect`` at ``magnitude`` (in
-    units of a moderate effect, diagnosis_detect.effect_values) or nothing; diagnosed with the
-    ``candidates`` effects, the ``parameters`` hypotheses and no measurement hypotheses."""
+              parameters="none", noise=None, held_out="inverse_dynamics"):
+    """Lab-typical noise (synth.NOISE_LEVELS["lab"], or ``noise``); a truth hiding ``effect`` at
+    ``magnitude`` (in units of a moderate effect, diagnosis_detect.effect_values) or nothing;
+    diagnosed with the ``candidates`` effects, the ``parameters`` hypotheses, no measurement
+    hypotheses and the ``held_out`` comparison."""
     import nmsk_ocp as nm
     from nmsk_ocp.calibration import prepare_trial
     from nmsk_ocp.diagnosis import diagnose
@@ -363,10 +364,11 @@ def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_dampin
              TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
              TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
              TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=NOISE_LEVELS["lab"], seed=410 + i)[0], truth)
+    trials = [prepare_trial(generate_trial(truth, s, noise=noise or NOISE_LEVELS["lab"], seed=410 + i)[0], truth)
               for i, s in enumerate(specs)]
     return diagnose("consistent", subject, trials[:2], trials[2:], effects=list(candidates),
-                    candidate_parameters=parameters, measurement="none", progress=None, workers=2, detect=detect)
+                    candidate_parameters=parameters, measurement="none", progress=None, workers=2, detect=detect,
+                    held_out=held_out)
 
 
 @pytest.mark.slow
@@ -429,3 +431,27 @@ def test_envelope_baselines_stay_under_the_envelopes_and_do_not_take_a_passive_m
     assert not m["emg_offset"]["correction"] and "corrected_baseline" not in d
     assert d["verdict"] == "passive_joint_moment", [(e["effect"], e["improvement"], e.get("why_not"))
                                                      for e in d["ranking"]]
+
+
+@pytest.mark.slow
+def test_tracking_sees_at_lab_angle_noise_a_damping_that_inverse_dynamics_cannot():
+    # the lab's angle noise (0.05 deg white, 0.3 deg drift) over the moderate EMG noise, a hidden
+    # joint damping of a moderate size: compared through inverse dynamics the angle noise is the
+    # whole held-out error (floor 23.9 of 23.8 N m) and the damping improves it by 0.5 %; compared
+    # by tracking (each model follows the measured angles with its own dynamics), the floor is
+    # 0.8 N m, the damping improves the held-out error by 21 % and is the verdict. The control
+    # (no hidden effect) still says none
+    import dataclasses
+
+    from nmsk_ocp.synth import MODERATE_NOISE
+    noise = dataclasses.replace(MODERATE_NOISE, angle_deg=0.05, angle_drift_deg=0.3)
+    by_id = _lab_case("joint_damping", 1.0, noise=noise)
+    assert by_id["verdict"] == "none" and by_id["noise_floor"]["norm"] > 0.9 * by_id["baseline"]["norm"]
+    tracked = _lab_case("joint_damping", 1.0, noise=noise, held_out="tracking")
+    assert tracked["verdict"] == "joint_damping", [(e["effect"], e["improvement"], e.get("why_not"))
+                                                   for e in tracked["ranking"]]
+    assert tracked["held_out"] == {"target": "tracking", "residual_sigma": 3.0}
+    assert tracked["noise_floor"]["norm"] < 0.1 * by_id["noise_floor"]["norm"]
+    control = _lab_case(noise=noise, held_out="tracking")
+    assert control["verdict"] == "none", [(e["effect"], e["improvement"], e.get("why_not"))
+                                          for e in control["ranking"]]

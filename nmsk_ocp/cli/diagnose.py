@@ -8,7 +8,7 @@ from .common import add_config_command, command_config, config_from_flags
 
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
-    from ..config.diagnosis import NOISE_FLOOR, check_detect, check_measurement
+    from ..config.diagnosis import HELD_OUT, NOISE_FLOOR, check_detect, check_measurement
     from ..diagnosis import check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
 
     def from_flags():
@@ -37,9 +37,9 @@ def run(args) -> int:
             cfg["measurement"] = check_measurement(flags["measurement"], "command line")
         if "detect" in flags:
             cfg["detect"] = check_detect(flags["detect"], "command line")
-        if "noise_floor" in flags:
-            cfg["noise_floor"] = NOISE_FLOOR.check({**(cfg.get("noise_floor") or {}), **flags["noise_floor"]},
-                                                   "command line", "noise_floor.")
+        for key, section in (("noise_floor", NOISE_FLOOR), ("held_out", HELD_OUT)):
+            if key in flags:
+                cfg[key] = section.check({**(cfg.get(key) or {}), **flags[key]}, "command line", f"{key}.")
     d = run_diagnosis(cfg)
     print(format_ranking(d))
     print(f"wrote {cfg['out']}/diagnosis.json and report.md ({d['seconds']:.1f} s)")
@@ -57,7 +57,8 @@ def _candidates(args) -> dict:
 
 
 def _noise_flags(args) -> dict:
-    """``--measurement``, ``--detect`` and ``--angle-drift-deg`` as config keys (those given)."""
+    """``--measurement``, ``--detect``, ``--angle-drift-deg``, ``--held-out`` and ``--residual-sigma``
+    as config keys (those given)."""
     out = {}
     for key in ("measurement", "detect"):
         v = getattr(args, key)
@@ -65,6 +66,9 @@ def _noise_flags(args) -> dict:
             out[key] = v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
     if args.angle_drift_deg is not None:
         out["noise_floor"] = {"angle_drift_deg": args.angle_drift_deg}
+    held = {k: v for k, v in (("target", args.held_out), ("residual_sigma", args.residual_sigma)) if v is not None}
+    if held:
+        out["held_out"] = held
     return out
 
 
@@ -85,4 +89,9 @@ def register(sub) -> None:
                                     "(e.g. electromechanical_delay,emg_offset); two fits per magnitude tried")
     s.add_argument("--angle-drift-deg", type=float, help="the motion capture's slow angle drift [deg], counted "
                                                          "in the noise floor (the data cannot show it)")
+    s.add_argument("--held-out", choices=("inverse_dynamics", "tracking"),
+                   help="compare the validation trials through inverse dynamics (default) or by tracking their "
+                        "angles with the model's dynamics (a residual torque, no twice-differentiated noise)")
+    s.add_argument("--residual-sigma", type=float, help="with --held-out tracking: the residual torque [N m] "
+                                                        "the model is expected to leave (default 3)")
     s.set_defaults(func=run)

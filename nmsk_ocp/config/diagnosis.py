@@ -22,7 +22,7 @@ from .schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section
 
 CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
                "kinematics", "solver", "muscle_model", "out", "candidates", "workers", "measurement", "detect",
-               "noise_floor")
+               "noise_floor", "held_out")
 CANDIDATE_KEYS = ("effects", "parameters")
 
 
@@ -78,9 +78,18 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out["measurement"] = check_measurement(out.get("measurement"), where)
     out["detect"] = check_detect(out.get("detect"), where)
     out["noise_floor"] = NOISE_FLOOR.check(out.get("noise_floor"), where, "noise_floor.")
+    out["held_out"] = HELD_OUT.check(out.get("held_out"), where, "held_out.")
     out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
     return out
 
+
+#: The residual torque [N m] a tracking comparison expects the model to leave, by default
+#: (:data:`nmsk_ocp.state_estimation.RESIDUAL_SIGMA`, where the choice is measured).
+TRACKING_RESIDUAL_SIGMA = 3.0
+
+#: ``held_out:``: how the validation trials are compared with each fit.
+HELD_OUT = Section({"target": Field(str, "inverse_dynamics", choices=("inverse_dynamics", "tracking")),
+                    "residual_sigma": Field(float, TRACKING_RESIDUAL_SIGMA, lo=0.0, lo_open=True, unit="N m")})
 
 #: ``noise_floor:``: what the data cannot show about their own noise, declared.
 NOISE_FLOOR = Section({"angle_drift_deg": Field(float, 0.0, lo=0.0, hi=10.0, unit="deg")})

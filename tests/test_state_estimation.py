@@ -1,0 +1,129 @@
+"""State estimation by tracking (nmsk_ocp.state_estimation): the residual torque it leaves, against
+the 6 Hz inverse-dynamics pipeline, on a truth model with and without a hidden effect."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from nmsk_ocp.calibration import prepare_trial
+from nmsk_ocp.diagnosis_analysis import held_out_torques
+from nmsk_ocp.state_estimation import track_states
+from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+
+SWAY = TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})
+CLEAN = NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0)
+NOISY = NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0)
+DAMPING = 4.5                       # N m s/rad at every joint (the middle of the moderate range)
+
+
+def _rms(x):
+    return np.sqrt(np.mean(np.asarray(x) ** 2, axis=1))
+
+
+@pytest.fixture(scope="module")
+def truths():
+    """A truth model, and one with joint damping plus its parameter vector with the damping off
+    (the same model in every other number)."""
+    _, truth, _ = hidden_truth([], [], seed=5)
+    _, damped, _ = hidden_truth(["joint_damping"], [], seed=5,
+                                ranges={"joint_damping": {j: (DAMPING, DAMPING) for j in ("ankle", "knee", "hip")}})
+    undamped = damped.pvector(**{**damped.values(damped.p0), **{f"joint_damping.{j}": 0.0
+                                                                for j in ("ankle", "knee", "hip")}})
+    return truth, damped, undamped
+
+
+def _trial(model, noise, seed=3):
+    return prepare_trial(generate_trial(model, SWAY, noise=noise, seed=seed)[0], model)
+
+
+def test_tracking_leaves_a_fraction_of_the_angle_noise_that_inverse_dynamics_leaves(truths):
+    # data of the truth model itself, 0.05 deg of white angle noise, nothing else: the model could
+    # have made the true motion exactly, so what either comparison leaves is the noise's. The 6 Hz
+    # pipeline leaves 16 / 10 / 5 N m; tracking (sigma_r 3 N m) 0.4 / 0.6 / 0.7 N m
+    truth, _, _ = truths
+    noisy, clean = _trial(truth, NOISY), _trial(truth, CLEAN)
+    A = np.array(truth.activation_series(noisy.n, noisy.dt)(noisy.emg, truth.p0)[2])
+    tg, md = held_out_torques(truth, noisy, truth.p0, A)
+    pipeline = _rms(tg - md)
+    est = track_states(truth, noisy, truth.p0, A)
+    assert np.linalg.norm(_rms(est.residual)) < np.linalg.norm(pipeline) / 15, (_rms(est.residual), pipeline)
+    assert np.all(_rms(est.residual) < pipeline / 5), (_rms(est.residual), pipeline)
+    assert all(0.6 * 0.05 < v < 1.2 * 0.05 for v in est.angle_misfit_deg.values()), est.angle_misfit_deg
+    # the angles themselves are about as close to the true ones as the filtered angles (0.011-0.018
+    # against 0.015 deg): a slow deviation costs the dynamics almost no torque, so there tracking
+    # can only average the measurement, as the filter does
+    assert np.all(_rms(est.q - clean.raw_q) < 1.25 * _rms(noisy.q - clean.raw_q))
+    assert np.allclose(est.target, est.muscle_torque + est.residual)
+
+
+def test_tracking_recovers_a_hidden_damping_torque(truths):
+    # data of a truth with joint damping c qdot, compared with the same model with the damping off:
+    # the residual torque tracking needs is the damping torque, a closed form of the motion. On
+    # clean data it is recovered whole (0.33 N m RMS at the ankle on this multisine, less than
+    # the 0.9 N m the 6 Hz filter's own distortion leaves in inverse dynamics); under 0.05 deg of
+    # angle noise, at the ankle, at 0.7-1.1 of its size (the angles absorb part of it)
+    _, damped, undamped = truths
+    for noise, lo, hi, min_corr in ((CLEAN, 0.98, 1.02, 0.99), (NOISY, 0.7, 1.1, 0.4)):
+        t = _trial(damped, noise)
+        A = np.array(damped.activation_series(t.n, t.dt)(t.emg, undamped)[2])
+        est = track_states(damped, t, undamped, A)
+        torque = -DAMPING * t.qdot                   # what the model with the damping off lacks [N m]
+        r, d = est.residual[0, 50:-50], torque[0, 50:-50]   # the ankle, away from the trial's ends
+        gain, corr = float(np.dot(r, d) / np.dot(d, d)), float(np.corrcoef(r, d)[0, 1])
+        assert lo < gain < hi and corr > min_corr, (noise.angle_deg, gain, corr)
+    tg, md = held_out_torques(damped, _trial(damped, CLEAN), undamped)
+    assert _rms(tg - md)[0] > 2 * _rms(torque)[0]
+
+
+def test_the_tracked_angles_minimise_the_tracking_cost(truths):
+    # the Gauss-Newton solution is a minimum of the cost it states, evaluated here directly from the
+    # model's inverse dynamics and joint torques with the same differences: perturbing the angles
+    # in random smooth directions, by +-1e-4 deg, raises it (a wrong Jacobian would stop elsewhere)
+    truth, damped, _ = truths
+    noisy = _trial(damped, NOISY)
+    A = np.array(truth.activation_series(noisy.n, noisy.dt)(noisy.emg, truth.p0)[2])
+    est = track_states(truth, noisy, truth.p0, A, sigma_q_deg=0.05, sigma_r=3.0)
+    dt = noisy.dt
+
+    def cost(Q):
+        qd = (Q[:, 2:] - Q[:, :-2]) / (2 * dt)
+        qdd = (Q[:, 2:] - 2 * Q[:, 1:-1] + Q[:, :-2]) / dt ** 2
+        idt = truth.evaluate("inverse_dynamics", q=Q[:, 1:-1], qdot=qd, qddot=qdd, deck=noisy.deck[:, 1:-1])["tau"]
+        mus = truth.evaluate("joint_torques", q=Q[:, 1:-1], qdot=qd, a=A[:, 1:-1])["tau"]
+        return (np.sum(((Q - noisy.raw_q) / np.radians(0.05)) ** 2) + np.sum(((idt - mus) / 3.0) ** 2))
+
+    c0 = cost(est.q)
+    rng = np.random.default_rng(0)
+    t = np.arange(noisy.n) * dt
+    for _ in range(4):
+        shape = np.sin(2 * np.pi * rng.uniform(0.2, 3.0, (3, 1)) * t + rng.uniform(0, 6, (3, 1)))
+        for step in (1e-4, -1e-4):
+            assert cost(est.q + np.radians(step) * shape) > c0
+
+
+def test_tracking_needs_the_measured_angles_and_a_positive_sigma(truths):
+    from nmsk_ocp.errors import DataError
+    truth, _, _ = truths
+    t = _trial(truth, NOISY)
+    with pytest.raises(DataError, match="needs the measured angles"):
+        track_states(truth, dataclasses.replace(t, raw_q=None))
+    with pytest.raises(DataError, match="sigma_r must be a positive torque"):
+        track_states(truth, t, sigma_r=0.0)
+
+
+def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truths):
+    from nmsk_ocp.calibration import Calibration, free_parameters
+    from nmsk_ocp.diagnosis import held_out_trials
+    from nmsk_ocp.errors import DataError
+    truth, _, _ = truths
+    t = _trial(truth, NOISY)
+    tracked = held_out_trials([t], "tracking", 2.0)[0]
+    assert tracked.target == "tracking" and tracked.residual_sigma == 2.0
+    assert held_out_trials([t])[0] is t
+    with pytest.raises(DataError, match="needs its measured angles"):
+        held_out_trials([dataclasses.replace(t, raw_q=None)], "tracking")
+    with pytest.raises(DataError, match="held_out.target must be one of"):
+        held_out_trials([t], "kalman")
+    with pytest.raises(DataError, match="a held-out comparison"):
+        Calibration(truth, [tracked], free_parameters(truth, None)).solve()
