@@ -11,6 +11,10 @@ dynamics (``held_out: inverse_dynamics``) and by tracking (``held_out: tracking`
 measurement hypotheses.
 
     python benchmarks/bench_tracking.py [--levels moderate,half_lab,lab_angles,lab] [--cases none,joint_damping,...]
+                                        [--figure tracking_by_noise.png] [--replot LAST_LINE.json]
+
+``--figure`` draws the share of right verdicts and the noise floor against the noise level for
+both comparisons; ``--replot`` draws it from a saved last line without running the cases.
 
 Last line: {"levels", "cases", "accuracy": {mode: {level: share right}}, "noise_floor": {mode: {level: mean
 floor norm [N m]}}, "floor_ratio": {level: inverse-dynamics floor / tracking floor}, "seconds_per_case":
@@ -61,7 +65,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--levels", default="moderate,half_lab,lab_angles,lab")
     ap.add_argument("--cases", default="none,joint_damping,electromechanical_delay")
+    ap.add_argument("--figure", default="", help="draw accuracy and noise floor against noise level to this file")
+    ap.add_argument("--replot", default="", help="a saved last line (JSON file) to draw instead of running")
     args = ap.parse_args()
+    if args.replot:
+        with open(args.replot) as f:
+            figure(json.load(f), args.figure or "tracking_by_noise.png")
+        return
     from nmsk_ocp.diagnosis import diagnose
     print_machine()
     table = levels()
@@ -87,12 +97,37 @@ def main():
                       f"best {best['effect']} {100 * best['improvement']:+.1f}%  [{seconds[mode][-1]:.0f} s]",
                       flush=True)
     mean = {m: {lv: float(np.mean(v)) for lv, v in floors[m].items()} for m in MODES}
-    print(json.dumps({"levels": names, "cases": cases,
+    result = {"levels": names, "cases": cases,
                       "accuracy": {m: {lv: float(np.mean(v)) for lv, v in right[m].items()} for m in MODES},
                       "noise_floor": mean,
                       "floor_ratio": {lv: mean["inverse_dynamics"][lv] / mean["tracking"][lv] for lv in names},
                       "seconds_per_case": {m: float(np.mean(v)) for m, v in seconds.items()},
-                      "time_ratio": float(np.sum(seconds["tracking"]) / np.sum(seconds["inverse_dynamics"]))}))
+                      "time_ratio": float(np.sum(seconds["tracking"]) / np.sum(seconds["inverse_dynamics"]))}
+    if args.figure:
+        figure(result, args.figure)
+    print(json.dumps(result))
+
+
+def figure(result, path):
+    """Share of right verdicts (left) and noise floor (right) against the noise level, both comparisons."""
+    from nmsk_ocp.plots.backend import pyplot, save_figure
+    plt = pyplot()
+    names = result["levels"]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(8.5, 3.2))
+    label = {"inverse_dynamics": "inverse dynamics (6 Hz)", "tracking": "tracking"}
+    for m, style in zip(MODES, ("o-", "s-")):
+        a1.plot(range(len(names)), [result["accuracy"][m][lv] for lv in names], style, label=label[m])
+        a2.semilogy(range(len(names)), [result["noise_floor"][m][lv] for lv in names], style, label=label[m])
+    for ax in (a1, a2):
+        ax.set_xticks(range(len(names)), names, fontsize=8)
+        ax.set_xlabel("noise level")
+    a1.set_ylim(-0.05, 1.05)
+    a1.set_ylabel("share of right verdicts")
+    a1.set_title(f"{len(result['cases'])} hidden truths per level", fontsize=9)
+    a2.set_ylabel("noise floor of the held-out norm [N m]")
+    a2.set_title("what measurement noise alone leaves", fontsize=9)
+    a1.legend(fontsize=8)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":
