@@ -280,7 +280,12 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     base_val = residuals(base_model, val, base_res.p)
     # the independent samples of the training residual, counted once for every candidate
     # with a tracking comparison, the training trials are judged by tracking too (their BIC)
-    cal_tracked = held_out_trials(cal, held_out, residual_sigma) if held_out == "tracking" else None
+    cal_tracked = None
+    if held_out == "tracking":
+        try:
+            cal_tracked = held_out_trials(cal, held_out, residual_sigma, "calibration")
+        except DataError as e:
+            say(f"[diagnose] the training BIC stays on the calibration target: {e}")
     n_eff = effective_sample_size([r["residual"] for r in residuals(base_model, cal_tracked or cal,
                                                                       base_res.p).values()])
     bp = pooled(base_val)
@@ -505,10 +510,11 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
 HELD_OUT_TARGETS = ("inverse_dynamics", "tracking")
 
 
-def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RESIDUAL_SIGMA):
+def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RESIDUAL_SIGMA, role="validation"):
     """The validation trials as the diagnosis compares with them: unchanged for
     ``"inverse_dynamics"``; for ``"tracking"``, each marked to be tracked by the model with a
-    residual torque of scale ``residual_sigma`` [N m] (it needs its raw angles).
+    residual torque of scale ``residual_sigma`` [N m] (it needs its raw angles). ``role`` names
+    the trials in the errors (the calibration trials are tracked for their BIC).
 
     Example
     -------
@@ -524,11 +530,11 @@ def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RE
     out = []
     for t in val:
         if t.raw_q is None:
-            raise DataError(f"validation trial {t.name}: a tracking comparison needs its measured angles, but the "
+            raise DataError(f"{role} trial {t.name}: a tracking comparison needs its measured angles, but the "
                             f"trial gives angle derivatives (nothing was filtered); drop them or use "
                             f"held_out.target inverse_dynamics")
         if t.target == "measured":
-            raise DataError(f"validation trial {t.name}: it has measured torques; a tracking comparison replaces "
+            raise DataError(f"{role} trial {t.name}: it has measured torques; a tracking comparison replaces "
                             f"inverse dynamics, so use held_out.target inverse_dynamics")
         out.append(dataclasses.replace(t, target="tracking", residual_sigma=float(residual_sigma)))
     return out

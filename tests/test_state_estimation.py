@@ -127,3 +127,21 @@ def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truth
         held_out_trials([t], "kalman")
     with pytest.raises(DataError, match="a held-out comparison"):
         Calibration(truth, [tracked], free_parameters(truth, None)).solve()
+
+
+@pytest.mark.slow
+def test_with_measured_torques_to_calibrate_on_the_training_bic_stays_on_them(truths):
+    # a calibration trial with measured torques cannot be tracked (there is no inverse dynamics to
+    # replace); the held-out trials are still compared by tracking and the run says so
+    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.synth import hidden_truth
+    subject, truth, _ = hidden_truth([], [], seed=5)
+    raw, _ = generate_trial(truth, TrialSpec("cal_squat", "squat", duration=4.0), noise=NOISY, seed=1,
+                            write_torques=True)
+    cal = prepare_trial(raw, truth, target="measured")
+    val = _trial(truth, NOISY)
+    said = []
+    d = diagnose("consistent", subject, [cal], [val], effects=["joint_damping"], candidate_parameters="none",
+                 measurement="none", progress=said.append, workers=1, held_out="tracking")
+    assert any("the training BIC stays on the calibration target" in s and "measured torques" in s for s in said)
+    assert d["held_out"]["target"] == "tracking" and d["noise_floor"]["norm"] < 3.0
