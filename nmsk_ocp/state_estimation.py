@@ -72,8 +72,9 @@ class TrackedStates:
     """The result of :func:`track_states` (a plain object).
 
     ``q``, ``qdot``, ``qddot`` (3, N) [rad, rad/s, rad/s^2]: the estimated kinematics;
-    ``residual`` (3, N) [N m]: the residual torque ``r`` (the two end samples take their
-    neighbours' values); ``muscle_torque`` (3, N) [N m]: the model's joint torques along ``q``;
+    ``residual`` (3, N) [N m]: the residual torque ``r``; ``muscle_torque`` (3, N) [N m]: the
+    model's joint torques along ``q`` (in both, the two end samples, where the central
+    differences are not defined, take their neighbours' values);
     ``angle_misfit_deg``: per joint, the RMS of ``q - q_measured`` [deg]; ``sigma_q_deg`` per joint
     and ``sigma_r`` [N m]: the weights used; ``iterations``.
     """
@@ -217,7 +218,9 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
             break
     qd, qdd = _differences(Q, dt)
     r, _, _, _, tau = (np.asarray(v) for v in F(Q[:, 1:-1], qd, qdd, deck, a_in, *extra, p))
-    pad = lambda X: np.hstack([X[:, :1], X, X[:, -1:]])            # noqa: E731 - the end samples
+    def pad(X):
+        """The interior samples' series, its end values repeated at the two end samples."""
+        return np.hstack([X[:, :1], X, X[:, -1:]])
     qdot = np.gradient(Q, dt, axis=1)
     qddot = pad(qdd)
     qdot[:, 1:-1] = qd
