@@ -27,6 +27,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
+from _cases import noise_test_trials  # noqa: E402
 from _machine import print_machine  # noqa: E402
 
 CANDIDATES = ("segment_inertia", "joint_damping")
@@ -36,17 +37,11 @@ PARAMETERS = ("anthropometry.hat.mass", "curves.vmax")
 def control(seed, level, angle_drift_deg=0.0):
     """The diagnosis of one control (no hidden effect) at noise ``level``, with the drift
     ``angle_drift_deg`` [deg] declared."""
-    from nmsk_ocp.calibration import prepare_trial
     from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.synth import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.synth import NOISE_LEVELS, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=seed)
-    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
-             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
-             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
-             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=NOISE_LEVELS[level], seed=410 + i)[0], truth)
-              for i, s in enumerate(specs)]
-    return diagnose("consistent", subject, trials[:2], trials[2:], effects=list(CANDIDATES),
+    cal, val = noise_test_trials(truth, NOISE_LEVELS[level])
+    return diagnose("consistent", subject, cal, val, effects=list(CANDIDATES),
                     candidate_parameters=list(PARAMETERS), measurement="none", progress=None, workers=2,
                     angle_drift_deg=angle_drift_deg)
 

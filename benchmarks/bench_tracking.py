@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
+from _cases import noise_test_trials  # noqa: E402
 from _machine import print_machine  # noqa: E402
 
 CANDIDATES = ("joint_damping", "electromechanical_delay", "passive_joint_moment")
@@ -43,22 +44,17 @@ def levels():
 
 
 def trials_of(effect, noise, seed=41):
-    """The case's subject and trials: a truth hiding ``effect`` (a moderate one) or nothing."""
+    """The case's subject and ``(calibration, validation)`` trials: a truth hiding ``effect`` (a
+    moderate one) or nothing."""
     import nmsk_ocp as nm
-    from nmsk_ocp.calibration import prepare_trial
     from nmsk_ocp.diagnosis_detect import effect_values
-    from nmsk_ocp.synth import TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.synth import hidden_truth
     ranges, effects = None, []
     if effect != "none":
         vals = effect_values(nm.build_model("consistent", effects=[effect]), effect, 1.0)
         ranges, effects = {effect: {k.split(".", 1)[1]: (v, v) for k, v in vals.items()}}, [effect]
     subject, truth, _ = hidden_truth(effects, [], seed=seed, ranges=ranges)
-    specs = [TrialSpec("cal_squat", "squat", duration=6.0),
-             TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
-             TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
-             TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})]
-    trials = [prepare_trial(generate_trial(truth, s, noise=noise, seed=410 + i)[0], truth) for i, s in enumerate(specs)]
-    return subject, trials
+    return subject, noise_test_trials(truth, noise)
 
 
 def main():
@@ -81,10 +77,10 @@ def main():
     seconds = {m: [] for m in MODES}
     for lv in names:
         for effect in cases:
-            subject, trials = trials_of(effect, table[lv])
+            subject, (cal, val) = trials_of(effect, table[lv])
             for mode in MODES:
                 t0 = time.perf_counter()
-                d = diagnose("consistent", subject, trials[:2], trials[2:], effects=list(CANDIDATES),
+                d = diagnose("consistent", subject, cal, val, effects=list(CANDIDATES),
                              candidate_parameters="none", measurement="none", progress=None, workers=2,
                              held_out=mode)
                 seconds[mode].append(time.perf_counter() - t0)

@@ -68,6 +68,7 @@ from .config.diagnosis import (
     CANDIDATE_KEYS,
     CONFIG_KEYS,
     FIT_WALL_SECONDS,
+    HELD_OUT_TARGETS,
     TRACKING_RESIDUAL_SIGMA,
     check_candidates,
     load_config,
@@ -84,9 +85,9 @@ from .diagnosis_analysis import (
     pooled,
     rank_together,
     regression_table,
+    residual_bic,
     residuals,
     state_regressors,
-    tracking_bic,
     unexplained_hint,
 )
 from .diagnosis_fits import FitContext, FitRunner, default_workers
@@ -286,12 +287,12 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             cal_tracked = held_out_trials(cal, held_out, residual_sigma, "calibration")
         except DataError as e:
             say(f"[diagnose] the training BIC stays on the calibration target: {e}")
-    n_eff = effective_sample_size([r["residual"] for r in residuals(base_model, cal_tracked or cal,
-                                                                      base_res.p).values()])
+    train_R = [r["residual"] for r in residuals(base_model, cal_tracked or cal, base_res.p).values()]
+    n_eff = effective_sample_size(train_R)
     bp = pooled(base_val)
     baseline = {"rmse": {j: v for j, v in bp.items() if j in JOINTS}, "norm": bp["norm"],
                 "parameters": base_res.x,
-                "bic": (tracking_bic(base_model, cal_tracked, base_res.p, len(base_res.free), n_eff) if cal_tracked
+                "bic": (residual_bic(train_R, len(base_res.free), n_eff) if cal_tracked
                         else bic(base_res, cal, criterion, n_eff))}
     analysis = analyse_residuals(base_val)
     floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()},
@@ -504,10 +505,6 @@ def _greedy(runner, hyps, by_name, ranking, verdict, baseline, criterion, say, t
 # ----------------------------------------------------------------------------- config and CLI
 # The config is checked in nmsk_ocp.config.diagnosis (load_config, normalize_config, check_candidates,
 # CONFIG_KEYS, CANDIDATE_KEYS, imported above), with no CasADi, so that checking it is fast.
-
-
-#: How the validation trials can be compared with each fit (``diagnose(held_out=...)``).
-HELD_OUT_TARGETS = ("inverse_dynamics", "tracking")
 
 
 def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RESIDUAL_SIGMA, role="validation"):

@@ -318,11 +318,20 @@ def tracking_bic(model, trials, p, k: int, n_eff: float) -> float:
     >>> tracking_bic(model, tracked_cal, res.p, len(res.free), 950.0)          # doctest: +SKIP
     2107.3
     """
-    ss, n = 0.0, 0
-    for t in trials:
-        tg, md = held_out_torques(model, t, p)
-        ss += float(np.sum((tg - md) ** 2))
-        n += t.n
+    return residual_bic([np.subtract(*held_out_torques(model, t, p)) for t in trials], k, n_eff)
+
+
+def residual_bic(residuals, k: int, n_eff: float) -> float:
+    """:func:`bic`'s form from residual torques (each (3, N) [N m]) themselves: ``n_eff ln(RSS / 3)
+    + k ln(n_eff)``, ``RSS`` the mean squared residual per sample summed over the joints.
+
+    Example
+    -------
+    >>> round(residual_bic([np.ones((3, 10))], 2, 10.0), 3)
+    4.605
+    """
+    ss = sum(float(np.sum(np.asarray(R) ** 2)) for R in residuals)
+    n = sum(np.asarray(R).shape[1] for R in residuals)
     return float(n_eff * np.log(ss / n / 3) + k * np.log(n_eff))
 
 

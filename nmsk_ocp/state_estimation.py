@@ -188,8 +188,9 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
     m = n - 2
     # the stencil: r_k (rows 3k..3k+2 over the interior) depends on q_(k), q_(k+1), q_(k+2) (columns
     # 3k.., all samples), through qdot = (q+ - q-) / 2dt and qddot = (q+ - 2q + q-) / dt^2
-    rows = (np.arange(m)[:, None, None] * 3 + np.arange(3)[None, :, None]) * np.ones((1, 1, 3), int)
-    rows = np.broadcast_to(rows, (m, 3, 3))
+    k, i, j = np.arange(m)[:, None, None], np.arange(3)[None, :, None], np.arange(3)[None, None, :]
+    rows = np.tile(np.broadcast_to(3 * k + i, (m, 3, 3)).ravel(), 3)
+    cols = np.concatenate([np.broadcast_to(3 * (k + s) + j, (m, 3, 3)).ravel() for s in range(3)])
     Wq = sp.diags(np.tile(wq, n))
     it = 0
     for it in range(1, MAX_ITERATIONS + 1):
@@ -198,14 +199,7 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
         # mapped Jacobians come side by side: (3, 3 m) -> (m, 3, 3)
         Jq, Jqd, Jqdd = (J.reshape(3, m, 3).transpose(1, 0, 2) for J in (Jq, Jqd, Jqdd))
         blocks = (-Jqd / (2 * dt) + Jqdd / dt ** 2, Jq - 2 * Jqdd / dt ** 2, Jqd / (2 * dt) + Jqdd / dt ** 2)
-        data, cols = [], []
-        for s, B in enumerate(blocks):
-            data.append(B)
-            cols.append(np.broadcast_to(((np.arange(m) + s) * 3)[:, None, None] + np.arange(3)[None, None, :],
-                                        (m, 3, 3)))
-        J = sp.csr_matrix((np.concatenate([d.ravel() for d in data]),
-                           (np.concatenate([rows.ravel()] * 3), np.concatenate([c.ravel() for c in cols]))),
-                          shape=(3 * m, 3 * n))
+        J = sp.csr_matrix((np.concatenate([B.ravel() for B in blocks]), (rows, cols)), shape=(3 * m, 3 * n))
         e = (Q - qm).T.ravel()                          # sample-major, as the columns of J
         rv = r.T.ravel()
         H = (Wq + (J.T @ J) / sigma_r ** 2).tocsc()

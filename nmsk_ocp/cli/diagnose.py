@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..config.diagnosis import HELD_OUT_TARGETS
 from ..errors import DataError
 from .common import add_config_command, command_config, config_from_flags
 
@@ -46,24 +47,20 @@ def run(args) -> int:
     return 0
 
 
+def _names(v):
+    """A flag's ``a,b`` as a list of names; ``all`` and ``none`` as given."""
+    return v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
+
+
 def _candidates(args) -> dict:
     """``--effects a,b`` / ``--parameters x,y`` (or ``all`` / ``none``) as a ``candidates`` mapping."""
-    out = {}
-    for key in ("effects", "parameters"):
-        v = getattr(args, key)
-        if v:
-            out[key] = v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
-    return out
+    return {key: _names(getattr(args, key)) for key in ("effects", "parameters") if getattr(args, key)}
 
 
 def _noise_flags(args) -> dict:
     """``--measurement``, ``--detect``, ``--angle-drift-deg``, ``--held-out`` and ``--residual-sigma``
     as config keys (those given)."""
-    out = {}
-    for key in ("measurement", "detect"):
-        v = getattr(args, key)
-        if v:
-            out[key] = v if v in ("all", "none") else [s.strip() for s in v.split(",") if s.strip()]
+    out = {key: _names(getattr(args, key)) for key in ("measurement", "detect") if getattr(args, key)}
     if args.angle_drift_deg is not None:
         out["noise_floor"] = {"angle_drift_deg": args.angle_drift_deg}
     held = {k: v for k, v in (("target", args.held_out), ("residual_sigma", args.residual_sigma)) if v is not None}
@@ -89,7 +86,7 @@ def register(sub) -> None:
                                     "(e.g. electromechanical_delay,emg_offset); two fits per magnitude tried")
     s.add_argument("--angle-drift-deg", type=float, help="the motion capture's slow angle drift [deg], counted "
                                                          "in the noise floor (the data cannot show it)")
-    s.add_argument("--held-out", choices=("inverse_dynamics", "tracking"),
+    s.add_argument("--held-out", choices=HELD_OUT_TARGETS,
                    help="compare the validation trials through inverse dynamics (default) or by tracking their "
                         "angles with the model's dynamics (a residual torque, no twice-differentiated noise)")
     s.add_argument("--residual-sigma", type=float, help="with --held-out tracking: the residual torque [N m] "

@@ -87,8 +87,11 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
 #: (:data:`nmsk_ocp.state_estimation.RESIDUAL_SIGMA`, where the choice is measured).
 TRACKING_RESIDUAL_SIGMA = 3.0
 
+#: How the validation trials can be compared with each fit (``diagnose(held_out=...)``).
+HELD_OUT_TARGETS = ("inverse_dynamics", "tracking")
+
 #: ``held_out:``: how the validation trials are compared with each fit.
-HELD_OUT = Section({"target": Field(str, "inverse_dynamics", choices=("inverse_dynamics", "tracking")),
+HELD_OUT = Section({"target": Field(str, "inverse_dynamics", choices=HELD_OUT_TARGETS),
                     "residual_sigma": Field(float, TRACKING_RESIDUAL_SIGMA, lo=0.0, lo_open=True, unit="N m")})
 
 #: ``noise_floor:``: what the data cannot show about their own noise, declared.
