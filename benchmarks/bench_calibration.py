@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
 import nmsk_ocp as nm  # noqa: E402
-from nmsk_ocp.calibration import Calibration, load_calibration_trial, parameter_map  # noqa: E402
+from nmsk_ocp.estimation.calibration import Calibration, load_calibration_trial, parameter_map  # noqa: E402
 
 
 def demo(*parts):

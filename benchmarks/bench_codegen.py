@@ -47,7 +47,7 @@ import numpy as np
 
 import nmsk_ocp as nm
 from nmsk_ocp import codegen
-from nmsk_ocp.names import JOINT_RANGES_DEG, JOINTS, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, REFERENCE_POSTURE_DEG
 
 RATE_HZ, DURATION_S = 100.0, 200.0
 N_SAMPLES = int(RATE_HZ * DURATION_S)
@@ -126,7 +126,7 @@ def bench_calibration(repeats: int = 3) -> dict:
     import time
     from importlib import resources
 
-    from nmsk_ocp.calibration import Calibration, load_calibration_trial
+    from nmsk_ocp.estimation.calibration import Calibration, load_calibration_trial
     demo = resources.files("nmsk_ocp") / "data" / "demo" / "S1"
     model = nm.build_model("consistent", nm.load_subject(str(demo / "S1.yaml")))
     tr = load_calibration_trial(str(demo / "S1_squat.csv.gz"), model)
@@ -246,7 +246,7 @@ def main(argv=None) -> int:
 
         cal = bench_calibration(2 if args.quick else 3)
         res.update(cal)
-        print(f"calibration [nmsk_ocp.calibration, 7 Fiso scales, S1's 10 s squat, build + solve]: "
+        print(f"calibration [nmsk_ocp.estimation.calibration, 7 Fiso scales, S1's 10 s squat, build + solve]: "
               f"VM {cal['calibration_vm_s']:.3f} s, C {cal['calibration_c_s']:.3f} s "
               f"(ratio {cal['calibration_vm_s'] / cal['calibration_c_s']:.1f}); "
               f"{cal['calibration_iterations_c']} iterations (VM {cal['calibration_iterations_vm']}), "
@@ -267,7 +267,7 @@ def main(argv=None) -> int:
               f"(VM {ocp['ocp_P1_iterations_vm']}), {ocp['ocp_P1_status']}, objective {ocp['ocp_P1_objective']:.8f};"
               f" compile {ocp['compile_ocp_P1_s']:.2f} s")
         res["compile_s"] = res["compile_torques_s"] + res["compile_calibration_s"] + res["compile_ocp_P1_s"]
-        res["calibration_timed"] = "nmsk_ocp.calibration"
+        res["calibration_timed"] = "nmsk_ocp.estimation.calibration"
         res.update({"machine_" + k: v for k, v in info.items()})
     finally:
         shutil.rmtree(cache, ignore_errors=True)

@@ -31,12 +31,12 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
 import nmsk_ocp as nm  # noqa: E402
-from nmsk_ocp.deck import DeckMotion  # noqa: E402
+from nmsk_ocp.deck.motion import DeckMotion  # noqa: E402
 from nmsk_ocp.ocp import goals  # noqa: E402
-from nmsk_ocp.ocp.identify import identify_strategy  # noqa: E402
-from nmsk_ocp.ocp.identify_data import POSTURE_DEG, simulate_measurement, trial_from_result  # noqa: E402
-from nmsk_ocp.synth import NoiseSpec  # noqa: E402
-from nmsk_ocp.trial import save_trial  # noqa: E402
+from nmsk_ocp.ocp.inverse.data import POSTURE_DEG, simulate_measurement, trial_from_result  # noqa: E402
+from nmsk_ocp.ocp.inverse.identify import identify_strategy  # noqa: E402
+from nmsk_ocp.synth.generator import NoiseSpec  # noqa: E402
+from nmsk_ocp.trials.trial import save_trial  # noqa: E402
 
 #: The generating goals' raw weights (as the demo's).
 RAW = {"effort": 1.0, "head_stability": 0.05, "posture": 10.0}

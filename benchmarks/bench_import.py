@@ -1,7 +1,7 @@
 """Import speed of a long lab recording (``nmsk import``).
 
 A 200 s recording is generated in a temporary folder by the synthetic lab
-writer (nmsk_ocp.recording.demo): 16 EMG channels at 2 kHz (seven mapped to
+writer (nmsk_ocp.synth.lab_demo): 16 EMG channels at 2 kHz (seven mapped to
 the model's muscles, nine more live channels that are only quality-checked),
 12 body markers and 4 deck markers at 100 Hz, with marker gaps, DC offsets and
 50 Hz hum, plus an MVC recording. The whole import is timed: reading the C3D
@@ -26,7 +26,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
 import nmsk_ocp as nm  # noqa: E402
-from nmsk_ocp.recording import demo, import_recording  # noqa: E402
+from nmsk_ocp.recording import import_recording  # noqa: E402
+from nmsk_ocp.synth import lab_demo as demo
 
 EXTRA_EMG = 9          # live channels beside the seven mapped ones: 16 EMG channels
 EXTRA_MARKERS = 4      # left-side markers beside the eight of the default set: 12 body markers

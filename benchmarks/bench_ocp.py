@@ -50,7 +50,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
 import nmsk_ocp as nm  # noqa: E402
-from nmsk_ocp.deck import DeckMotion  # noqa: E402
+from nmsk_ocp.deck.motion import DeckMotion  # noqa: E402
 from nmsk_ocp.ocp import DirectCollocation, IpoptOptions, OptimalControlProblem, goals, solve  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -109,8 +109,8 @@ def run(name, model, repeats):
 def calibrate_S3(folder):
     """S3 calibrated with electromechanical_delay (its diagnosed effect) on its squat and sway, as
     ``nmsk calibrate`` would (``model_calibrated.yaml``); returns the path and the calibration's figures."""
-    from nmsk_ocp import calibration_io as cio
-    from nmsk_ocp.calibration import Calibration, free_parameters
+    from nmsk_ocp.estimation import calibration_job as cio
+    from nmsk_ocp.estimation.calibration import Calibration, free_parameters
     cfg = cio.normalize_config({"subject": os.path.join(S3, "S3.yaml"), "model": "consistent",
                                 "effects": ["electromechanical_delay"],
                                 "trials": [os.path.join(S3, "S3_squat.csv.gz"), os.path.join(S3, "S3_sway.csv.gz")],
@@ -128,7 +128,7 @@ def calibrate_S3(folder):
 
 def bracing(model_section):
     """The four strategies of configs/bracing_surge.yaml with ``model_section`` as the config's model."""
-    from nmsk_ocp.ocp.config import build_deck, build_model_from_config, build_problem, load_config
+    from nmsk_ocp.ocp.build import build_deck, build_model_from_config, build_problem, load_config
     cfg = dataclasses.replace(load_config(BRACING), model=model_section)
     model, deck = build_model_from_config(cfg), build_deck(cfg)
     out = {}
@@ -151,7 +151,7 @@ def bracing(model_section):
 
 def run_bracing(with_effects=True):
     os.environ["NMSK_FAST_CORE"] = "0"          # the virtual machine: times independent of earlier compiles
-    from nmsk_ocp.ocp.config import load_config
+    from nmsk_ocp.ocp.build import load_config
     nominal = dict(load_config(BRACING).model)
     header = (f"  {'strategy':21s} {'time [s]':>8s} {'iter':>5s} {'energy [J]':>9s} {'CCI a':>6s} {'CCI k':>6s} "
               f"{'SOL [N]':>7s} {'VAS [N]':>7s}  status")

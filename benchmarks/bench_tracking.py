@@ -39,7 +39,7 @@ MODES = ("inverse_dynamics", "tracking")
 
 
 def levels():
-    from nmsk_ocp.synth import MODERATE_NOISE, NOISE_LEVELS
+    from nmsk_ocp.synth.generator import MODERATE_NOISE, NOISE_LEVELS
     return {**NOISE_LEVELS, "lab_angles": dataclasses.replace(MODERATE_NOISE, angle_deg=0.05, angle_drift_deg=0.3)}
 
 
@@ -47,8 +47,8 @@ def trials_of(effect, noise, seed=41):
     """The case's subject and ``(calibration, validation)`` trials: a truth hiding ``effect`` (a
     moderate one) or nothing."""
     import nmsk_ocp as nm
-    from nmsk_ocp.diagnosis_detect import effect_values
-    from nmsk_ocp.synth import hidden_truth
+    from nmsk_ocp.diagnosis.detect import effect_values
+    from nmsk_ocp.synth.generator import hidden_truth
     ranges, effects = None, []
     if effect != "none":
         vals = effect_values(nm.build_model("consistent", effects=[effect]), effect, 1.0)
@@ -68,7 +68,7 @@ def main():
         with open(args.replot) as f:
             figure(json.load(f), args.figure or "tracking_by_noise.png")
         return
-    from nmsk_ocp.diagnosis import diagnose
+    from nmsk_ocp.diagnosis.diagnose import diagnose
     print_machine()
     table = levels()
     names, cases = args.levels.split(","), args.cases.split(",")

@@ -4,7 +4,7 @@
 #
 # The trial is the toolkit's own: the occupant of the bracing study in the semi-squat on a deck swept
 # in surge (42 mm, 0.4 to 1.6 Hz in 4 s), predicted by the OCP at known weights (effort 1, head
-# stability 0.05, posture 10; nmsk_ocp.ocp.identify_data.write_demo, the truth in
+# stability 0.05, posture 10; nmsk_ocp.ocp.inverse.data.write_demo, the truth in
 # identify_demo.truth.json) and sampled at 100 Hz with 0.02 deg angle noise and 5 % EMG noise.
 # Writes results/identify_strategy_demo/: strategy.json (the weights, each goal divided by its value
 # at its own pure optimum, summing to 1), report.md, angles.png, emg.png, head.png and prediction/.

@@ -22,25 +22,24 @@ from __future__ import annotations
 
 import importlib
 
-from .errors import DataError, SolverError
-from .names import DECK, JOINTS, MUSCLES, SEGMENTS
-
-__version__ = "0.1.0"
+from nmsk_ocp.base.errors import DataError, SolverError
+from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES, SEGMENTS
+from nmsk_ocp.base.version import __version__
 
 #: public name -> the module that defines it
 _PUBLIC = {
     # data
-    "Subject": "subject", "load_subject": "subject", "save_subject": "subject",
-    "Trial": "trial", "load_trial": "trial", "save_trial": "trial",
-    "DeckMotion": "deck",
+    "Subject": "model.subject", "load_subject": "model.subject", "save_subject": "model.subject",
+    "Trial": "trials.trial", "load_trial": "trials.trial", "save_trial": "trials.trial",
+    "DeckMotion": "deck.motion",
     # model
-    "ModelParameters": "parameters", "load_parameters": "parameters",
-    "Effect": "effects", "available_effects": "effects", "register_effect": "effects",
-    "Model": "model", "build_model": "model", "simulate": "simulate",
-    "ModelConfig": "config", "model_config": "config", "read_yaml": "config",
+    "ModelParameters": "model.parameters", "load_parameters": "model.parameters",
+    "Effect": "model.effects", "available_effects": "model.effects", "register_effect": "model.effects",
+    "Model": "model.assembly", "build_model": "model.assembly", "simulate": "model.simulate",
+    "ModelConfig": "model.config", "model_config": "model.config", "read_yaml": "config",
     # calibration and diagnosis
-    "Calibration": "calibration", "CalibrationResult": "calibration", "calibrate": "calibration",
-    "diagnose": "diagnosis",
+    "Calibration": "estimation.calibration", "CalibrationResult": "estimation.calibration",
+    "calibrate": "estimation.calibration", "diagnose": "diagnosis.diagnose",
     # optimal control
     "OptimalControlProblem": "ocp", "goals": "ocp", "DirectCollocation": "ocp", "solve": "ocp", "Result": "ocp",
     # generated C code
@@ -48,7 +47,7 @@ _PUBLIC = {
     # batch studies
     "Study": "study", "load_study": "study", "run_study": "study",
     # one entry point per job
-    "load_job_config": "jobs", "run_job": "jobs", "JOBS": "jobs",
+    "load_job_config": "jobs.run", "run_job": "jobs.run", "JOBS": "jobs.run",
 }
 
 __all__ = ["DataError", "SolverError", "DECK", "JOINTS", "MUSCLES", "SEGMENTS", *_PUBLIC, "__version__"]

@@ -6,8 +6,8 @@ import numpy as np
 from scipy.signal import lfilter
 
 import nmsk_ocp as nm
-from nmsk_ocp import activation as act
-from nmsk_ocp.names import MUSCLES
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.physics import activation as act
 
 
 def test_twitch_filter_equals_lfilter_with_delay(model, rng):

@@ -9,10 +9,10 @@ import pytest
 from PIL import Image
 
 import nmsk_ocp as nm
-from nmsk_ocp.animation_inputs import load_input
-from nmsk_ocp.names import DECK, JOINTS, MUSCLES
+from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES
+from nmsk_ocp.jobs.animation_inputs import load_input
 from nmsk_ocp.plots.animation import HEAD_COLOUR, Animation, animate
-from nmsk_ocp.scenes import Motion, build_scene, frame_times, load_attachments, motion_from_trial
+from nmsk_ocp.plots.scenes import Motion, build_scene, frame_times, load_attachments, motion_from_trial
 
 MAGENTA = tuple(int(HEAD_COLOUR[i:i + 2], 16) for i in (1, 3, 5))
 
@@ -120,8 +120,8 @@ def test_result_with_another_body_is_refused(tmp_path):
 
 
 def test_calibration_folder_finds_its_trial_and_activations(tmp_path):
-    from nmsk_ocp.parameters import load_parameters
-    from nmsk_ocp.storage import write_storage
+    from nmsk_ocp.model.parameters import load_parameters
+    from nmsk_ocp.trials.storage import write_storage
     load_parameters("consistent").with_subject(1.55, 46.0).save(tmp_path / "model_calibrated.yaml")
     (tmp_path / "summary.json").write_text(json.dumps({"training": ["S1_squat"], "validation": []}))
     trial = nm.load_trial(os.path.join(os.path.dirname(nm.__file__), "data", "demo", "S1", "S1_squat.csv.gz"))

@@ -15,7 +15,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nmsk_ocp.errors import DataError, SolverError
+from nmsk_ocp.base.errors import DataError, SolverError
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 CONFIGS = os.path.join(ROOT, "configs")
@@ -29,14 +29,14 @@ JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**9, 10**9), st.floats
 
 
 def _load(loader, path):
-    from nmsk_ocp.calibration_io import load_config as calibrate
     from nmsk_ocp.codegen import load_codegen_config
-    from nmsk_ocp.diagnosis import load_config as diagnose
-    from nmsk_ocp.jobs import load_job_config
-    from nmsk_ocp.ocp.config import load_config as ocp
-    from nmsk_ocp.parameters import load_parameters
+    from nmsk_ocp.diagnosis.diagnose import load_config as diagnose
+    from nmsk_ocp.estimation.calibration_job import load_config as calibrate
+    from nmsk_ocp.jobs.run import load_job_config
+    from nmsk_ocp.model.parameters import load_parameters
+    from nmsk_ocp.model.subject import load_subject
+    from nmsk_ocp.ocp.build import load_config as ocp
     from nmsk_ocp.study import load_study
-    from nmsk_ocp.subject import load_subject
     return {"calibrate": calibrate, "diagnose": diagnose, "ocp": ocp, "codegen": load_codegen_config,
             "study": load_study, "model": load_parameters, "subject": load_subject,
             "synth": lambda p: load_job_config("synth", p)}[loader](path)
@@ -133,7 +133,7 @@ def test_bytes_as_a_config_are_refused_by_name(loader, blob, tmp_path):
 @given(cutoff=st.floats(0.1, 40.0), max_iter=st.integers(1, 1000), tol=st.floats(1e-12, 0.1),
        hessian=st.sampled_from(["gauss-newton", "exact"]))
 def test_valid_calibration_sections_within_the_schema_are_accepted(cutoff, max_iter, tol, hessian):
-    from nmsk_ocp.calibration_io import normalize_config
+    from nmsk_ocp.estimation.calibration_job import normalize_config
     cfg = normalize_config({"subject": os.path.join(DEMO, "S1.yaml"), "trials": [os.path.join(DEMO, "S1_squat.csv.gz")],
                             "kinematics": {"cutoff_hz": cutoff},
                             "solver": {"max_iter": max_iter, "tol": tol, "hessian": hessian}}, ".", "c.yaml")
@@ -144,7 +144,7 @@ def test_valid_calibration_sections_within_the_schema_are_accepted(cutoff, max_i
 
 
 def _small_trial_text():
-    from nmsk_ocp.trial import load_trial, save_trial
+    from nmsk_ocp.trials.trial import load_trial, save_trial
     tr = load_trial(os.path.join(DEMO, "S1_squat.csv.gz"))
     return tr, save_trial, load_trial
 
@@ -152,7 +152,7 @@ def _small_trial_text():
 @SETTINGS
 @given(data=st.data())
 def test_a_mutated_trial_is_loaded_or_refused_naming_the_column(data, tmp_path):
-    from nmsk_ocp.trial import load_trial
+    from nmsk_ocp.trials.trial import load_trial
     lines = gzip.open(os.path.join(DEMO, "S1_squat.csv.gz"), "rt").read().splitlines()[:200]
     header = lines[0].split(",")
     mode = data.draw(st.sampled_from(["cell", "drop_column", "truncate", "swap_rows"]), label="mode")
@@ -181,7 +181,7 @@ def test_a_mutated_trial_is_loaded_or_refused_naming_the_column(data, tmp_path):
 
 
 def test_a_truncated_or_corrupted_gzip_trial_is_refused_by_name(tmp_path):
-    from nmsk_ocp.trial import load_trial
+    from nmsk_ocp.trials.trial import load_trial
     raw = open(os.path.join(DEMO, "S1_squat.csv.gz"), "rb").read()
     cut = tmp_path / "cut.csv.gz"
     cut.write_bytes(raw[: len(raw) // 2])
@@ -194,7 +194,7 @@ def test_a_truncated_or_corrupted_gzip_trial_is_refused_by_name(tmp_path):
 
 
 def test_a_bom_is_accepted_and_time_in_milliseconds_is_refused(tmp_path):
-    from nmsk_ocp.trial import load_trial
+    from nmsk_ocp.trials.trial import load_trial
     text = gzip.open(os.path.join(DEMO, "S1_squat.csv.gz"), "rt").read()
     bom = tmp_path / "bom.csv"
     bom.write_text("\ufeff" + text, encoding="utf-8")
@@ -209,13 +209,13 @@ def test_a_bom_is_accepted_and_time_in_milliseconds_is_refused(tmp_path):
 
 
 def test_a_trial_too_short_for_the_filter_says_the_minimum(tmp_path):
-    from nmsk_ocp.trial import MIN_SAMPLES, load_trial
+    from nmsk_ocp.trials.trial import MIN_SAMPLES, load_trial
     lines = gzip.open(os.path.join(DEMO, "S1_squat.csv.gz"), "rt").read().splitlines()
     f = tmp_path / "short.csv"
     f.write_text("\n".join(lines[:3]) + "\n")
     with pytest.raises(DataError, match=f"at least {MIN_SAMPLES}"):
         load_trial(f)
-    from nmsk_ocp.processing import butter_lowpass
+    from nmsk_ocp.signals.processing import butter_lowpass
     with pytest.raises(DataError, match="at least 10"):
         butter_lowpass(np.ones(5), 100.0, 6.0)
 
@@ -236,7 +236,7 @@ def test_the_property_tests_ran_cases():
     ({"subjects": [{"subject": "S1", "effects": "tendon_compliance"}]}, ["effects", "string"]),
 ])
 def test_synth_config_values_are_checked_before_generating(changes, words):
-    from nmsk_ocp.synth_config import check_synth_config
+    from nmsk_ocp.synth.config import check_synth_config
     cfg = {"subjects": ["S1"], "trials": [{"name": "squat", "kind": "squat", "duration": 10.0}], **changes}
     with pytest.raises(DataError) as e:
         check_synth_config(cfg, "synth.yaml")
@@ -245,7 +245,7 @@ def test_synth_config_values_are_checked_before_generating(changes, words):
 
 
 def test_a_huge_synth_data_set_is_refused_with_its_size_and_the_flag():
-    from nmsk_ocp.synth_config import MAX_SAMPLES, check_synth_config
+    from nmsk_ocp.synth.config import MAX_SAMPLES, check_synth_config
     cfg = {"subjects": ["S1", "S2"], "trials": [{"name": "long", "kind": "sway", "duration": 3600.0}],
            "rate": 1000.0}
     with pytest.raises(DataError, match="--allow-large"):

@@ -4,9 +4,9 @@ of known poses (docs/model.md section 0 conventions), and the trial columns."""
 import numpy as np
 import pytest
 
-from nmsk_ocp.bvh import bvh_to_trial_columns, forward_kinematics, read_bvh, sagittal_angles, write_bvh
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.trial import Trial
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.trials.bvh import bvh_to_trial_columns, forward_kinematics, read_bvh, sagittal_angles, write_bvh
+from nmsk_ocp.trials.trial import Trial
 
 TOE_DOWN_DEG = np.degrees(np.arctan2(6.0, 14.0))   # ankle->toe line on a level deck
 

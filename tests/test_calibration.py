@@ -8,11 +8,11 @@ import pytest
 import yaml
 
 import nmsk_ocp as nm
-from nmsk_ocp.calibration import Calibration, free_parameters, prepare_trial
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import MUSCLES
-from nmsk_ocp.subject import Subject
-from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, truth_model
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.estimation.calibration import Calibration, free_parameters, prepare_trial
+from nmsk_ocp.model.subject import Subject
+from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, truth_model
 
 SUBJECT = Subject(name="T1", sex="M", height=1.75, mass=75.0)
 SCALES = {"GLU": 1.2, "RF": 0.85, "VAS": 1.1, "BF": 0.9, "TA": 1.15, "GAS": 0.8, "SOL": 1.05}
@@ -37,7 +37,7 @@ def test_recovers_known_scales_within_2_percent(clean_data):
         assert abs(res.scale[m] - SCALES[m]) < 0.02 * SCALES[m], (m, res.scale[m], SCALES[m])
     # noise-free data: the error falls to the truth model's own (the kinematics pipeline's
     # filtering and spline ends), far below the nominal model's
-    from nmsk_ocp.calibration import rmse_table
+    from nmsk_ocp.estimation.calibration import rmse_table
     truth, _, _ = clean_data
     floor = rmse_table(truth, trials[:1])["squat"]
     for j, v in res.rmse_after["squat"].items():
@@ -105,15 +105,15 @@ def test_calibrated_model_yaml_reopens_with_same_errors(clean_data, tmp_path):
     path = tmp_path / "cal.yaml"
     res.calibrated_parameters().save(path)
     again = nm.build_model(str(path))
-    from nmsk_ocp.calibration import rmse_table
+    from nmsk_ocp.estimation.calibration import rmse_table
     r = rmse_table(again, [tr])["squat"]
     for j, v in res.rmse_after["squat"].items():
         assert abs(r[j] - v) < 1e-9
 
 
 def _write_trials(tmp_path, clean_data):
-    from nmsk_ocp.subject import save_subject
-    from nmsk_ocp.trial import save_trial
+    from nmsk_ocp.model.subject import save_subject
+    from nmsk_ocp.trials.trial import save_trial
     _, squat, sway = clean_data
     save_trial(squat, tmp_path / "C.csv")
     save_trial(sway, tmp_path / "V.csv.gz")
@@ -146,7 +146,7 @@ def test_cli_flags_write_summary_with_interface_keys(clean_data, tmp_path):
     ({"solver": {"max_iters": 5}}, "unknown key 'solver.max_iters'; did you mean 'max_iter'"),
 ])
 def test_malformed_config_gives_clear_error(clean_data, tmp_path, patch, message):
-    from nmsk_ocp.calibration_io import build_from_config, load_config
+    from nmsk_ocp.estimation.calibration_job import build_from_config, load_config
     _write_trials(tmp_path, clean_data)
     cfg = {"subject": "S.yaml", "trials": ["C.csv"], "out": "o", **patch}
     path = tmp_path / "cal.yaml"
@@ -160,7 +160,7 @@ def test_malformed_config_gives_clear_error(clean_data, tmp_path, patch, message
 def test_gauss_newton_terms_are_the_exact_gradient_and_evaluate_the_jacobian_once_per_point():
     import casadi as ca
 
-    from nmsk_ocp.gauss_newton import GaussNewtonTerms
+    from nmsk_ocp.estimation.gauss_newton import GaussNewtonTerms
     # Rosenbrock's residual: J^T r is the exact gradient of 0.5 |r|^2, J^T J its Gauss-Newton Hessian
     x = ca.MX.sym("x", 2)
     r = ca.vertcat(1 - x[0], 10 * (x[1] - x[0] ** 2))
@@ -187,7 +187,7 @@ def test_a_calibration_evaluates_its_jacobian_once_per_point(clean_data):
 def test_a_wall_time_limit_stops_the_solve_and_says_so(clean_data):
     # solver.max_wall_time: a limit far below one iteration's time stops Ipopt with its own status;
     # check=True turns that into an error naming it, check=False returns the point reached
-    from nmsk_ocp.errors import SolverError
+    from nmsk_ocp.base.errors import SolverError
     _, squat, _ = clean_data
     model = nm.build_model("consistent", SUBJECT)
     trials = [prepare_trial(squat, model)]

@@ -9,8 +9,8 @@ import os
 
 import pytest
 
-from nmsk_ocp.calibration_io import load_config, run_calibration
-from nmsk_ocp.names import JOINTS, MUSCLES
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+from nmsk_ocp.estimation.calibration_job import load_config, run_calibration
 
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 DEMO = os.path.join(ROOT, "nmsk_ocp", "data", "demo", "S1")

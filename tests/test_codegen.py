@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from nmsk_ocp import codegen
+from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.cli import main
-from nmsk_ocp.errors import DataError
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 # Not allowed_skip: under CI a machine without a C compiler (or make, for the export) fails the run.

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from nmsk_ocp.config import flat_model_config, model_config, read_yaml
-from nmsk_ocp.errors import DataError
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.config import read_yaml
+from nmsk_ocp.model.config import flat_model_config, model_config
 
 DEMO = os.path.join(os.path.dirname(__file__), "..", "nmsk_ocp", "data", "demo", "S1")
 SECTION = {"parameters": "thesis", "subject": os.path.join(DEMO, "S1.yaml"), "effects": ["activation_dynamics"],
@@ -19,9 +20,10 @@ SECTION = {"parameters": "thesis", "subject": os.path.join(DEMO, "S1.yaml"), "ef
 
 def _through_each_loader(tmp_path):
     """The model each command builds from the same section, by its own loader."""
-    from nmsk_ocp import calibration_io, diagnosis
     from nmsk_ocp.codegen import load_codegen_config
-    from nmsk_ocp.ocp.config import build_model_from_config, config_from_dict
+    from nmsk_ocp.diagnosis import diagnose as diagnosis
+    from nmsk_ocp.estimation import calibration_job as calibration_io
+    from nmsk_ocp.ocp.build import build_model_from_config, config_from_dict
     trial = os.path.join(DEMO, "S1_squat.csv.gz")
     flat = {"model": SECTION["parameters"], "subject": SECTION["subject"], "effects": SECTION["effects"],
             "muscle_model": SECTION["muscle_model"]}
@@ -52,7 +54,7 @@ def test_every_command_builds_the_same_model_from_one_section(tmp_path):
 
 
 def test_a_saved_model_reloads_with_its_structure(tmp_path):
-    from nmsk_ocp.model import build_model
+    from nmsk_ocp.model.assembly import build_model
     m = build_model("consistent", effects=["activation_dynamics"], activation_smoothing=0.05,
                     muscle_model="degroote2016")
     path = tmp_path / "m.yaml"
@@ -125,7 +127,7 @@ def _calibrate_cfg(**changes):
     ({"target": "measurd"}, ["target", "did you mean 'measured'"]),
 ])
 def test_calibration_config_values_are_checked_before_any_work(changes, words):
-    from nmsk_ocp.calibration_io import normalize_config
+    from nmsk_ocp.estimation.calibration_job import normalize_config
     with pytest.raises(DataError) as e:
         normalize_config(_calibrate_cfg(**changes), ".", "cal.yaml")
     for w in words:
@@ -146,7 +148,7 @@ def test_calibration_config_values_are_checked_before_any_work(changes, words):
     ({"held_out": {"residual_sigma": 0.0}}, ["held_out.residual_sigma", "out of range", "N m"]),
 ])
 def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
-    from nmsk_ocp.diagnosis import normalize_config
+    from nmsk_ocp.diagnosis.diagnose import normalize_config
     trial = os.path.join(DEMO, "S1_squat.csv.gz")
     with pytest.raises(DataError) as e:
         normalize_config({"calibration": [trial], "validation": [trial], **changes}, ".", "dia.yaml")
@@ -155,7 +157,7 @@ def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
 
 
 def test_diagnosis_config_reads_the_measurement_detect_and_noise_floor_keys():
-    from nmsk_ocp.diagnosis import normalize_config
+    from nmsk_ocp.diagnosis.diagnose import normalize_config
     trial = os.path.join(DEMO, "S1_squat.csv.gz")
     base = {"calibration": [trial], "validation": [trial]}
     c = normalize_config(base, ".", "dia.yaml")
@@ -182,7 +184,7 @@ def _ocp_yaml(tmp_path, text):
     ("goals: [{type: effort}]\ntranscription: {scheme: hermit-simpson}\n", ["did you mean 'hermite-simpson'"]),
 ])
 def test_ocp_config_values_are_checked_before_any_work(tmp_path, text, words):
-    from nmsk_ocp.ocp.config import load_config
+    from nmsk_ocp.ocp.build import load_config
     with pytest.raises(DataError) as e:
         load_config(_ocp_yaml(tmp_path, text))
     for w in words:
@@ -192,7 +194,7 @@ def test_ocp_config_values_are_checked_before_any_work(tmp_path, text, words):
 def test_a_huge_ocp_is_refused_with_its_estimate_and_the_flag_that_lifts_it(tmp_path):
     from nmsk_ocp.cli import main
     path = _ocp_yaml(tmp_path, "goals: [{type: effort}]\ntranscription: {n_intervals: 10000000}\n")
-    from nmsk_ocp.ocp.config import check_size, load_config
+    from nmsk_ocp.ocp.build import check_size, load_config
     with pytest.raises(DataError, match="--allow-large") as e:
         check_size(load_config(path))
     assert "NLP variables" in str(e.value) and "MB" in str(e.value)
@@ -202,7 +204,7 @@ def test_a_huge_ocp_is_refused_with_its_estimate_and_the_flag_that_lifts_it(tmp_
 
 @pytest.mark.parametrize("name", ["ocp_hold_posture", "ocp_compliant"])
 def test_the_size_estimate_bounds_what_the_transcription_builds(name):
-    from nmsk_ocp.ocp.config import build_problem, estimate_size, load_config
+    from nmsk_ocp.ocp.build import build_problem, estimate_size, load_config
     cfg = load_config(os.path.join(os.path.dirname(__file__), "..", "configs", f"{name}.yaml"))
     nlp = build_problem(cfg).transcript.nlp
     est = estimate_size(cfg)
@@ -278,15 +280,15 @@ def test_a_model_with_a_measurement_effect_builds_in_a_fresh_process():
 def test_name_registries_equal_the_classes_names():
     import inspect
 
-    from nmsk_ocp import registry
-    from nmsk_ocp.diagnosis_hypotheses import DEFAULT_PARAMETERS, PARAMETER_PREFIX
-    from nmsk_ocp.effects import LIBRARY
+    from nmsk_ocp.base import registry
+    from nmsk_ocp.diagnosis.hypotheses import DEFAULT_PARAMETERS, PARAMETER_PREFIX
+    from nmsk_ocp.model.effects import LIBRARY
     from nmsk_ocp.ocp.goals import GOAL_TYPES
     from nmsk_ocp.ocp.problem import TENDON_DYNAMICS
 
     assert tuple(c.name for c in LIBRARY) == registry.LIBRARY_EFFECTS
     assert registry.effect_names()[:len(LIBRARY)] == list(registry.LIBRARY_EFFECTS)
-    from nmsk_ocp.measurement_effects import MEASUREMENT_EFFECTS
+    from nmsk_ocp.model.measurement_effects import MEASUREMENT_EFFECTS
     assert tuple(c.name for c in MEASUREMENT_EFFECTS) == registry.MEASUREMENT_NAMES
     assert tuple(GOAL_TYPES) == registry.GOAL_NAMES
     extra = {"posture_tracking": ["reference_deg"], "kinematics_tracking": ["trial", "cutoff_hz"],
@@ -316,8 +318,8 @@ def test_lazy_packages_export_each_modules_names():
 
 def test_the_checkers_names_are_one_copy():
     """The stage modules and ocp.identify_config hold the checkers' own objects, not copies."""
-    from nmsk_ocp.config import identify
-    from nmsk_ocp.ocp import identify_config
+    from nmsk_ocp.ocp.inverse import candidates as identify_config
+    from nmsk_ocp.ocp.inverse import config as identify
     from nmsk_ocp.recording import config, deck_pose, emg, markers, sync
     for name in ("IdentifyConfig", "load_identify_config", "identify_config_from_dict", "TOP_KEYS", "KKT"):
         assert getattr(identify_config, name) is getattr(identify, name), name
@@ -331,8 +333,8 @@ def test_the_checkers_names_are_one_copy():
 def test_identify_checker_checks_goal_keys_and_the_builder_their_values():
     import yaml
 
-    from nmsk_ocp.config.identify import identify_config_from_dict
-    from nmsk_ocp.ocp.identify_config import candidate_goals
+    from nmsk_ocp.ocp.inverse.candidates import candidate_goals
+    from nmsk_ocp.ocp.inverse.config import identify_config_from_dict
     d = yaml.safe_load(open(os.path.join(CONFIGS, "identify_strategy_demo.yaml")))
     with pytest.raises(DataError, match="exponnt"):
         identify_config_from_dict({**d, "goals": [{"type": "effort", "exponnt": 2}]}, base_dir=CONFIGS)
@@ -342,14 +344,15 @@ def test_identify_checker_checks_goal_keys_and_the_builder_their_values():
 
 
 def test_synth_config_keys_are_the_generators():
-    from nmsk_ocp import synth, synth_config
+    from nmsk_ocp.synth import config as synth_config
+    from nmsk_ocp.synth import generator as synth
     for key in ("SYNTH_KEYS", "SUBJECT_KEYS", "TRIAL_KEYS", "NOISE_KEYS"):
         assert getattr(synth, key) == getattr(synth_config, key), key
 
 
 def test_an_unknown_effect_is_named_alike_by_the_config_layer_and_the_effects():
-    from nmsk_ocp.effects import get_effect
-    from nmsk_ocp.registry import check_effect_name
+    from nmsk_ocp.base.registry import check_effect_name
+    from nmsk_ocp.model.effects import get_effect
     with pytest.raises(DataError) as by_registry:
         check_effect_name("tendon_complance")
     with pytest.raises(DataError) as by_effects:
@@ -359,7 +362,7 @@ def test_an_unknown_effect_is_named_alike_by_the_config_layer_and_the_effects():
 
 
 def test_synth_noise_takes_one_emg_offset_per_channel():
-    from nmsk_ocp.synth_config import check_synth_config
+    from nmsk_ocp.synth.config import check_synth_config
     cfg = yaml.safe_load(open(os.path.join(CONFIGS, "synth_demo.yaml")))
     cfg.setdefault("noise", {})["emg_offset"] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.02]      # SOL only
     check_synth_config(cfg, "synth.yaml")

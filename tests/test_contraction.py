@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from nmsk_ocp import contraction as con
+from nmsk_ocp.physics import contraction as con
 
 x = ca.SX.sym("x")
 FPE = ca.Function("fpe", [x], [con.passive_force_length(x)])

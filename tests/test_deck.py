@@ -4,10 +4,10 @@ configuration, trial tables, and the Table 3.3 platform-limit report."""
 import numpy as np
 import pytest
 
-from nmsk_ocp.deck import PLATFORM_LIMITS, PROFILES, Chirp, DeckMotion, check_platform_limits
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import DECK
-from nmsk_ocp.trial import Trial
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import DECK
+from nmsk_ocp.deck.motion import PLATFORM_LIMITS, PROFILES, Chirp, DeckMotion, check_platform_limits
+from nmsk_ocp.trials.trial import Trial
 
 IX = {n: i for i, n in enumerate(DECK)}
 

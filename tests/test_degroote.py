@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp import activation as act
-from nmsk_ocp import degroote as dg
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import MUSCLES
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.physics import activation as act
+from nmsk_ocp.physics import degroote as dg
 
 
 def _f(expr_fn):

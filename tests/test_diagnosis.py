@@ -8,10 +8,10 @@ import json
 
 import pytest
 
-from nmsk_ocp.calibration import prepare_trial
-from nmsk_ocp.diagnosis import diagnose, pooled, residuals
-from nmsk_ocp.effects import LIBRARY
-from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_effect_truth
+from nmsk_ocp.diagnosis.diagnose import diagnose, pooled, residuals
+from nmsk_ocp.estimation.calibration import prepare_trial
+from nmsk_ocp.model.effects import LIBRARY
+from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_effect_truth
 
 NOISE = NoiseSpec(emg=0.03, angle_deg=0.01, metabolic=0.0)
 CASES = [c.name for c in LIBRARY] + ["none"]
@@ -73,7 +73,7 @@ FEW_PARAMETERS = ["curves.vmax", "curves.gammaL", "curves.e0", "L0"]
 def moderate_data(effects, parameters, seed, duration=6.0):
     """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine
     held out, of a thesis subject whose truth hides ``effects`` and ``parameters``."""
-    from nmsk_ocp.synth import MODERATE_NOISE, hidden_truth
+    from nmsk_ocp.synth.generator import MODERATE_NOISE, hidden_truth
     subject, truth, record = hidden_truth(effects, parameters, seed)
     specs = [TrialSpec("cal_squat", "squat", duration=duration),
              TrialSpec("cal_sway", "sway", duration=duration, deck={"profile": "surge_chirp"}, deck_start=60.0),
@@ -151,9 +151,9 @@ def test_control_without_a_hidden_cause_says_none():
 
 def test_parameter_hypotheses_are_named_and_bounded_by_the_specs():
     import nmsk_ocp as nm
-    from nmsk_ocp.diagnosis import parameter_hypothesis
-    from nmsk_ocp.errors import DataError
-    from nmsk_ocp.parameters import base_specs
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.diagnosis.diagnose import parameter_hypothesis
+    from nmsk_ocp.model.parameters import base_specs
     model = nm.build_model("consistent")
     h = parameter_hypothesis(model, "parameter:curves.vmax")
     spec = base_specs()["curves.vmax"]
@@ -169,8 +169,8 @@ def test_parameter_hypotheses_are_named_and_bounded_by_the_specs():
 
 
 def test_a_detect_name_that_is_no_hypothesis_of_the_run_is_an_error_before_any_fit():
-    from nmsk_ocp.errors import DataError
-    from nmsk_ocp.synth import hidden_truth
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.synth.generator import hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=2)
     t = prepare_trial(generate_trial(truth, TrialSpec("squat", "squat", duration=3.0),
                                      noise=NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0))[0], truth)
@@ -180,8 +180,8 @@ def test_a_detect_name_that_is_no_hypothesis_of_the_run_is_an_error_before_any_f
 
 
 def test_candidates_config_key(tmp_path):
-    from nmsk_ocp.diagnosis import DEFAULT_PARAMETERS, normalize_config
-    from nmsk_ocp.errors import DataError
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.diagnosis.diagnose import DEFAULT_PARAMETERS, normalize_config
     t = tmp_path / "t.csv"
     t.write_text("x")
     base = {"calibration": [str(t)], "validation": [str(t)]}
@@ -201,7 +201,7 @@ def test_candidates_config_key(tmp_path):
 def test_unexplained_names_the_regressor_the_rest_follows():
     import numpy as np
 
-    from nmsk_ocp.diagnosis import analyse_unexplained, rank_together
+    from nmsk_ocp.diagnosis.diagnose import analyse_unexplained, rank_together
     rng = np.random.default_rng(0)
     n = 4000
     vel = np.sin(np.linspace(0, 40, n))
@@ -220,8 +220,8 @@ def test_unexplained_names_the_regressor_the_rest_follows():
 
 
 def test_diagnose_flags_set_the_candidates_and_workers(tmp_path, monkeypatch):
-    from nmsk_ocp import diagnosis
     from nmsk_ocp.cli import build_parser
+    from nmsk_ocp.diagnosis import diagnose as diagnosis
     t = tmp_path / "t.csv"
     t.write_text("x")
     seen = {}

@@ -5,7 +5,7 @@ import json
 import casadi as ca
 import pytest
 
-from nmsk_ocp.energetics import muscle_mass, umberger_rates
+from nmsk_ocp.physics.energetics import muscle_mass, umberger_rates
 
 S = [ca.SX.sym(n) for n in ("u", "a", "lM", "VM", "fL", "fV", "L0", "Fiso", "fFT", "zeta")]
 RATES = ca.Function("u", S, list(umberger_rates(*S)))

@@ -5,7 +5,7 @@ import pytest
 
 import nmsk_ocp as nm
 from nmsk_ocp import codegen
-from nmsk_ocp.calibration import Calibration, load_calibration_trial
+from nmsk_ocp.estimation.calibration import Calibration, load_calibration_trial
 
 # Not allowed_skip: the compiled paths must be checked, so under CI a machine without a compiler fails.
 pytestmark = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler")
@@ -89,8 +89,8 @@ def test_compiles_held_during_a_parallel_run_start_when_it_ends(cache, monkeypat
 
     import casadi as ca
 
+    from nmsk_ocp.base.worker_pool import WorkerPool
     from nmsk_ocp.codegen.toolchain import compiles_held
-    from nmsk_ocp.worker_pool import WorkerPool
     monkeypatch.setenv("NMSK_COMPILE", "background")
     y = ca.SX.sym("y", 2)
     fns = [ca.Function(f"held_q{k}", [y], [ca.cos(y) * y[1] - k]) for k in range(2)]
@@ -128,7 +128,7 @@ def test_calibration_on_compiled_code_equals_vm(cache):
 def test_ocp_on_compiled_code_equals_vm(cache, monkeypatch, tmp_path):
     import os
 
-    from nmsk_ocp.ocp.config import load_config
+    from nmsk_ocp.ocp.build import load_config
     from nmsk_ocp.ocp.strategies import run_config
     cfg_path = os.path.join(os.path.dirname(__file__), "..", "configs", "ocp_hold_posture.yaml")
     results = {}

@@ -3,8 +3,8 @@
 import numpy as np
 import yaml
 
-from nmsk_ocp.geometry import Geometry, load_geometry_table, out_of_range
-from nmsk_ocp.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.physics.geometry import Geometry, load_geometry_table, out_of_range
 
 
 def _grid(n=15):

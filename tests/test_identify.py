@@ -1,4 +1,4 @@
-"""Inverse optimal control of bracing (nmsk_ocp.ocp.identify, docs/inverse-optimal-control.md).
+"""Inverse optimal control of bracing (nmsk_ocp.ocp.inverse.identify, docs/inverse-optimal-control.md).
 
 The measurements are the toolkit's own OCP solutions at known goal weights (effort, head stability,
 posture) on a 2 s surge chirp with 20 Hermite-Simpson intervals, sampled at 100 Hz, without noise and
@@ -15,7 +15,7 @@ import os
 import numpy as np
 import pytest
 
-from nmsk_ocp.errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 T, N = 2.0, 20
 #: The generating goals' raw weights.
@@ -47,7 +47,7 @@ def ident_model():
 
 @pytest.fixture(scope="module")
 def deck():
-    from nmsk_ocp.deck import DeckMotion
+    from nmsk_ocp.deck.motion import DeckMotion
     return DeckMotion.chirp("surge", 0.042, f0=0.6, kf=0.3, duration=T)
 
 
@@ -55,9 +55,9 @@ def deck():
 def generated(ident_model, deck, tmp_path_factory):
     """The truth (a Result at RAW) and its trials: noise-free and noisy (seed 0)."""
     from nmsk_ocp.ocp import goals
-    from nmsk_ocp.ocp.identify_data import excitation_delay, simulate_measurement, trial_from_result
-    from nmsk_ocp.synth import NoiseSpec
-    from nmsk_ocp.trial import save_trial
+    from nmsk_ocp.ocp.inverse.data import excitation_delay, simulate_measurement, trial_from_result
+    from nmsk_ocp.synth.generator import NoiseSpec
+    from nmsk_ocp.trials.trial import save_trial
     folder = tmp_path_factory.mktemp("identify")
     gen = [goals.Effort(weight=RAW["effort"], exponent=2), goals.HeadStability(weight=RAW["head_stability"]),
            goals.PostureTracking(weight=RAW["posture"])]
@@ -77,8 +77,8 @@ def clean(generated, ident_model):
 
 def test_inverse_kkt_at_an_exact_optimum_gives_the_raw_weights(generated, ident_model, deck):
     from nmsk_ocp.ocp import goals, initial_guess
-    from nmsk_ocp.ocp.identify_data import bracing_problem
-    from nmsk_ocp.ocp.inverse_kkt import inverse_kkt
+    from nmsk_ocp.ocp.inverse.data import bracing_problem
+    from nmsk_ocp.ocp.inverse.kkt import inverse_kkt
     pr = bracing_problem(ident_model, deck, [goals.Effort(exponent=2), goals.HeadStability(), goals.PostureTracking()],
                          T, N)
     fit = inverse_kkt(pr, initial_guess(pr, generated["truth"]))
@@ -119,8 +119,8 @@ def test_goals_the_trial_cannot_tell_apart_are_not_determined(generated, ident_m
 
 def test_one_goal_with_the_posture_term_is_identified(ident_model, deck, tmp_path):
     from nmsk_ocp.ocp import goals, identify_strategy
-    from nmsk_ocp.ocp.identify_data import simulate_measurement
-    from nmsk_ocp.trial import save_trial
+    from nmsk_ocp.ocp.inverse.data import simulate_measurement
+    from nmsk_ocp.trials.trial import save_trial
     trial, _ = simulate_measurement(ident_model, deck, [goals.Effort(exponent=2), goals.PostureTracking(weight=10.0)],
                                     T, N)
     save_trial(trial, tmp_path / "effort.csv")
@@ -130,8 +130,8 @@ def test_one_goal_with_the_posture_term_is_identified(ident_model, deck, tmp_pat
 
 
 def test_forward_check_at_the_true_weights_reproduces_the_measurement(generated, clean):
-    from nmsk_ocp.names import JOINTS
-    from nmsk_ocp.ocp.identify import forward, prediction_errors
+    from nmsk_ocp.base.names import JOINTS
+    from nmsk_ocp.ocp.inverse.identify import forward, prediction_errors
     scales = np.array([clean.scales[k] for k in clean.labels])
     res = forward(clean.setup, _true(clean), scales, guess=clean.results["reconstruction"])
     assert res.success
@@ -145,7 +145,7 @@ def test_forward_check_at_the_true_weights_reproduces_the_measurement(generated,
 
 
 def test_outputs(clean, tmp_path):
-    from nmsk_ocp.ocp.identify_report import write_outputs
+    from nmsk_ocp.ocp.inverse.report import write_outputs
     paths = write_outputs(clean, clean.setup, str(tmp_path), plots=True)
     for name in ("strategy.json", "report.md", "angles.png", "emg.png", "head.png", "prediction"):
         assert os.path.exists(tmp_path / name), name
@@ -190,7 +190,7 @@ def test_command_line(generated, tmp_path, capsys):
     ({"measurment": {}}, "measurement"),
 ])
 def test_bad_config_names_the_key(generated, change, message):
-    from nmsk_ocp.ocp.identify import Setup
-    from nmsk_ocp.ocp.identify_config import identify_config_from_dict
+    from nmsk_ocp.ocp.inverse.candidates import identify_config_from_dict
+    from nmsk_ocp.ocp.inverse.identify import Setup
     with pytest.raises(DataError, match=message):
         Setup(identify_config_from_dict({**_config(generated["clean"]), **change}, source="bad.yaml"))

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp import activation as act
-from nmsk_ocp import contraction as con
-from nmsk_ocp.errors import SolverError
-from nmsk_ocp.names import MUSCLES
+from nmsk_ocp.base.errors import SolverError
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.physics import activation as act
+from nmsk_ocp.physics import contraction as con
 
 CURVES = {"kPE": 4.0, "e0": 0.6, "gammaL": 0.45, "Sf": 0.3, "Flen": 1.8, "vmax": 10.0, "e0T": 0.033}
 

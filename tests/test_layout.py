@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp.layout import DECK_LAYOUT, GROUPS, Layout
-from nmsk_ocp.names import DECK, JOINTS, MUSCLES
+from nmsk_ocp.base.layout import DECK_LAYOUT, GROUPS, Layout
+from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES
 from nmsk_ocp.ocp import OptimalControlProblem, goals, variable_names
 
 

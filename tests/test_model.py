@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import MUSCLES
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
 
 
 def _state(rng, n=1):
@@ -62,7 +62,7 @@ def test_mapped_equals_single_sample(model, rng):
 
 
 def test_torques_equal_moment_arms_times_tendon_force(model, rng):
-    from nmsk_ocp.geometry import Geometry
+    from nmsk_ocp.physics.geometry import Geometry
     q, qd, a = _state(rng)
     mt = model.evaluate("musculotendon", q=q, qdot=qd, a=a)
     R = np.array(Geometry().functions["r"](np.degrees(q)))
@@ -140,7 +140,7 @@ def test_parameter_yaml_round_trip(tmp_path):
 
 
 def test_consistent_set_is_reproducible():
-    from nmsk_ocp.check import derive_consistent_set
+    from nmsk_ocp.model.check import derive_consistent_set
     P = nm.load_parameters("consistent")
     for m, Ls in derive_consistent_set().items():
         assert abs(P[f"{m}.Ls"] - Ls) < 6e-5, m
@@ -177,7 +177,7 @@ def test_unknown_effect_is_an_error():
 def test_user_effect_adds_joint_torque():
     import casadi as ca
 
-    from nmsk_ocp.effects import Effect, register_effect
+    from nmsk_ocp.model.effects import Effect, register_effect
 
     class KneeSpring(Effect):
         name = "test_knee_spring"

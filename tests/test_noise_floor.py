@@ -4,7 +4,7 @@ noise floor of the held-out error, and the generator's noise statistics."""
 import numpy as np
 import pytest
 
-from nmsk_ocp.residual_analysis import cutoff_check, winter_residual
+from nmsk_ocp.signals.residual_analysis import cutoff_check, winter_residual
 
 FS = 100.0
 SIGNAL_HZ = (0.3, 1.1, 2.0)
@@ -23,9 +23,9 @@ def test_the_noise_corrected_fall_takes_out_a_scaled_noise_and_keeps_an_explaine
     # a residual of a model error e plus independent noise n; a "fit" that only scales the noise (as a
     # lighter body scales the amplified angle noise in the target) explains nothing, one that removes
     # half of e explains that half: the closed form of norm^2 = error^2 + floor^2
-    from nmsk_ocp.diagnosis_hypotheses import Criterion
-    from nmsk_ocp.diagnosis_measurement import failed_test
-    from nmsk_ocp.diagnosis_noise import noise_corrected_drop
+    from nmsk_ocp.diagnosis.hypotheses import Criterion
+    from nmsk_ocp.diagnosis.measurement import failed_test
+    from nmsk_ocp.diagnosis.noise import noise_corrected_drop
     rng = np.random.default_rng(3)
     e = 2.0 * np.sin(np.linspace(0, 40 * np.pi, 200_000))
     n = 20.0 * rng.standard_normal(e.size)
@@ -74,10 +74,10 @@ def test_noise_floor_is_what_angle_noise_alone_leaves_in_the_truth_models_error(
     # no hidden effect): the truth model's own held-out error is then the angle noise's image in
     # the torques (plus the 6 Hz filter's distortion of the motion, 0.8 N m here without noise), so
     # the floor estimated from the angles alone must match it, joint by joint
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import pooled, residuals
-    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor
-    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.diagnose import pooled, residuals
+    from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_floor
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
     noise = NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0)
     specs = [TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
@@ -103,10 +103,10 @@ def test_a_declared_drift_widens_the_floor_to_cover_what_the_generators_drift_do
     # over a trial, so it widens the floor's spread from one realization to the next. Declared,
     # the floor's uncertainty is 2-3 times larger, and the truth model's own held-out error lies
     # within 1.5 of it from the floor for three data sets (without it: 1.4-2.4 of the narrower one)
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import pooled, residuals
-    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor
-    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.diagnose import pooled, residuals
+    from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_floor
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
     noise = NoiseSpec(emg=0.0, angle_deg=0.05, metabolic=0.0, angle_drift_deg=0.3)
     specs = [TrialSpec("val_squat", "squat", duration=6.0, period=3.0),
@@ -129,10 +129,10 @@ def test_emg_noise_is_read_from_a_rest_window_when_there_is_one():
     # RMS 0.01: the rest window is found and the envelope noise read from it
     import dataclasses
 
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis_noise import cutoff_checks, noise_floor, rest_window
-    from nmsk_ocp.processing import butter_lowpass
-    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_floor, rest_window
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.signals.processing import butter_lowpass
+    from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=6)
     t = prepare_trial(generate_trial(truth, TrialSpec("val_squat", "squat", duration=6.0),
                                      noise=NoiseSpec(emg=0.0, angle_deg=0.02, metabolic=0.0), seed=3)[0], truth)
@@ -155,7 +155,7 @@ def test_emg_noise_is_read_from_a_rest_window_when_there_is_one():
 
 def _pair(noise, spec=None, seed=7):
     """The same trial generated clean and with ``noise`` (the same seed, so the same random draws)."""
-    from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     _, truth, _ = hidden_truth([], [], seed=3)
     spec = spec or TrialSpec("squat", "squat", duration=8.0)
     clean = generate_trial(truth, spec, noise=NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0), seed=seed)[0]
@@ -163,9 +163,9 @@ def _pair(noise, spec=None, seed=7):
 
 
 def test_generated_noise_has_the_requested_statistics():
-    from nmsk_ocp.names import MUSCLES
-    from nmsk_ocp.synth import NOISE_LEVELS, NoiseSpec
-    from nmsk_ocp.synth_specs import EMG_NEIGHBOURS
+    from nmsk_ocp.base.names import MUSCLES
+    from nmsk_ocp.synth.generator import NOISE_LEVELS, NoiseSpec
+    from nmsk_ocp.synth.specs import EMG_NEIGHBOURS
     lab = NOISE_LEVELS["lab"]
     assert (lab.angle_deg, lab.angle_drift_deg, lab.emg, lab.emg_offset, lab.emg_crosstalk) == (0.05, 0.3, 0.1, 0.01,
                                                                                                0.03)
@@ -209,10 +209,10 @@ def test_measurement_effects_undo_the_generators_offsets_and_crosstalk():
     # measurement effects, at the same values, undo it symbolically before the activation chain:
     # the activations are those of the clean envelopes
     import nmsk_ocp as nm
-    import nmsk_ocp.measurement_effects  # noqa: F401  (registers the effects)
-    from nmsk_ocp.names import MUSCLES
-    from nmsk_ocp.synth import NoiseSpec
-    from nmsk_ocp.synth_specs import measured_envelopes
+    import nmsk_ocp.model.measurement_effects  # noqa: F401  (registers the effects)
+    from nmsk_ocp.base.names import MUSCLES
+    from nmsk_ocp.synth.generator import NoiseSpec
+    from nmsk_ocp.synth.specs import measured_envelopes
     rng = np.random.default_rng(0)
     E = 0.05 + 0.4 * rng.random((7, 300))
     offsets = (0.01, 0.0, 0.02, 0.005, 0.0, 0.015, 0.01)
@@ -227,9 +227,9 @@ def test_measurement_effects_undo_the_generators_offsets_and_crosstalk():
 def test_a_measurement_hypothesis_injected_at_one_is_the_lab_level():
     # detectability's unit for the measurement hypotheses is the generator's lab level
     import nmsk_ocp as nm
-    from nmsk_ocp.diagnosis_detect import effect_values
-    from nmsk_ocp.names import MUSCLES
-    from nmsk_ocp.synth import NOISE_LEVELS
+    from nmsk_ocp.base.names import MUSCLES
+    from nmsk_ocp.diagnosis.detect import effect_values
+    from nmsk_ocp.synth.generator import NOISE_LEVELS
     lab = NOISE_LEVELS["lab"]
     m = nm.build_model("consistent", effects=["emg_offset", "emg_crosstalk"])
     off = effect_values(m, "emg_offset", 1.0)
@@ -245,9 +245,9 @@ FEW_PARAMETERS = ["curves.vmax", "L0"]
 def _diagnosed(noise, effects=(), seed=31, detect=None, **kw):
     """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine held
     out (6 s, 12 s), of a truth hiding ``effects`` and measured with ``noise``; diagnosed."""
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.synth import TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import TrialSpec, generate_trial, hidden_truth
     subject, truth, rec = hidden_truth(list(effects), [], seed=seed, **kw)
     specs = [TrialSpec("cal_squat", "squat", duration=6.0),
              TrialSpec("cal_sway", "sway", duration=6.0, deck={"profile": "surge_chirp"}, deck_start=60.0),
@@ -266,7 +266,7 @@ def test_an_envelope_baseline_is_corrected_and_the_control_still_says_none():
     # (without the correction parameter:L0 absorbed part of the offset and was the verdict)
     import dataclasses
 
-    from nmsk_ocp.synth import MODERATE_NOISE
+    from nmsk_ocp.synth.generator import MODERATE_NOISE
     d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=(0.0,) * 6 + (0.03,)),
                       detect=["parameter:curves.vmax", "parameter:L0"])
     assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
@@ -297,7 +297,7 @@ def test_small_offsets_and_crosstalk_leave_the_control_at_none():
     # the moderate noise level plus baselines of 0.002 MVC on every channel and 1% crosstalk
     import dataclasses
 
-    from nmsk_ocp.synth import MODERATE_NOISE
+    from nmsk_ocp.synth.generator import MODERATE_NOISE
     d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.002, emg_crosstalk=0.01))
     assert d["verdict"] == "none", [(e["effect"], e["improvement"], e["significant"]) for e in d["ranking"]]
     assert {e["effect"] for e in d["measurement"]} == {"emg_offset", "emg_crosstalk"}
@@ -311,7 +311,7 @@ def test_a_physical_effect_under_lab_offsets_and_crosstalk_is_still_named():
     # baselines and like the muscles' strengths), and the ranking agrees: it is no correction
     import dataclasses
 
-    from nmsk_ocp.synth import MODERATE_NOISE
+    from nmsk_ocp.synth.generator import MODERATE_NOISE
     d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.01, emg_crosstalk=0.03),
                       ["electromechanical_delay"], detect=["emg_offset", "emg_crosstalk"])
     assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
@@ -333,7 +333,7 @@ def test_baselines_well_above_their_detectability_are_found_and_corrected():
     # hip): the mean is found within 0.005, each channel within 0.02 RMS (no correction: 0.03)
     import dataclasses
 
-    from nmsk_ocp.synth import MODERATE_NOISE
+    from nmsk_ocp.synth.generator import MODERATE_NOISE
     d, _ = _diagnosed(dataclasses.replace(MODERATE_NOISE, emg_offset=0.03, emg_crosstalk=0.03),
                       ["electromechanical_delay"])
     assert d["verdict"] == "electromechanical_delay", [(e["effect"], e["improvement"], e["significant"])
@@ -351,10 +351,10 @@ def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_dampin
     diagnosed with the ``candidates`` effects, the ``parameters`` hypotheses, no measurement
     hypotheses and the ``held_out`` comparison."""
     import nmsk_ocp as nm
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.diagnosis_detect import effect_values
-    from nmsk_ocp.synth import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.detect import effect_values
+    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
     ranges, effects = None, []
     if effect:
         vals = effect_values(nm.build_model("consistent", effects=[effect]), effect, magnitude)
@@ -413,10 +413,10 @@ def test_envelope_baselines_stay_under_the_envelopes_and_do_not_take_a_passive_m
     # 0.012 (negative excitations once subtracted), emg_offset became a correction and the passive
     # moment, refitted on top of it, was worse than the corrected base model. Bounded by the
     # envelopes' quietest level, the baselines are no correction and the passive moment is the verdict.
-    from nmsk_ocp.calibration import prepare_trial
-    from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.diagnosis_hypotheses import envelope_floors
-    from nmsk_ocp.synth import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
+    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.hypotheses import envelope_floors
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth(["passive_joint_moment"], [], seed=1008)
     specs = [TrialSpec("cal_squat", "squat", duration=10.0),
              TrialSpec("val_squat", "squat", duration=60.0, period=3.0),
@@ -443,7 +443,7 @@ def test_tracking_sees_at_lab_angle_noise_a_damping_that_inverse_dynamics_cannot
     # (no hidden effect) still says none
     import dataclasses
 
-    from nmsk_ocp.synth import MODERATE_NOISE
+    from nmsk_ocp.synth.generator import MODERATE_NOISE
     noise = dataclasses.replace(MODERATE_NOISE, angle_deg=0.05, angle_drift_deg=0.3)
     by_id = _lab_case("joint_damping", 1.0, noise=noise)
     assert by_id["verdict"] == "none" and by_id["noise_floor"]["norm"] > 0.9 * by_id["baseline"]["norm"]

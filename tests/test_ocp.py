@@ -14,8 +14,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize
 
 import nmsk_ocp as nm
-from nmsk_ocp.deck import DeckMotion
-from nmsk_ocp.errors import DataError
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.deck.motion import DeckMotion
 from nmsk_ocp.ocp import (
     DirectCollocation,
     Goal,
@@ -27,7 +27,7 @@ from nmsk_ocp.ocp import (
     load_config,
     solve,
 )
-from nmsk_ocp.ocp.config import config_from_dict
+from nmsk_ocp.ocp.build import config_from_dict
 
 Q_STAR = np.radians([20.0, -40.0, 30.0])
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -385,7 +385,7 @@ def test_strategies_in_worker_processes_equal_the_same_solves_one_after_the_othe
 def test_tracking_recovers_a_known_motion(dg_model, tmp_path):
     """Solve a bracing problem, then track its angles (from a trial CSV through the config) and
     its excitations: the tracking solutions reproduce the motion."""
-    from nmsk_ocp.trial import Trial, save_trial
+    from nmsk_ocp.trials.trial import Trial, save_trial
     deck = DeckMotion.chirp("surge", 0.03, f0=1.0, kf=0.0, duration=0.6)
     ocp = OptimalControlProblem(dg_model, deck, duration=0.6, transcription=DirectCollocation("hermite-simpson", 12),
                                 goals=[goals.Effort(exponent=2), goals.PostureTracking(weight=10.0)])

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp.errors import DataError, SolverError
+from nmsk_ocp.base.errors import DataError, SolverError
 from nmsk_ocp.ocp import IpoptOptions, OptimalControlProblem, goals, solve
-from nmsk_ocp.trial import load_trial
+from nmsk_ocp.trials.trial import load_trial
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DEMO = os.path.join(HERE, "..", "nmsk_ocp", "data", "demo")
@@ -65,11 +65,11 @@ def test_the_chain_driven_by_a_trials_emg_gives_the_calibrations_activations():
 def calibrated_S3(tmp_path_factory):
     """S3 calibrated with its diagnosed effect (the delay, free with the seven Fiso scales) on 4 s of
     its squat, written as ``nmsk calibrate`` writes ``model_calibrated.yaml``."""
-    from nmsk_ocp.calibration import Calibration, free_parameters
-    from nmsk_ocp.calibration_io import save_calibrated_model
-    from nmsk_ocp.calibration_setup import prepare_trial
-    from nmsk_ocp.subject import load_subject
-    from nmsk_ocp.trial import save_trial
+    from nmsk_ocp.estimation.calibration import Calibration, free_parameters
+    from nmsk_ocp.estimation.calibration_job import save_calibrated_model
+    from nmsk_ocp.estimation.calibration_setup import prepare_trial
+    from nmsk_ocp.model.subject import load_subject
+    from nmsk_ocp.trials.trial import save_trial
     folder = tmp_path_factory.mktemp("S3")
     base = os.path.join(DEMO, "hidden", "S3")
     model = nm.build_model("consistent", load_subject(os.path.join(base, "S3.yaml")),
@@ -87,9 +87,9 @@ def test_an_emg_tracking_ocp_on_a_calibrated_model_reproduces_its_torques(calibr
     """The calibrated model file, unchanged, in an optimal-control config: tracking the squat's EMG
     (on the EMG clock) and angles over 0.8 s, from the chain's state under the measured EMG history,
     the joint torques are the calibration's model torques within the calibration's own RMSE."""
-    from nmsk_ocp.calibration_report import trial_series
+    from nmsk_ocp.estimation.calibration_report import trial_series
+    from nmsk_ocp.ocp.build import build_problem, config_from_dict
     from nmsk_ocp.ocp.chain import start_from_emg
-    from nmsk_ocp.ocp.config import build_problem, config_from_dict
     path, folder, trial, prepared = calibrated_S3
     model = nm.build_model(path)
     assert [e.name for e in model.effects] == ["electromechanical_delay"] and model.emg_rate == 100.0
@@ -135,7 +135,7 @@ def test_what_optimal_control_cannot_carry_is_refused_by_name(tmp_path):
     with pytest.raises(DataError, match="electromechanical_delay"):
         OptimalControlProblem(dg, duration=0.5, goals=[goals.Effort()])
     # an effect changing activations over a trial with no continuous form is named
-    from nmsk_ocp.effects import Effect, register_effect
+    from nmsk_ocp.model.effects import Effect, register_effect
 
     class Potentiation(Effect):
         name = "test_potentiation"
@@ -182,7 +182,7 @@ def test_the_activation_floor_is_one_floor():
 
 
 def test_rootfinder_and_integrator_failures_are_errors_with_their_time():
-    from nmsk_ocp.series import compliant_fibre_series
+    from nmsk_ocp.model.series import compliant_fibre_series
     model = nm.build_model("consistent", effects=["tendon_compliance"])
     n = 20
     q = np.tile(np.radians([[20.0], [-40.0], [30.0]]), (1, n))
@@ -196,5 +196,5 @@ def test_rootfinder_and_integrator_failures_are_errors_with_their_time():
                                                   model.function("fibre_length_guess")(q[:, 0], model.p0), model.p0)
     assert len(out) == 2 and np.abs(np.array(out[1])).max() < 1e-8     # the residual, for the caller
     with pytest.raises(SolverError, match="simulation"):
-        from nmsk_ocp.simulate import simulate
+        from nmsk_ocp.model.simulate import simulate
         simulate(model, duration=0.2, rate=100.0, activations=np.full(7, np.nan))

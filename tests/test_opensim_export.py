@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import nmsk_ocp as nm
-from nmsk_ocp import opensim_export as ox
-from nmsk_ocp.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
-from nmsk_ocp.opensim_check import opensim_available, run_check
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.export import opensim as ox
+from nmsk_ocp.export.opensim_check import opensim_available, run_check
 
 DEMO = os.path.join(os.path.dirname(nm.__file__), "data", "demo")
 OPENSIM = opensim_available()
@@ -153,7 +153,7 @@ def test_opensim_lengths_moment_arms_and_markers_are_ours(exported, gradient_mod
 def test_opensim_inverse_dynamics_matches_ours(exported, gradient_model, trial):
     """OpenSim's InverseDynamicsTool on the exported motion (deck motion included in the .mot)
     gives our inverse_dynamics joint moments (both legs lumped on both sides) to 0.5 N m RMS."""
-    from nmsk_ocp.processing import kinematics
+    from nmsk_ocp.signals.processing import kinematics
     paths = exported["thelen2003"]
     answer = run_check("inverse-dynamics", paths["model"], paths["motion"])
     kin = kinematics(trial, cutoff_hz=6.0)

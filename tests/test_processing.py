@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfreqz
 
-from nmsk_ocp.alignment import align_by_stomp
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import DECK, MUSCLES
-from nmsk_ocp.processing import (
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import DECK, MUSCLES
+from nmsk_ocp.signals.alignment import align_by_stomp
+from nmsk_ocp.signals.processing import (
     butter_bandpass,
     butter_lowpass,
     emg_envelope,
@@ -17,7 +17,7 @@ from nmsk_ocp.processing import (
     resample,
     spline_derivatives,
 )
-from nmsk_ocp.trial import Trial
+from nmsk_ocp.trials.trial import Trial
 
 
 def amplitude_phase(t, y, f):

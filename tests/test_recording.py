@@ -8,14 +8,15 @@ import pytest
 from scipy.signal import butter, filtfilt
 
 from nmsk_ocp import DataError, load_trial
-from nmsk_ocp.names import MUSCLES
+from nmsk_ocp.base.names import MUSCLES
 from nmsk_ocp.recording import deck_pose as dp
-from nmsk_ocp.recording import demo, import_recording, read_c3d
 from nmsk_ocp.recording import emg as em
+from nmsk_ocp.recording import import_recording, read_c3d
 from nmsk_ocp.recording import markers as mk
 from nmsk_ocp.recording.readers import read_trc
 from nmsk_ocp.recording.writers import write_c3d, write_trc
-from nmsk_ocp.storage import write_storage
+from nmsk_ocp.synth import lab_demo as demo
+from nmsk_ocp.trials.storage import write_storage
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REAL = os.path.join(HERE, "data", "markers_analogs.c3d")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from nmsk_ocp.respirometry import (
+from nmsk_ocp.signals.respirometry import (
     KCAL_PER_DAY_TO_W,
     KCAL_PER_MIN_TO_W,
     RER_TABLE,

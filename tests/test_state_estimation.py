@@ -1,4 +1,4 @@
-"""State estimation by tracking (nmsk_ocp.state_estimation): the residual torque it leaves, against
+"""State estimation by tracking (nmsk_ocp.estimation.tracking): the residual torque it leaves, against
 the 6 Hz inverse-dynamics pipeline, on a truth model with and without a hidden effect."""
 
 import dataclasses
@@ -6,10 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from nmsk_ocp.calibration import prepare_trial
-from nmsk_ocp.diagnosis_analysis import held_out_torques
-from nmsk_ocp.state_estimation import track_states
-from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, hidden_truth
+from nmsk_ocp.diagnosis.analysis import held_out_torques
+from nmsk_ocp.estimation.calibration import prepare_trial
+from nmsk_ocp.estimation.tracking import track_states
+from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
 
 SWAY = TrialSpec("val_sway", "sway", duration=12.0, deck={"profile": "combined"})
 CLEAN = NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0)
@@ -103,7 +103,7 @@ def test_the_tracked_angles_minimise_the_tracking_cost(truths):
 
 
 def test_tracking_needs_the_measured_angles_and_a_positive_sigma(truths):
-    from nmsk_ocp.errors import DataError
+    from nmsk_ocp.base.errors import DataError
     truth, _, _ = truths
     t = _trial(truth, NOISY)
     with pytest.raises(DataError, match="needs the measured angles"):
@@ -113,9 +113,9 @@ def test_tracking_needs_the_measured_angles_and_a_positive_sigma(truths):
 
 
 def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truths):
-    from nmsk_ocp.calibration import Calibration, free_parameters
-    from nmsk_ocp.diagnosis import held_out_trials
-    from nmsk_ocp.errors import DataError
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.diagnosis.diagnose import held_out_trials
+    from nmsk_ocp.estimation.calibration import Calibration, free_parameters
     truth, _, _ = truths
     t = _trial(truth, NOISY)
     tracked = held_out_trials([t], "tracking", 2.0)[0]
@@ -133,8 +133,8 @@ def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truth
 def test_with_measured_torques_to_calibrate_on_the_training_bic_stays_on_them(truths):
     # a calibration trial with measured torques cannot be tracked (there is no inverse dynamics to
     # replace); the held-out trials are still compared by tracking and the run says so
-    from nmsk_ocp.diagnosis import diagnose
-    from nmsk_ocp.synth import hidden_truth
+    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.synth.generator import hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
     raw, _ = generate_trial(truth, TrialSpec("cal_squat", "squat", duration=4.0), noise=NOISY, seed=1,
                             write_torques=True)

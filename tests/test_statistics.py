@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from nmsk_ocp.statistics import effective_sample_size, integrated_autocorrelation_time
+from nmsk_ocp.signals.statistics import effective_sample_size, integrated_autocorrelation_time
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.5, 0.8, 0.95])
@@ -27,7 +27,7 @@ def test_rows_and_lists_add_up():
 
 def test_low_passed_noise_holds_about_two_samples_per_cutoff_period():
     # the thesis-era rule of thumb (2 fc / fs per sample) is the white-noise-through-a-filter case
-    from nmsk_ocp.processing import butter_lowpass
+    from nmsk_ocp.signals.processing import butter_lowpass
     rng = np.random.default_rng(5)
     fs, fc = 100.0, 6.0
     x = butter_lowpass(rng.standard_normal(100_000), fs, fc)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.storage import kinematics_from_storage, read_storage, write_storage
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.trials.storage import kinematics_from_storage, read_storage, write_storage
 
 
 def test_round_trip_exact(tmp_path):

@@ -1,5 +1,6 @@
-"""The package's shape: no import cycle (counting imports inside functions too), no module
-over 600 lines, and no argument parser outside the CLI package."""
+"""The package's shape: subpackages in layers that import only downward, no import cycle
+(counting imports inside functions too), no module over 600 lines, and no argument parser
+outside the CLI package. docs/architecture.md describes the layers."""
 
 from __future__ import annotations
 
@@ -39,7 +40,9 @@ def import_graph() -> dict:
                     mod = ".".join(base + ([node.module] if node.module else []))
                 else:
                     mod = node.module or ""
-                targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+                subs = [f"{mod}.{a.name}" for a in node.names]
+                # "from pkg import submodule" needs the package initialised, not its other names
+                targets = subs + ([mod] if not all(t in mods for t in subs) else [])
             for t in targets:
                 while t and t not in mods:
                     t = t.rsplit(".", 1)[0] if "." in t else ""
@@ -47,6 +50,65 @@ def import_graph() -> dict:
                     deps.add(t)
         graph[name] = deps
     return graph
+
+
+#: The package's layers, lowest first: a module may import from its own layer's packages and from
+#: lower layers, never from a higher one. The package face (``nmsk_ocp/__init__``) sits above all.
+LAYERS = (
+    ("base",),                          # names, errors, layouts, registries, worker pool, version
+    ("config",),                        # the config machinery: YAML, paths, keys, typed schemas
+    ("signals", "physics", "plots"),    # signal processing; the physics; drawing (the only package that draws)
+    ("trials",),                        # the one trajectory container and its file formats
+    ("deck",),                          # deck motion, profiles, platform limits
+    ("model",),                         # parameters, subjects, effects, the Model, simulation
+    ("codegen", "export"),              # generated C; export to OpenSim
+    ("recording",),                     # lab recordings in
+    ("synth",),                         # synthetic data with a known truth
+    ("estimation", "ocp"),              # calibration and tracking; optimal control and its inverse
+    ("diagnosis",),                     # which effect is missing
+    ("jobs", "cli", "study"),           # the applications: one entry point per job, the CLI, studies
+)
+LAYER_OF = {pkg: i for i, pkgs in enumerate(LAYERS) for pkg in pkgs}
+
+
+def package_of(module: str):
+    """The top-level subpackage of ``module`` (None for the package face itself)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else None
+
+
+def upward_imports(graph) -> list:
+    """The (importer, imported) pairs that import from a higher layer or from the package face."""
+    bad = []
+    for n, deps in graph.items():
+        a = package_of(n)
+        if a is None:
+            continue
+        for d in deps:
+            b = package_of(d)
+            if b is None or LAYER_OF[b] > LAYER_OF[a]:
+                bad.append((n, d))
+    return sorted(bad)
+
+
+def test_every_subpackage_has_a_layer():
+    top = {package_of(n) for n in import_graph()} - {None}
+    assert top <= set(LAYER_OF), f"subpackages without a layer in LAYERS: {sorted(top - set(LAYER_OF))}"
+    assert not [n for n in import_graph() if package_of(n) and n.count(".") == 1 and
+                not os.path.isdir(os.path.join(PACKAGE, package_of(n)))], "modules outside a subpackage"
+
+
+def test_imports_run_only_down_the_layers():
+    bad = upward_imports(import_graph())
+    assert not bad, "imports up the layers: " + "; ".join(f"{a} -> {b}" for a, b in bad)
+
+
+def test_the_layer_check_finds_a_planted_upward_import():
+    graph = {"nmsk_ocp.physics.contraction": {"nmsk_ocp.model.assembly"},
+             "nmsk_ocp.model.assembly": {"nmsk_ocp.physics.contraction"},
+             "nmsk_ocp.ocp.result": {"nmsk_ocp"}}
+    assert upward_imports(graph) == [("nmsk_ocp.ocp.result", "nmsk_ocp"),
+                                     ("nmsk_ocp.physics.contraction", "nmsk_ocp.model.assembly")]
 
 
 def find_cycle(graph):

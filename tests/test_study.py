@@ -17,7 +17,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from nmsk_ocp.errors import DataError
+from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.study import command_module, load_study, run_study, study_from_dict
 
 DEMO = str(resources.files("nmsk_ocp") / "data" / "demo")

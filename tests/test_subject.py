@@ -5,8 +5,8 @@ import os
 import pytest
 import yaml
 
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.subject import THESIS_SUBJECTS, Subject, load_subject, save_subject
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.model.subject import THESIS_SUBJECTS, Subject, load_subject, save_subject
 
 
 def write_yaml(path, d):

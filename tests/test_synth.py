@@ -8,9 +8,9 @@ import pytest
 import yaml
 
 import nmsk_ocp as nm
-from nmsk_ocp.calibration import prepare_trial, rmse_table, trial_series
-from nmsk_ocp.subject import Subject
-from nmsk_ocp.synth import NoiseSpec, TrialSpec, generate_trial, static_optimization, truth_model
+from nmsk_ocp.estimation.calibration import prepare_trial, rmse_table, trial_series
+from nmsk_ocp.model.subject import Subject
+from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, static_optimization, truth_model
 
 S = Subject(name="T", sex="F", height=1.65, mass=60.0)
 CLEAN = NoiseSpec(emg=0.0, angle_deg=0.0, metabolic=0.0)
@@ -59,7 +59,7 @@ def test_static_optimization_reproduces_torques_with_floor():
 
 
 def test_seeded_and_recorded(tmp_path):
-    from nmsk_ocp.synth import synthesize
+    from nmsk_ocp.synth.generator import synthesize
     cfg = {"out": str(tmp_path / "d"), "seed": 11, "subjects": [
         {"subject": "S3", "fiso_scale": "random", "effects": {"activation_dynamics": {}}}],
         "trials": [{"name": "squat", "kind": "squat", "duration": 3.0}]}
@@ -78,8 +78,8 @@ def test_seeded_and_recorded(tmp_path):
 
 
 def test_cli_synth_and_bad_trajectory_error(tmp_path):
+    from nmsk_ocp.base.errors import DataError
     from nmsk_ocp.cli import main
-    from nmsk_ocp.errors import DataError
     cfg = {"out": "o", "subjects": ["S1"], "trials": [{"name": "sq", "kind": "squat", "duration": 2.0}]}
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump(cfg))

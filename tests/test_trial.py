@@ -9,9 +9,9 @@ import gzip
 import numpy as np
 import pytest
 
-from nmsk_ocp.errors import DataError
-from nmsk_ocp.names import JOINTS, MUSCLES
-from nmsk_ocp.trial import Trial, load_trial, save_trial
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+from nmsk_ocp.trials.trial import Trial, load_trial, save_trial
 
 RATE = 100.0
 

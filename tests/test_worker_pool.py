@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from nmsk_ocp.worker_pool import WorkerPool
+from nmsk_ocp.base.worker_pool import WorkerPool
 
 
 def _square(x):

@@ -16,7 +16,8 @@ from .common import add_model_args, model_config_from_args
 
 def run(args) -> int:
     """Render the animation as the flags say; print the file written."""
-    from ..animation_inputs import load_input
+    from nmsk_ocp.jobs.animation_inputs import load_input
+
     from ..plots.animation import animate
     given = any(getattr(args, k) for k in ("model", "subject", "height", "mass", "effects"))
     model = model_config_from_args(args).build() if given else None

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+
 from .common import add_config_command, command_config, config_from_flags, split_list
 
 
 def run(args) -> int:
     """Calibrate as the config (or the flags) say and write every output in ``out``."""
-    from ..calibration_io import load_config, normalize_config, run_calibration
+    from nmsk_ocp.estimation.calibration_job import load_config, normalize_config, run_calibration
     if args.config and (args.trial or args.subject):
         raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
 

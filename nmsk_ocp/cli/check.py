@@ -5,8 +5,8 @@ from __future__ import annotations
 
 def run(args) -> int:
     """Print the operating-range table of each parameter set (or of ``args.model``)."""
-    from ..check import format_ranges, operating_ranges
-    from ..parameters import PARAMETER_SETS
+    from nmsk_ocp.model.check import format_ranges, operating_ranges
+    from nmsk_ocp.model.parameters import PARAMETER_SETS
     targets = [args.model] if args.model else list(PARAMETER_SETS)
     for t in targets:
         rows = operating_ranges(t)

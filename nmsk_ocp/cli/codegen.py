@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import tempfile
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 
 def register(subparsers) -> None:
@@ -27,8 +27,9 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Export the config's functions as C, or (``--check``) compare compiled code with the virtual machine."""
+    from nmsk_ocp.model.config import model_config
+
     from ..codegen import MODEL_FUNCTIONS, find_compiler, load_codegen_config
-    from ..config import model_config
     if args.config is None and not args.check:
         raise DataError("give a codegen CONFIG.yaml (or --check to test the code generator)")
     if args.check and find_compiler() is None:

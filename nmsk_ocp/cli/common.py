@@ -1,6 +1,6 @@
 """What every ``nmsk`` subcommand shares: the model arguments, and one error path.
 
-A :class:`~nmsk_ocp.errors.DataError` or :class:`~nmsk_ocp.errors.SolverError`
+A :class:`~nmsk_ocp.base.errors.DataError` or :class:`~nmsk_ocp.base.errors.SolverError`
 becomes one clear line on stderr and exit status 2. Any other exception is a
 bug in the toolkit: one line says so, and the traceback goes to a log file
 whose path that line gives.
@@ -13,7 +13,7 @@ import sys
 import tempfile
 import traceback
 
-from ..errors import DataError, SolverError
+from nmsk_ocp.base.errors import DataError, SolverError
 
 
 def add_model_args(ap) -> None:
@@ -32,7 +32,7 @@ def split_list(text) -> list:
 
 def model_config_from_args(args):
     """The :class:`~nmsk_ocp.config.ModelConfig` of the model arguments (paths relative to the working folder)."""
-    from ..config import model_config
+    from nmsk_ocp.model.config import model_config
     section = {"parameters": args.model, "subject": args.subject, "height": args.height, "mass": args.mass,
                "effects": split_list(args.effects)}
     return model_config({k: v for k, v in section.items() if v not in (None, [])}, os.getcwd(), "command line")

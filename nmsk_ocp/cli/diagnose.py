@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
-from ..config.diagnosis import HELD_OUT_TARGETS
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.diagnosis.config import HELD_OUT_TARGETS
+
 from .common import add_config_command, command_config, config_from_flags
 
 
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
-    from ..config.diagnosis import HELD_OUT, NOISE_FLOOR, check_detect, check_measurement
-    from ..diagnosis import check_candidates, format_ranking, load_config, normalize_config, run_diagnosis
+    from nmsk_ocp.diagnosis.config import HELD_OUT, NOISE_FLOOR, check_detect, check_measurement
+    from nmsk_ocp.diagnosis.diagnose import (
+        check_candidates,
+        format_ranking,
+        load_config,
+        normalize_config,
+        run_diagnosis,
+    )
 
     def from_flags():
         if not (args.calibration and args.validation):

@@ -18,8 +18,8 @@ import os
 def model_from_input(spec, subject=None, height=None, mass=None):
     """The Model of a model YAML, a parameter set name, or a calibration output folder
     (its ``model_calibrated.yaml``), with an optional subject YAML or height/mass."""
-    from ..config import model_config
-    from ..errors import DataError
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.model.config import model_config
     if os.path.isdir(spec):
         path = os.path.join(spec, "model_calibrated.yaml")
         if not os.path.exists(path):
@@ -32,14 +32,14 @@ def model_from_input(spec, subject=None, height=None, mass=None):
 
 def run(args) -> int:
     """Export as the flags say; print the files written (and OpenSim's verdict with ``--check``)."""
-    from ..errors import DataError
-    from ..opensim_export import export
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.export.opensim import export
     if args.trial and args.result:
         raise DataError("give --trial or --result, not both")
     model = model_from_input(args.model, args.subject, args.height, args.mass)
     trial = result = None
     if args.trial:
-        from ..trial import load_trial
+        from nmsk_ocp.trials.trial import load_trial
         trial = load_trial(args.trial)
     if args.result:
         from ..ocp.result import Result
@@ -54,7 +54,7 @@ def run(args) -> int:
         for note in json.load(f)["notes"]:
             print(f"  {note}")
     if args.check:
-        from ..opensim_check import opensim_available, run_check
+        from nmsk_ocp.export.opensim_check import opensim_available, run_check
         if not opensim_available():
             raise DataError("--check needs OpenSim in this Python: pip install 'nmsk_ocp[opensim]'")
         answer = run_check("load", paths["model"])
@@ -77,7 +77,7 @@ def register(subparsers):
     >>> build_parser().parse_args(["export-opensim", "consistent", "--out", "osim"]).muscle_model
     'thelen2003'
     """
-    from ..opensim_export import MUSCLE_CLASSES
+    from nmsk_ocp.export.opensim import MUSCLE_CLASSES
     p = subparsers.add_parser(
         "export-opensim", help="write the model as an OpenSim .osim (and a trial's or result's .mot, .sto)",
         description="Write subject.osim (bodies, joints and the seven muscles on Menegaldo's length polynomials), "

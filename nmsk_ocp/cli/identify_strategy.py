@@ -6,16 +6,16 @@ from __future__ import annotations
 def run(args) -> int:
     """Identify the goal weights of a config and write ``strategy.json``, ``report.md`` and the figures.
 
-    Bad input raises :class:`~nmsk_ocp.errors.DataError`; a forward solve that does not converge
-    raises :class:`~nmsk_ocp.errors.SolverError` after the outputs are written (both exit code 2).
+    Bad input raises :class:`~nmsk_ocp.base.errors.DataError`; a forward solve that does not converge
+    raises :class:`~nmsk_ocp.base.errors.SolverError` after the outputs are written (both exit code 2).
     """
     import dataclasses
 
-    from ..config.identify import load_identify_config
+    from nmsk_ocp.ocp.inverse.config import load_identify_config
     cfg = load_identify_config(args.config)          # checked before CasADi is imported
     if args.refine:
         cfg = dataclasses.replace(cfg, refine=True)
-    from ..ocp.identify import identify_strategy
+    from nmsk_ocp.ocp.inverse.identify import identify_strategy
     found = identify_strategy(cfg, out_dir=args.out, plots=not args.no_plots,
                               progress=None if args.quiet else print)
     print("weights: " + ", ".join(f"{k} {v:.3f}" for k, v in found.weights.items())

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 #: Flags that belong to the flags form only.
 _FLAGS = ("c3d", "kinematics", "deck", "mvc", "map", "normalize", "subject", "markerset")

@@ -6,14 +6,15 @@ from __future__ import annotations
 def run(args) -> int:
     """Solve the config's problem or strategies; exit code 0 when all converged.
 
-    Bad input raises :class:`~nmsk_ocp.errors.DataError`; a solve that does
-    not converge raises :class:`~nmsk_ocp.errors.SolverError` after the
+    Bad input raises :class:`~nmsk_ocp.base.errors.DataError`; a solve that does
+    not converge raises :class:`~nmsk_ocp.base.errors.SolverError` after the
     results are written (both become exit code 2).
     """
     import dataclasses
 
+    from nmsk_ocp.ocp.build import check_size
+
     from ..ocp import load_config, run_config
-    from ..ocp.config import check_size
     cfg = load_config(args.config)
     check_size(cfg, allow_large=args.allow_large)
     if args.print_level is not None or args.max_iter is not None:

@@ -11,11 +11,12 @@ from .common import add_model_args, model_config_from_args
 
 def run(args) -> int:
     """Simulate as the flags say and write ``simulation.csv`` and ``simulation.png`` in ``--out``."""
+    from nmsk_ocp.base.names import JOINTS, MUSCLES
+    from nmsk_ocp.deck.motion import DeckMotion
+    from nmsk_ocp.model.simulate import PostureController, simulate
+
     from .. import plots
     from ..config import read_yaml
-    from ..deck import DeckMotion
-    from ..names import JOINTS, MUSCLES
-    from ..simulate import PostureController, simulate
     model = model_config_from_args(args).build()
     deck = None
     if args.deck != "still":

@@ -7,9 +7,10 @@ import os
 
 def run(args) -> int:
     """Generate the config's trials (``--out`` overrides its ``out``)."""
+    from nmsk_ocp.synth.config import check_synth_config
+    from nmsk_ocp.synth.generator import synthesize
+
     from ..config import read_yaml
-    from ..synth import synthesize
-    from ..synth_config import check_synth_config
     cfg = read_yaml(args.config, "synth config")
     check_synth_config(cfg, args.config, allow_large=args.allow_large)
     if args.out:

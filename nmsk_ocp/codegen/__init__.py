@@ -51,7 +51,7 @@ Example
 
 # Each module's ``__all__`` is its public names; this package re-exports all of them, each imported on
 # first use (so that checking a codegen config does not import CasADi).
-from ..lazy import lazy_exports
+from nmsk_ocp.base.lazy import lazy_exports
 
 _MODULE_NAMES = {
     "fastcore": ("FAST_CORE_ENV", "compiled", "compiled_map", "compiled_nlpsol", "fast_core_enabled",

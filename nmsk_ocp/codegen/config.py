@@ -12,8 +12,9 @@ import os
 import re
 from dataclasses import dataclass
 
-from ..config import ModelConfig, check_keys, looks_like_path, nearest_hint, read_yaml, resolve_path
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.config import check_keys, looks_like_path, nearest_hint, read_yaml, resolve_path
+from nmsk_ocp.model.config import ModelConfig
 
 __all__ = ["CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"]
 

@@ -24,8 +24,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from nmsk_ocp.base.errors import DataError
+
 from ..config import nearest_hint
-from ..errors import DataError
 from .config import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS
 from .toolchain import (
     CACHE_FORMAT,
@@ -122,7 +123,7 @@ def load_external(exported: ExportedCode, name: str) -> ca.Function:
 
 def _resolve_functions(model_or_functions, names):
     """(model or None, {name: Function}) for the names asked (None: a default set)."""
-    from ..model import Model
+    from nmsk_ocp.model.assembly import Model
     if isinstance(model_or_functions, Model):
         model = model_or_functions
         names = list(names or DEFAULT_FUNCTIONS)

@@ -29,8 +29,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from nmsk_ocp.base.errors import DataError
+
 from ..config import check_keys, nearest_hint
-from ..errors import DataError
 from .toolchain import (
     DEFAULT_FLAGS,
     CompileError,

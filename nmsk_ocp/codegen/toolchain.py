@@ -41,8 +41,9 @@ from pathlib import Path
 
 import casadi as ca
 
+from nmsk_ocp.base.errors import DataError
+
 from ..config import nearest_hint
-from ..errors import DataError
 
 __all__ = ["CACHE_ENV", "CACHE_FORMAT", "CASADI_VERSION", "COMPILE_RECIPE", "DEFAULT_CACHE_DIR", "DEFAULT_FLAGS",
            "NO_COMPILER_ENV", "CompileError", "cache_dir", "cached_build", "compile_options", "compile_shared",

@@ -14,8 +14,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..errors import DataError
-from ..names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, N_JOINTS, N_MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, N_JOINTS, N_MUSCLES, REFERENCE_POSTURE_DEG
+
 from .toolchain import rename_function, same_signature
 
 __all__ = ["CHECK_RTOL", "compare_functions", "format_check_table", "random_inputs", "reference_inputs",

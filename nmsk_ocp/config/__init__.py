@@ -1,20 +1,19 @@
-"""The one config layer: reading YAML, resolving paths, checking keys, and the model section.
+"""The config machinery every package's ``config.py`` is written with: reading YAML, resolving
+paths, checking keys (an unknown key names the nearest known one) and typed schemas.
 
-Every command reads its YAML through :func:`read_yaml`, resolves the paths in it
-with :func:`resolve_path`, checks its keys with :func:`check_keys`, and builds
-its model through :class:`ModelConfig` (:func:`model_config` for a nested
-``model:`` section, :func:`flat_model_config` for the flat form).
+Each package owns its own config (:mod:`nmsk_ocp.model.config` the model section,
+:mod:`nmsk_ocp.ocp.config` the ``nmsk ocp`` YAML, ...); this package knows none of them.
 
 Example
 -------
->>> from nmsk_ocp.config import model_config
->>> model_config({"parameters": "thesis", "height": 1.55, "mass": 46.0}).parameters
-'thesis'
+>>> from nmsk_ocp.config import nearest_hint
+>>> nearest_hint("hieght", ["height", "mass"])
+"; did you mean 'height'?"
 """
 
 from .files import looks_like_path, parse_yaml, read_text, read_yaml, resolve_path
 from .keys import check_keys, nearest_hint
-from .model import FLAT_MODEL_KEYS, MODEL_KEYS, ModelConfig, flat_model_config, model_config
+from .schema import Field, Section
 
 __all__ = ["read_yaml", "read_text", "parse_yaml", "resolve_path", "looks_like_path", "check_keys",
-           "nearest_hint", "ModelConfig", "model_config", "flat_model_config", "MODEL_KEYS", "FLAT_MODEL_KEYS"]
+           "nearest_hint", "Field", "Section"]

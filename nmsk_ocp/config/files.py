@@ -14,7 +14,7 @@ from collections.abc import Mapping
 
 import yaml
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable, Mapping
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 
 def nearest_hint(key: object, known: Iterable[str]) -> str:

@@ -1,7 +1,7 @@
 """Typed schemas for config sections: each value has its type, its range and its unit.
 
 A :class:`Section` checks a mapping before any data is loaded or anything is
-built. An error is a :class:`~nmsk_ocp.errors.DataError` naming the file, the
+built. An error is a :class:`~nmsk_ocp.base.errors.DataError` naming the file, the
 dotted key, the value, what is allowed, and the nearest known key for a typo.
 
 Why not pydantic: the checks here are few and flat, the messages must be in the
@@ -22,7 +22,8 @@ import dataclasses
 import math
 from collections.abc import Mapping
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+
 from .keys import nearest_hint
 
 #: marks a field that has no default: the key must be given

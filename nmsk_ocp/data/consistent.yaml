@@ -4,7 +4,7 @@
 # q* = (ankle 20, knee -40, hip 30) deg:
 #   Ls = LMT(q*) - L0 cos(alpha0)
 # the construction (and the numbers) of docs/benchmarks.md section 1. Recomputed by
-# nmsk_ocp.check.derive_consistent_set(); a test checks these numbers.
+# nmsk_ocp.model.check.derive_consistent_set(); a test checks these numbers.
 # VAS's slack length is negative because Menegaldo's VAS path is short: with a
 # rigid tendon only LMT - Ls matters (a shift of the length polynomial); the
 # compliant tendon keeps tendons shorter than 1 cm rigid (model.py).

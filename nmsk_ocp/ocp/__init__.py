@@ -23,16 +23,27 @@ Example: hold the semi-squat for a second with the least squared excitation
 
 from __future__ import annotations
 
-from . import chain, goals
-from .config import OCPConfig, build_problem, load_config, make_goal
-from .goals import Goal, Sample
-from .identify import identify_strategy
-from .problem import OptimalControlProblem, variable_names
-from .result import Result
-from .solve import IpoptOptions, deck_expression, dynamics_error, initial_guess, solve
-from .strategies import run_config
-from .transcription import DirectCollocation, Transcript
+from nmsk_ocp.base.lazy import lazy_exports
+
+# Each public name is imported on first use, so that checking an ``nmsk ocp`` config
+# (:mod:`.config`) imports no CasADi.
+_MODULE_NAMES = {
+    "build": ("OCPConfig", "build_problem", "load_config", "make_goal"),
+    "goals": ("Goal", "Sample"),
+    "problem": ("OptimalControlProblem", "variable_names"),
+    "result": ("Result",),
+    "solve": ("IpoptOptions", "deck_expression", "dynamics_error", "initial_guess", "solve"),
+    "strategies": ("run_config",),
+    "transcription": ("DirectCollocation", "Transcript"),
+    "inverse": ("identify_strategy",),
+}
+_SUBMODULES = ("build", "chain", "config", "effort_goals", "goal_base", "goals", "problem", "result", "sample",
+               "solve", "strategies", "tracking_goals", "transcription", "variables", "inverse")
+#: public name -> the submodule that defines it (the submodules themselves too)
+PUBLIC = {**{m: m for m in _SUBMODULES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
 
 __all__ = ["chain", "goals", "Goal", "Sample", "OptimalControlProblem", "DirectCollocation", "Transcript",
            "IpoptOptions", "solve", "initial_guess", "dynamics_error", "deck_expression", "Result", "OCPConfig",
            "load_config", "build_problem", "make_goal", "run_config", "variable_names", "identify_strategy"]
+
+__getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

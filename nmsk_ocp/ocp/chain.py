@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..contraction import MIN_ACTIVATION
-from ..layout import GROUPS
-from ..names import MUSCLES
+from nmsk_ocp.base.layout import GROUPS
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.physics.contraction import MIN_ACTIVATION
 
 #: Chain state groups that follow the excitation (not the fatigued fraction).
 _FOLLOWING = ("twitch1", "twitch2", "activation_dynamics")
@@ -160,7 +160,7 @@ def start_from_emg(problem, time, emg):
     time = np.asarray(time, float)
     keep = time <= problem.start + 1e-12
     if keep.sum() < 2:
-        from ..errors import DataError
+        from nmsk_ocp.base.errors import DataError
         raise DataError(f"start_from_emg: the envelopes start at {time[0]:g} s, not before the horizon's start "
                         f"{problem.start:g} s")
     t = np.append(time[keep], problem.start) if time[keep][-1] < problem.start else time[keep]

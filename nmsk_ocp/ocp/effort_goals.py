@@ -11,8 +11,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..errors import DataError
-from ..names import JOINTS, MUSCLES
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+
 from .goal_base import ANTAGONIST_PAIRS, SHORT_RANGE_STIFFNESS, Goal, check_joints, check_muscles
 
 

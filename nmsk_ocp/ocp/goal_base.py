@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+
 from ..config.keys import check_names
-from ..errors import DataError
-from ..names import JOINTS, MUSCLES
 
 #: Agonist-antagonist pairs per joint (the co-contraction terms and index).
 #: Ankle: dorsiflexor TA against the plantarflexors; knee: extensor VAS against

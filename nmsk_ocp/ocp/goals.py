@@ -34,7 +34,8 @@ Example: a user goal penalizing the knee's angular speed
 
 from __future__ import annotations
 
-from ..registry import GOAL_NAMES, check_library
+from nmsk_ocp.base.registry import GOAL_NAMES, check_library
+
 from .effort_goals import CoContraction, Effort, JointStiffness, MetabolicEnergy
 from .goal_base import ANTAGONIST_PAIRS, SHORT_RANGE_STIFFNESS, Goal, check_joints, check_muscles
 from .sample import Sample
@@ -47,4 +48,4 @@ __all__ = ["ANTAGONIST_PAIRS", "SHORT_RANGE_STIFFNESS", "GOAL_TYPES", "Sample", 
 #: YAML ``type`` -> goal class.
 GOAL_TYPES = {c.name: c for c in (Effort, MetabolicEnergy, PostureTracking, KinematicsTracking, EMGTracking,
                                   HeadStability, CoContraction, JointStiffness)}
-check_library("goal", GOAL_TYPES, GOAL_NAMES)       # the config layer's names (nmsk_ocp.registry)
+check_library("goal", GOAL_TYPES, GOAL_NAMES)       # the config layer's names (nmsk_ocp.base.registry)

@@ -8,7 +8,7 @@ turns it into an NLP once; :func:`nmsk_ocp.ocp.solve` runs Ipopt.
 :meth:`OptimalControlProblem.validate` checks the request before anything
 is built, so an impossible request (a posture outside the geometry's joint
 ranges, an initial value outside the path bounds, a deck shorter than the
-horizon) is a :class:`~nmsk_ocp.errors.DataError` that says what to change.
+horizon) is a :class:`~nmsk_ocp.base.errors.DataError` that says what to change.
 
 Variables, SI units, angles in rad (relative joint angles, geometry convention):
 
@@ -65,12 +65,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.layout import Layout
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.registry import TENDON_DYNAMICS
+from nmsk_ocp.physics.contraction import MIN_ACTIVATION
+
 from ..config.keys import nearest_hint
-from ..contraction import MIN_ACTIVATION
-from ..errors import DataError
-from ..layout import Layout
-from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
-from ..registry import TENDON_DYNAMICS
 from . import chain
 from .variables import algebraic_names, ode_name, variable_groups, variable_layouts, variable_names
 
@@ -289,7 +290,7 @@ class OptimalControlProblem:
         if self._implicit_fn is None:
             import casadi as ca
 
-            from ..names import DECK
+            from nmsk_ocp.base.names import DECK
             m = self.model
             X, V = self.layout("x"), self.layout("v")
             x, u, v = ca.SX.sym("x", X.size), ca.SX.sym("u", self.layout("u").size), ca.SX.sym("v", V.size)

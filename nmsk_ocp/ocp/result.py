@@ -43,15 +43,16 @@ import platform
 
 import numpy as np
 
-from ..errors import DataError
-from ..jsonio import jsonable
-from ..layout import DECK_LAYOUT
-from ..layout import GROUPS as VARIABLE_GROUPS
-from ..names import DECK, JOINTS, MUSCLES
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.jsonio import jsonable
+from nmsk_ocp.base.layout import DECK_LAYOUT
+from nmsk_ocp.base.layout import GROUPS as VARIABLE_GROUPS
+from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES
+
 from .goals import ANTAGONIST_PAIRS
 
 #: Trajectory groups: name -> (name pattern, members): the problem's variables (the naming table of
-#: :mod:`nmsk_ocp.layout`) and the outputs a result adds.
+#: :mod:`nmsk_ocp.base.layout`) and the outputs a result adds.
 GROUPS = {g.problem_group: (g.pattern, g.members) for g in VARIABLE_GROUPS.values()
           if g.symbol in ("q", "qdot", "a", "u", "LM", "tau", "vM", "twitch1", "twitch2", "ad", "MF")}
 GROUPS.update({"muscle_force": ("muscle_force_{}", MUSCLES), "joint_torque": ("joint_torque_{}", JOINTS),
@@ -251,7 +252,7 @@ class Result:
 
     def to_sto(self, folder):
         """Write ``states.sto``, ``controls.sto`` (OpenSim Storage, angles in degrees) and ``outputs.sto`` (SI)."""
-        from ..storage import write_storage
+        from nmsk_ocp.trials.storage import write_storage
         os.makedirs(folder, exist_ok=True)
         states = self.summary.get("problem", {}).get("states", [])
         controls = self.summary.get("problem", {}).get("controls", [])
@@ -307,8 +308,9 @@ class Result:
         """Animate the solution to ``path`` (.gif, .mp4 or .png): the body on the deck, muscles
         coloured by activation. ``model`` defaults to the one rebuilt from the config the summary
         names; options as :func:`nmsk_ocp.plots.animation.animate` (``fps``, ``speed``, ...)."""
+        from nmsk_ocp.plots.scenes import motion_from_result
+
         from ..plots.animation import animate
-        from ..scenes import model_for_result, motion_from_result
         model = model if model is not None else model_for_result(None, self.summary)
         if model is None:
             raise DataError("this result's summary names no config to rebuild its model from; pass model=")
@@ -336,7 +338,7 @@ def describe_problem(problem) -> dict:
     """A JSON-ready description of a problem (what was solved)."""
     import casadi
 
-    from .. import __version__
+    from nmsk_ocp.base.version import __version__
     model = problem.model
     b = {n: {k: list(v) for k, v in problem.bounds(n).items()}
          for n in problem.state_names + problem.control_names + problem.algebraic_names}
@@ -367,3 +369,16 @@ def describe_problem(problem) -> dict:
         "versions": {"nmsk_ocp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
                      "python": platform.python_version()},
     }
+
+
+def model_for_result(folder, summary):
+    """The model a result was solved with, rebuilt from the config its summary names (None if
+    that config is gone)."""
+    cfg_path = summary.get("config")
+    if not cfg_path or not os.path.exists(cfg_path):
+        return None
+    # the config's model section through the one model config (the same model the OCP built)
+    from nmsk_ocp.config import read_yaml
+    from nmsk_ocp.model.config import model_config
+    section = read_yaml(cfg_path, "optimal-control config").get("model") or {}
+    return model_config(section, os.path.dirname(os.path.abspath(cfg_path)), cfg_path).build()

@@ -12,10 +12,11 @@ from functools import cached_property
 
 import casadi as ca
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.layout import DECK_LAYOUT
+from nmsk_ocp.base.names import MUSCLES
+
 from ..config.keys import nearest_hint
-from ..errors import DataError
-from ..layout import DECK_LAYOUT
-from ..names import MUSCLES
 from . import chain
 
 

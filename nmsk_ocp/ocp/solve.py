@@ -34,10 +34,11 @@ import time as _time
 import casadi as ca
 import numpy as np
 
-from ..config.ocp import IpoptOptions
-from ..errors import DataError, SolverError
-from ..layout import Layout
-from ..names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.errors import DataError, SolverError
+from nmsk_ocp.base.layout import Layout
+from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.ocp.config import IpoptOptions
+
 from . import chain
 
 #: Ipopt return statuses that count as a converged solution.
@@ -54,7 +55,7 @@ def deck_expression(deck, t):
 
     The deck motion's own expression (:meth:`~nmsk_ocp.deck.DeckMotion.expression`):
     chirp, multisine and still axes are their exact formulas (written once,
-    in :mod:`nmsk_ocp.deck_profiles`); a sampled axis (a trial's deck) is a
+    in :mod:`nmsk_ocp.deck.profiles`); a sampled axis (a trial's deck) is a
     cubic B-spline through its values at 1 kHz. ``None`` is a still deck.
 
     Example
@@ -230,7 +231,7 @@ def solve(problem, options: IpoptOptions | None = None, guess=None, check: bool 
     guess : None, "static", dict or Result
         See :func:`initial_guess`.
     check : bool
-        Raise :class:`~nmsk_ocp.errors.SolverError` when Ipopt did not converge.
+        Raise :class:`~nmsk_ocp.base.errors.SolverError` when Ipopt did not converge.
     resimulate : bool
         Re-simulate the optimal controls and report the dynamics error.
     compile_if_slow : bool

@@ -9,7 +9,7 @@ solver status) and ``comparison.png``.
 
 Example
 -------
->>> from nmsk_ocp.ocp.config import load_config
+>>> from nmsk_ocp.ocp.build import load_config
 >>> results = run_config(load_config("configs/bracing_surge.yaml"))      # doctest: +SKIP
 >>> sorted(results)                                                       # doctest: +SKIP
 ['co_contraction', 'head_stability', 'min_effort', 'min_metabolic_energy']
@@ -26,11 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SolverError
-from ..jsonio import jsonable
-from ..names import JOINTS
-from ..worker_pool import WorkerPool, usable_cores
-from .config import build_deck, build_model_from_config, build_problem, resolve_guess
+from nmsk_ocp.base.errors import SolverError
+from nmsk_ocp.base.jsonio import jsonable
+from nmsk_ocp.base.names import JOINTS
+from nmsk_ocp.base.worker_pool import WorkerPool, usable_cores
+from nmsk_ocp.ocp.build import build_deck, build_model_from_config, build_problem, resolve_guess
+
 from .solve import COMPILE_PAYS_AFTER_S, compile_if_it_pays, solve
 
 
@@ -54,7 +55,7 @@ def default_workers(n_problems: int) -> int:
         try:
             n = int(env)
         except ValueError:
-            from ..errors import DataError
+            from nmsk_ocp.base.errors import DataError
             raise DataError(f"$NMSK_OCP_WORKERS = {env!r}: give a whole number of worker processes") from None
     else:
         n = usable_cores()
@@ -152,8 +153,9 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
     if only:
         missing = [n for n in only if n not in runs]
         if missing:
+            from nmsk_ocp.base.errors import DataError
+
             from ..config.keys import nearest_hint
-            from ..errors import DataError
             raise DataError(f"no strategy '{missing[0]}' in {cfg.source}{nearest_hint(missing[0], runs)}")
         runs = {n: runs[n] for n in only}
     # every problem is checked before the first solve, so a bad strategy fails fast

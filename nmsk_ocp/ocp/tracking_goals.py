@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import DataError
-from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+
 from .goal_base import Goal, check_joints, check_muscles
 
 
@@ -117,8 +118,8 @@ class KinematicsTracking(_SampledReference):
 
     @classmethod
     def from_trial(cls, trial, weight=1.0, joints=None, cutoff_hz=6.0):
-        """From a :class:`~nmsk_ocp.trial.Trial`: its angles filtered as docs/model.md section 7 says."""
-        from ..processing import kinematics
+        """From a :class:`~nmsk_ocp.trials.trial.Trial`: its angles filtered as docs/model.md section 7 says."""
+        from nmsk_ocp.signals.processing import kinematics
         k = kinematics(trial, cutoff_hz=cutoff_hz)
         return cls(k.time, k.q, weight, joints)
 
@@ -171,7 +172,7 @@ class EMGTracking(_SampledReference):
 
     @classmethod
     def from_trial(cls, trial, weight=1.0, target="excitation", muscles=None, clock="emg"):
-        """From a :class:`~nmsk_ocp.trial.Trial`'s EMG envelopes."""
+        """From a :class:`~nmsk_ocp.trials.trial.Trial`'s EMG envelopes."""
         return cls(trial.time, trial.emg, weight, target, muscles, clock)
 
     def reference_for(self, problem, time):

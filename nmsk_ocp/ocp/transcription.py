@@ -51,10 +51,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.layout import Layout
+from nmsk_ocp.base.names import DECK
+
 from ..config.keys import nearest_hint
-from ..errors import DataError
-from ..layout import Layout
-from ..names import DECK
 from .chain import steady_pairs
 from .sample import Sample
 

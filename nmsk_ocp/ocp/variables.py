@@ -2,14 +2,14 @@
 
 A problem's states, controls and algebraic variables are the model's ODE
 layouts (``Model.layout``), named by the one naming table of
-:mod:`nmsk_ocp.layout`; :func:`variable_names` and :func:`algebraic_names`
+:mod:`nmsk_ocp.base.layout`; :func:`variable_names` and :func:`algebraic_names`
 read the names off them, :func:`variable_groups` the groups (``angle``,
 ``activation``, ...) that bounds and guesses take.
 """
 
 from __future__ import annotations
 
-from ..layout import Layout
+from nmsk_ocp.base.layout import Layout
 
 
 def ode_name(actuation="muscle") -> str:

@@ -7,7 +7,7 @@ activation (a colour bar beside); the head (HAT top) as a magenta dot with
 its path as a fading trail. Under the panels, one time axis: the deck's
 surge and heave [mm] and pitch [deg], with a cursor at the frame's time. A
 bracing study gets one panel per strategy, side by side, on that one time
-axis. The points come from :mod:`nmsk_ocp.scenes` (the model's ``points``
+axis. The points come from :mod:`nmsk_ocp.plots.scenes` (the model's ``points``
 Function and the attachments table); nothing here computes kinematics.
 
 Example
@@ -24,8 +24,9 @@ import time as _time
 
 import numpy as np
 
-from ..errors import DataError
-from ..names import MUSCLES
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
+
 from .backend import pyplot
 
 #: The head marker's colour (no colour map or other artist uses it: tests find the head by it).
@@ -68,7 +69,7 @@ class Animation:
 
     Parameters
     ----------
-    scenes : list of nmsk_ocp.scenes.Scene
+    scenes : list of nmsk_ocp.plots.scenes.Scene
         One panel each, all sampled at the same frame times.
     title : str
     trail : {"head", "none"}
@@ -294,7 +295,7 @@ def animate(model, motions, path, fps=30.0, speed=1.0, trail="head", title=None,
     ----------
     model : Model
         The body: its ``points`` Function places the joints.
-    motions : list of nmsk_ocp.scenes.Motion
+    motions : list of nmsk_ocp.plots.scenes.Motion
     path : str
     fps : float
         Frames per second of the file.
@@ -307,7 +308,7 @@ def animate(model, motions, path, fps=30.0, speed=1.0, trail="head", title=None,
     at : float, optional
         For a .png, the time [s] of the frame.
     """
-    from ..scenes import build_scene, frame_times
+    from nmsk_ocp.plots.scenes import build_scene, frame_times
     motions = list(motions)
     start = min(float(m.time[0]) for m in motions)
     duration = max(float(m.time[0]) + m.duration for m in motions) - start

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..names import JOINTS
+from nmsk_ocp.base.names import JOINTS
+
 from .backend import pyplot, save_figure
 
 

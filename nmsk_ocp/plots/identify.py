@@ -1,6 +1,6 @@
 """Figures of an inverse optimal control: measured against predicted joint angles, EMG and head path.
 
-Each takes the measurement (:class:`~nmsk_ocp.ocp.identify.Measurement`) and the predictions by
+Each takes the measurement (:class:`~nmsk_ocp.ocp.inverse.identify.Measurement`) and the predictions by
 name (Results: the identified weights first, then the pure strategies) and writes one PNG.
 
 Example
@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..names import JOINTS, MUSCLES
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+
 from .backend import pyplot, save_figure
 
 

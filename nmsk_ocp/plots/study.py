@@ -9,7 +9,7 @@ from .backend import pyplot
 
 
 def plot_study(rows: list, variables: list, metric: str, group: str | None, path: str, title: str = "",
-               labels: list | None = None):
+               labels: list | None = None, values: list | None = None, unit: str | None = None):
     """A bar per case of ``metric``, cases grouped by the variable ``group``, coloured by the next variable.
 
     ``labels`` (one mapping variable -> label per row, default: the row's
@@ -23,10 +23,8 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     ...            "study.png")                                           # doctest: +SKIP
     'study.png'
     """
-    # imported here, not at the top: nmsk_ocp.study imports this module while it initialises
-    from ..study.config import value_label
-    from ..study.values import METRIC_UNITS, metric_value
-    values = [metric_value(r, metric) if r["outcome"] == "done" else None for r in rows]
+    # the caller reads the figures and labels (the study knows its rows' form; this module draws)
+    values = [r.get(metric) if r["outcome"] == "done" else None for r in rows] if values is None else values
     if not any(v is not None for v in values):
         return None
     plt = pyplot()
@@ -36,7 +34,7 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     labels = labels or [{} for _ in rows]
 
     def lab(i, name):
-        return labels[i][name] if name in labels[i] else (value_label(rows[i][name]) if name in rows[i] else "-")
+        return labels[i][name] if name in labels[i] else (str(rows[i][name]) if name in rows[i] else "-")
 
     idx = range(len(rows))
     groups = list(dict.fromkeys(lab(i, group) for i in idx)) if group else [""]
@@ -65,7 +63,6 @@ def plot_study(rows: list, variables: list, metric: str, group: str | None, path
     ax.set_xticks(ticks)
     ax.set_xticklabels(ticklabels, rotation=60 if len(rows) > 8 else 0, ha="right" if len(rows) > 8 else "center",
                        fontsize=8)
-    unit = METRIC_UNITS.get(metric.split(".")[-1])
     ax.set_ylabel(f"{metric} [{unit}]" if unit else metric)
     if colour_by and len(colours) <= 12:
         from matplotlib.patches import Patch

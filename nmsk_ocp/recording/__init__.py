@@ -27,7 +27,7 @@ Example
 
 # Each public name is imported on first use (lazy_exports), so that checking an import config
 # (:mod:`.config`) imports no NumPy or SciPy.
-from ..lazy import lazy_exports
+from nmsk_ocp.base.lazy import lazy_exports
 
 _MODULE_NAMES = {
     "channel_map": ("ChannelMap", "channel_map_from_dict", "load_channel_map"),
@@ -40,7 +40,7 @@ _MODULE_NAMES = {
 }
 #: the stage modules (the table above)
 _STAGES = ("readers", "deck_logs", "writers", "channel_map", "emg", "markers", "deck_pose", "sync", "pipeline",
-          "report", "config", "demo")
+          "report", "config")
 #: public name -> the module that defines it (the modules themselves too)
 PUBLIC = {**{m: m for m in _STAGES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
 

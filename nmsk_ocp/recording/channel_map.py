@@ -15,7 +15,7 @@ A map YAML names the lab's labels::
     deck_markers: [DECK1, DECK2, DECK3, DECK4]   # optional: point labels of the deck's markers
 
 Every label is checked against the file it is used on: a label that is not
-there is a :class:`~nmsk_ocp.errors.DataError` naming the label, the labels
+there is a :class:`~nmsk_ocp.base.errors.DataError` naming the label, the labels
 the file has, and the nearest match.
 
 Example
@@ -32,9 +32,10 @@ import difflib
 import os
 from dataclasses import dataclass, field
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
+
 from ..config import check_keys, read_yaml
-from ..errors import DataError
-from ..names import MUSCLES
 
 MAP_KEYS = ("emg", "markers", "deck_markers")
 
@@ -138,7 +139,7 @@ def channel_map_from_dict(d: dict, where: str = "channel map") -> ChannelMap:
     >>> channel_map_from_dict({"emg": {"GLU": "A"}})                 # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    nmsk_ocp.errors.DataError: channel map: emg: muscle(s) RF, VAS, BF, TA, GAS, SOL are not mapped...
+    nmsk_ocp.base.errors.DataError: channel map: emg: muscle(s) RF, VAS, BF, TA, GAS, SOL are not mapped...
     """
     check_keys(d, MAP_KEYS, where)
     emg = d.get("emg")

@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import os
 
+from nmsk_ocp.base.errors import DataError
+
 from ..config import check_keys, read_yaml, resolve_path
-from ..errors import DataError
 
 IMPORT_KEYS = ("c3d", "kinematics", "mvc", "map", "markerset", "subject", "out", "name", "csv_units",
                "emg", "markers", "deck", "sync", "figures")

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+
 from .readers import length_scale, read_timed_csv
 
 

@@ -43,8 +43,9 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 from scipy.signal import butter, sosfiltfilt
 
-from ..errors import DataError
-from ..processing import butter_lowpass, resample
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.signals.processing import butter_lowpass, resample
+
 from .config import DECK_DEFAULTS, DECK_KEYS, SOURCES  # noqa: F401  (defined in .config)
 
 

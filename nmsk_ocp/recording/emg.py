@@ -45,8 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, filtfilt, iirnotch, resample_poly, sosfiltfilt, welch
 
-from ..errors import DataError
-from ..processing import butter_bandpass, resample
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.signals.processing import butter_bandpass, resample
+
 from .config import EMG_DEFAULTS, EMG_KEYS, NORMALIZE, emg_config  # noqa: F401  (defined in .config)
 
 # ---------------------------------------------------------------------------- the steps
@@ -71,7 +72,7 @@ def check_finite(x, label: str, where: str, t0: float, fs: float) -> None:
     >>> check_finite(np.r_[0.0, np.nan, np.nan, 0.0], "EMG1", "t.c3d", 0.0, 1000.0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    nmsk_ocp.errors.DataError: t.c3d: channel 'EMG1' has 1 run(s) of NaN/inf samples (2 samples); the first ...
+    nmsk_ocp.base.errors.DataError: t.c3d: channel 'EMG1' has 1 run(s) of NaN/inf samples (2 samples); the first ...
     """
     bad = ~np.isfinite(x)
     if not bad.any():
@@ -134,7 +135,7 @@ def notch(x, fs: float, f0: float, q: float = 30.0) -> np.ndarray:
 
 
 def band_pass(x, fs: float, band=(30.0, 450.0), order: int = 2) -> np.ndarray:
-    """Zero-lag Butterworth band-pass (:func:`nmsk_ocp.processing.butter_bandpass`), V.
+    """Zero-lag Butterworth band-pass (:func:`nmsk_ocp.signals.processing.butter_bandpass`), V.
 
     Examples
     --------
@@ -162,7 +163,7 @@ def rectify(x) -> np.ndarray:
 def low_pass(x, fs: float, cutoff: float = 6.0, order: int = 2) -> np.ndarray:
     """Zero-lag Butterworth low-pass of the rectified signal, V.
 
-    The same filter as :func:`nmsk_ocp.processing.butter_lowpass` (second-order
+    The same filter as :func:`nmsk_ocp.signals.processing.butter_lowpass` (second-order
     sections run forward and backward), but the ends are padded by their
     mirror image over one cut-off period (``fs / cutoff`` samples) instead of
     scipy's default odd extension, which would pin the envelope's first and

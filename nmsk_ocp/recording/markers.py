@@ -7,7 +7,7 @@ The steps:
    RMT5 RACR`` and the deck's ``DECK1..DECKn``).
 2. :func:`fill_gaps` -- a gap of at most ``max_gap_s`` (default 0.1 s) inside
    the recording is filled by a cubic spline through the samples around it;
-   a longer gap is a :class:`~nmsk_ocp.errors.DataError` naming the marker,
+   a longer gap is a :class:`~nmsk_ocp.base.errors.DataError` naming the marker,
    the frame and the time. Gaps at the start or end cannot be filled without
    extrapolating: they shorten the usable span, and the report says so. A
    marker that never appears is an error.
@@ -39,9 +39,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import SEGMENTS
+
 from ..config import check_keys, read_yaml
-from ..errors import DataError
-from ..names import SEGMENTS
 from .config import MARKER_DEFAULTS
 
 MARKERSET_KEYS = ("name", "markers", "segments", "foot", "ankle", "deck", "distances")

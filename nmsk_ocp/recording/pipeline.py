@@ -14,7 +14,7 @@ The stages, each a module of this package (a user can call or replace any):
    kinematics and deck all exist; the envelopes are decimated onto it with
    an anti-aliasing filter, the deck pose interpolated. Nothing is
    extrapolated, and what limits the span is reported;
-7. the trial (:func:`nmsk_ocp.trial.save_trial`), a subject YAML to fill in
+7. the trial (:func:`nmsk_ocp.trials.trial.save_trial`), a subject YAML to fill in
    when none is given, figures and ``import_report.md`` beside the trial
    (:mod:`.report`).
 
@@ -35,9 +35,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import resample_poly
 
-from ..errors import DataError
-from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES
-from ..processing import resample
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.signals.processing import resample
+
 from . import deck_pose as dp
 from . import emg as em
 from . import markers as mk
@@ -60,7 +61,7 @@ class ImportResult:
     Attributes
     ----------
     trial : Trial
-        The trial as written (and as :func:`nmsk_ocp.trial.load_trial` reads it back).
+        The trial as written (and as :func:`nmsk_ocp.trials.trial.load_trial` reads it back).
     trial_path, report_path : str
     subject_path : str or None
         The subject template written beside the trial (None when a subject was given
@@ -311,7 +312,7 @@ def import_recording(config: dict, progress=print) -> ImportResult:
           f"(start set by {', '.join(limits['start'])}, end by {', '.join(limits['end'])})")
 
     # 7. the trial, subject, figures, report ------------------------------------------------
-    from ..trial import Trial, save_trial
+    from nmsk_ocp.trials.trial import Trial, save_trial
     try:
         trial = Trial.from_arrays(T, deck_T.as_rows(), angles, E, name=stem, source=out)
     except DataError as e:
@@ -541,7 +542,7 @@ def _subject(cfg, folder, stem, md, markerset):
         lines.append("marker segment lengths: " + ", ".join(f"{s} {v * 100:.1f} cm" for s, v in lengths.items())
                      + f" (a height of about {est:.2f} m by Table 2.3's fractions)")
     if cfg.get("subject"):
-        from ..subject import load_subject
+        from nmsk_ocp.model.subject import load_subject
         s = load_subject(cfg["subject"])
         lines.append(f"subject {s.name} ({cfg['subject']}): height {s.height:g} m, mass {s.mass:g} kg")
         if est is not None and abs(est - s.height) > 0.1 * s.height:

@@ -11,7 +11,7 @@ stages (:mod:`.markers`, :mod:`.emg`, :mod:`.deck_pose`) do that and say so.
 * :func:`read_csv_markers`, :func:`read_csv_analogs` -- a ``time`` column plus
   ``<label>_x/_y/_z`` marker columns, or one column per analog channel.
 * :func:`read_joint_angles` -- relative joint angles from ``.mot``/``.sto``
-  (:mod:`nmsk_ocp.storage`) or ``.bvh`` (:mod:`nmsk_ocp.bvh`).
+  (:mod:`nmsk_ocp.trials.storage`) or ``.bvh`` (:mod:`nmsk_ocp.trials.bvh`).
 
 The motion-base log and deck IMU readers are in :mod:`.deck_logs`, the C3D and
 TRC writers in :mod:`.writers`; both use the unit and CSV helpers here
@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
 
 #: Length units of marker files, to metres.
 LENGTH_UNITS = {"mm": 1e-3, "cm": 1e-2, "dm": 0.1, "m": 1.0, "in": 0.0254}
@@ -554,10 +554,10 @@ def read_csv_analogs(path, unit: str = "V") -> Recording:
 def read_joint_angles(path, **options) -> JointAngles:
     """Relative joint angles (degrees, docs/model.md section 0) from ``.mot``/``.sto`` or ``.bvh``.
 
-    ``.mot``/``.sto`` go through :func:`nmsk_ocp.storage.kinematics_from_storage`
+    ``.mot``/``.sto`` go through :func:`nmsk_ocp.trials.storage.kinematics_from_storage`
     (our own ``ankle/knee/hip`` columns, or OpenSim's ``ankle_angle_r``,
     ``knee_angle_r`` (sign flipped), ``hip_flexion_r``); ``.bvh`` through
-    :func:`nmsk_ocp.bvh.bvh_to_trial_columns` (sagittal joint centres).
+    :func:`nmsk_ocp.trials.bvh.bvh_to_trial_columns` (sagittal joint centres).
     ``options`` go to those functions (``in_degrees``, ``side``; ``joints``,
     ``forward_axis``, ``up_axis``).
 
@@ -571,10 +571,10 @@ def read_joint_angles(path, **options) -> JointAngles:
     low = where.lower()
     notes = []
     if low.endswith((".mot", ".sto")):
-        from ..storage import kinematics_from_storage
+        from nmsk_ocp.trials.storage import kinematics_from_storage
         t, q = kinematics_from_storage(where, **options)
     elif low.endswith(".bvh"):
-        from ..bvh import bvh_to_trial_columns, read_bvh
+        from nmsk_ocp.trials.bvh import bvh_to_trial_columns, read_bvh
         cols = bvh_to_trial_columns(read_bvh(where), **options)
         t, q = cols["time"], np.array([cols[j] for j in ("ankle", "knee", "hip")])
         notes.append(f"{where}: joint angles from the BVH joint centres (sagittal projection)")

@@ -20,7 +20,8 @@ import os
 
 import numpy as np
 
-from ..names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+
 from . import emg as em
 from . import markers as mk
 

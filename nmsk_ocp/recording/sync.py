@@ -6,7 +6,7 @@
   crossing (linear interpolation between samples) marks the instant
   ``event_time_s`` of the kinematics clock (:func:`trigger_time`).
 * ``stomp`` -- the foot-stomp alignment of thesis section 3.7
-  (:func:`nmsk_ocp.alignment.align_by_stomp`): the knee excursion against
+  (:func:`nmsk_ocp.signals.alignment.align_by_stomp`): the knee excursion against
   the knee extensors' burst (:func:`stomp_lag`).
 
 Example
@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DataError
+from nmsk_ocp.base.errors import DataError
+
 from .config import METHODS, SYNC_DEFAULTS, SYNC_KEYS  # noqa: F401  (defined in .config)
 
 
@@ -92,7 +93,7 @@ def trigger_time(x, fs: float, t0: float, threshold: float | None = None, edge: 
 def stomp_lag(t_kin, knee_deg, t_emg, envelopes, window=(0.0, 15.0), max_lag: float = 5.0) -> SyncResult:
     """The foot-stomp lag (thesis 3.7) from the knee angle and the EMG envelopes, as a :class:`SyncResult`.
 
-    The arguments are those of :func:`nmsk_ocp.alignment.align_by_stomp`
+    The arguments are those of :func:`nmsk_ocp.signals.alignment.align_by_stomp`
     (times in s, the knee angle in degrees, ``t_emg`` on the EMG's own clock,
     ``envelopes`` (7, L) in names.MUSCLES order).
 
@@ -102,7 +103,7 @@ def stomp_lag(t_kin, knee_deg, t_emg, envelopes, window=(0.0, 15.0), max_lag: fl
     >>> round(r.lag, 2)                                      # doctest: +SKIP
     0.35
     """
-    from ..alignment import align_by_stomp
+    from nmsk_ocp.signals.alignment import align_by_stomp
     r = align_by_stomp(t_kin, knee_deg, t_emg, envelopes, window=tuple(window), max_lag=max_lag)
     return SyncResult("stomp", r.lag, f"foot stomp at {r.stomp_time:.3f} s: lag {r.lag:+.4f} s "
                                       f"(correlation {r.correlation:.2f})")

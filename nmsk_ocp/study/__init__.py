@@ -116,7 +116,7 @@ Example
 {'done': 21, 'failed': 0, 'pending': 0}
 """
 
-from ..lazy import lazy_exports
+from nmsk_ocp.base.lazy import lazy_exports
 
 #: public name -> the module that defines it (each imported on first use, so that checking a study
 #: config does not import the figures' matplotlib)

@@ -26,8 +26,8 @@ import uuid
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-from ..errors import DataError
-from ..jsonio import jsonable, write_json
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.jsonio import jsonable, write_json
 
 if TYPE_CHECKING:
     from .config import Case, Study

@@ -19,8 +19,9 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from nmsk_ocp.base.errors import DataError
+
 from ..config import check_keys, nearest_hint, read_yaml, resolve_path
-from ..errors import DataError
 from .runners import RUNNERS
 
 STUDY_KEYS = ("command", "base", "sweep", "cases", "set", "out", "plot")

@@ -19,17 +19,17 @@ import os
 import socket
 from collections.abc import Callable
 
-from ..errors import DataError
-from ..jsonio import write_json
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.jsonio import write_json
 
 
 def run_calibrate_case(case_config: dict, out_dir: str, config_dir: str = ".") -> dict:
-    """Run one calibration (:func:`nmsk_ocp.calibration_io.run_calibration`) into ``out_dir``.
+    """Run one calibration (:func:`nmsk_ocp.estimation.calibration_job.run_calibration`) into ``out_dir``.
 
     Parameters
     ----------
     case_config : dict
-        A calibration config (see :mod:`nmsk_ocp.calibration_io`); its ``out``
+        A calibration config (see :mod:`nmsk_ocp.estimation.calibration_job`); its ``out``
         is replaced by ``out_dir``.
     out_dir : str
         Folder for every output of the calibration.
@@ -59,7 +59,7 @@ def run_calibrate_case(case_config: dict, out_dir: str, config_dir: str = ".") -
     ...                    "/tmp/case", "nmsk_ocp/data/demo")["iterations"]        # doctest: +SKIP
     10
     """
-    from ..calibration_io import normalize_config, run_calibration
+    from nmsk_ocp.estimation.calibration_job import normalize_config, run_calibration
     cfg = dict(case_config)
     cfg["out"] = os.path.abspath(out_dir)
     cfg = normalize_config(cfg, config_dir, "study case (calibrate)")
@@ -117,7 +117,7 @@ def run_diagnose_case(case_config: dict, out_dir: str, config_dir: str = ".") ->
 def run_ocp_case(case_config: dict, out_dir: str, config_dir: str = ".") -> dict:
     """Solve one optimal-control config (``nmsk_ocp.ocp.run_config``) into ``out_dir``.
 
-    ``case_config`` is the YAML form of :mod:`nmsk_ocp.ocp.config`; its
+    ``case_config`` is the YAML form of :mod:`nmsk_ocp.ocp.build`; its
     ``output.directory`` is replaced by ``out_dir``, figures included.
 
     Returns
@@ -135,7 +135,8 @@ def run_ocp_case(case_config: dict, out_dir: str, config_dir: str = ".") -> dict
     'Solve_Succeeded'
     """
     command_module("ocp", "nmsk_ocp.ocp")
-    from ..ocp.config import config_from_dict
+    from nmsk_ocp.ocp.build import config_from_dict
+
     from ..ocp.strategies import comparison, run_config
     d = dict(case_config)
     d["output"] = {**(d.get("output") or {}), "directory": os.path.abspath(out_dir)}

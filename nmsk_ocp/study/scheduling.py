@@ -17,9 +17,10 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
-from ..errors import DataError
-from ..jsonio import jsonable
-from ..worker_pool import WorkerPool, usable_cores
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.jsonio import jsonable
+from nmsk_ocp.base.worker_pool import WorkerPool, usable_cores
+
 from .caseio import (
     case_record,
     clean_leftovers,

@@ -15,11 +15,13 @@ import os
 import uuid
 from collections.abc import Mapping
 
-from ..jsonio import write_json
+from nmsk_ocp.base.jsonio import write_json
+
 from ..plots.study import plot_study
 from .caseio import case_record
 from .config import Study, value_label
 from .runners import DEFAULT_METRIC
+from .values import METRIC_UNITS, metric_value
 
 #: Columns of every table row after the variables and the result figures.
 ROW_TRAILING = ("error", "wall_time_s", "worker")
@@ -80,9 +82,12 @@ def write_table(study: Study, rows: list | None = None) -> list:
     metric = study.plot.get("metric") or DEFAULT_METRIC.get(study.command)
     group = study.plot.get("group") or (study.variables[0] if study.variables else None)
     png = os.path.join(study.out, "study.png")
+    labels = [{v: c.labels[v] if v in c.labels else value_label(r[v])
+               for v in study.variables if v in c.labels or v in r} for c, r in zip(study.cases, rows)]
     drawn = plot_study(rows, list(study.variables), metric, group, png,
-                       f"{study.command} study: {os.path.basename(study.out)}",
-                       labels=[c.labels for c in study.cases]) if metric else None
+                       f"{study.command} study: {os.path.basename(study.out)}", labels=labels,
+                       values=[metric_value(r, metric) if r["outcome"] == "done" else None for r in rows],
+                       unit=METRIC_UNITS.get(metric.split(".")[-1])) if metric else None
     counts = {"done": 0, "failed": 0, "pending": 0}
     for r in rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1

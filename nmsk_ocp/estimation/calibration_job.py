@@ -1,0 +1,227 @@
+"""Calibration runs from YAML or flags, and everything they write (``nmsk calibrate``).
+
+The config (``CONFIG_KEYS``, checked by :func:`nmsk_ocp.estimation.config.normalize_config`)
+is described in :mod:`nmsk_ocp.estimation.config`.
+
+Outputs in ``out``: ``model_calibrated.yaml``; ``table_4_1_fiso.csv``;
+``table_4_2_rmse.csv``; ``torques_<trial>.png``; ``muscles_<trial>.png``;
+``energetics_<trial>.png``; ``<trial>_{activations,muscle_forces,torques,energetics}.sto``;
+``report.md``; ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+from nmsk_ocp.estimation.config import CONFIG_KEYS, FREE_ENTRY, load_config, normalize_config  # noqa: F401
+
+
+def prepare_config_trial(path, model, cfg, target=None):
+    """Load and prepare one trial with the config's cut-off (``auto``: the per-trial rule of
+    :func:`nmsk_ocp.signals.processing.cutoff_rule`); the cut-off used is recorded in ``cfg["cutoff_hz"]``."""
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.signals.processing import cutoff_rule
+    from nmsk_ocp.trials.trial import load_trial
+    trial = load_trial(path)
+    cut = cfg["kinematics"]["cutoff_hz"]
+    cut = cutoff_rule(trial) if cut == "auto" else float(cut)
+    cfg.setdefault("cutoff_hz", {})[trial.name] = cut
+    return prepare_trial(trial, model, cut, target)
+
+
+def build_from_config(cfg):
+    """The model and the prepared trials of a normalized config."""
+    mc = cfg["model_config"]
+    subject = mc.load_subject()
+    model = mc.build(subject=subject)
+    target = None if cfg.get("target", "auto") == "auto" else cfg["target"]
+    train = [prepare_config_trial(t, model, cfg, target) for t in cfg["trials"]]
+    val = [prepare_config_trial(t, model, cfg, target) for t in cfg.get("validation", [])]
+    names = [t.name for t in train + val]
+    if len(set(names)) != len(names):
+        raise DataError("two trials share a file stem; rename one (results are keyed by stem)")
+    return model, subject, train, val
+
+
+def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary: bool = True):
+    """Calibrate as a normalized config says and write every output; returns ``(result, summary)``.
+
+    ``progress`` prints one line per Ipopt iteration, ``show_summary`` the final tables.
+    """
+    from nmsk_ocp.estimation.calibration import Calibration, free_parameters
+    stream = stream or sys.stdout
+    t0 = time.perf_counter()
+    model, subject, train, val = build_from_config(cfg)
+    free = free_parameters(model, cfg.get("calibrate"))
+    sol = cfg.get("solver", {})
+    cal = Calibration(model, train, free, hessian=sol.get("hessian", "gauss-newton"),
+                      max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream,
+                      max_wall_time=sol.get("max_wall_time"))
+    result = cal.solve(check=False)
+    summary = write_outputs(result, train, val, cfg, subject)
+    summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
+    # Gaussian priors (MAP): each prior, and its weight against the data (residual variance over the
+    # independent samples of the fit without priors); standard_error is then the posterior's
+    summary["priors"] = {f.name: {"mean": f.prior[0], "sd": f.prior[1], "posterior": result.x[f.name],
+                                  "posterior_standard_error": result.standard_error.get(f.name)}
+                         for f in result.free if f.prior is not None}
+    summary["prior_weight"] = getattr(cal, "prior_weight", 0.0)
+    summary["total_time_s"] = time.perf_counter() - t0
+    with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    if show_summary:
+        print(format_summary(summary), file=stream)
+    if not result.success:
+        from nmsk_ocp.base.errors import SolverError
+        raise SolverError(f"calibration did not converge: Ipopt status '{result.status}' after "
+                          f"{result.iterations} iterations; the partial results are in {cfg['out']} "
+                          f"(summary.json status). Raise solver.max_iter or check the bounds")
+    return result, summary
+
+
+def save_calibrated_model(result, train, path) -> str:
+    """Write ``model_calibrated.yaml``: the calibrated parameters, effects and structure, with the
+    training trials' EMG rate (``structure.emg_rate_hz``, the rate the twitch filter's coefficients
+    belong to, docs/model.md section 1) when they share one. Returns the path."""
+    P = result.calibrated_parameters()
+    rates = {round(1.0 / t.dt, 9) for t in train}
+    if len(rates) == 1:
+        P.structure["emg_rate_hz"] = float(rates.pop())
+    P.save(path)
+    return path
+
+
+def write_outputs(result, train, val, cfg, subject=None) -> dict:
+    """Tables, figures, .sto files, the calibrated model and the summary dict."""
+    from nmsk_ocp import plots
+    from nmsk_ocp.estimation.calibration import rmse_table, trial_series
+    from nmsk_ocp.trials.storage import write_storage
+    out = cfg["out"]
+    os.makedirs(out, exist_ok=True)
+    model = result.model
+    mass = model.values()["subject.mass"]
+    model_path = save_calibrated_model(result, train, os.path.join(out, "model_calibrated.yaml"))
+    nominal = {m: float(model.p0[model.index[f"{m}.Fiso"]]) for m in MUSCLES}
+    # Table 4.1
+    with open(os.path.join(out, "table_4_1_fiso.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["muscle", "Fiso_nominal_N", "scale", "Fiso_calibrated_N", "standard_error_scale", "note"])
+        for m in MUSCLES:
+            name = f"{m}.Fiso"
+            note = "; ".join(x for x in (result.at_bounds.get(name), result.not_identifiable.get(name)) if x)
+            w.writerow([m, f"{nominal[m]:.1f}", f"{result.scale[m]:.4f}", f"{result.fiso[m]:.1f}",
+                        f"{result.standard_error.get(name, float('nan')):.4f}", note])
+    # Table 4.2
+    before_val = rmse_table(model, val) if val else {}
+    after_val = rmse_table(model, val, result.p) if val else {}
+    rows = []
+    for role, trials, b, a in (("training", train, result.rmse_before, result.rmse_after),
+                               ("validation", val, before_val, after_val)):
+        for tr in trials:
+            for j in JOINTS:
+                rows.append([tr.name, role, j, b[tr.name][j], a[tr.name][j], b[tr.name][j] / mass,
+                             a[tr.name][j] / mass])
+    with open(os.path.join(out, "table_4_2_rmse.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["trial", "role", "joint", "rmse_nominal_Nm", "rmse_calibrated_Nm", "rmse_nominal_Nm_per_kg",
+                    "rmse_calibrated_Nm_per_kg"])
+        for r in rows:
+            w.writerow(r[:3] + [f"{v:.4f}" for v in r[3:]])
+    # figures and .sto per trial
+    figures = {}
+    for tr in train + val:
+        s0 = trial_series(model, tr)
+        s1 = trial_series(model, tr, result.p)
+        role = "training" if tr in train else "validation"
+        figures[tr.name] = [
+            plots.torque_comparison(tr.time, s1["tau_target"], s0["tau_model"], s1["tau_model"],
+                                    os.path.join(out, f"torques_{tr.name}.png"), f"{tr.name} ({role})"),
+            plots.muscle_states(tr.time, s1["activation"], s1["FT"], os.path.join(out, f"muscles_{tr.name}.png"),
+                                f"{tr.name}: activations and musculotendon forces (calibrated)"),
+            plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"],
+                             os.path.join(out, f"energetics_{tr.name}.png"), tr.metabolic_power,
+                             f"{tr.name}: energy rates (calibrated model)")]
+        write_storage(os.path.join(out, f"{tr.name}_activations.sto"), tr.time,
+                      {m: s1["activation"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
+                      name=f"{tr.name} activations")
+        write_storage(os.path.join(out, f"{tr.name}_muscle_forces.sto"), tr.time,
+                      {m: s1["FT"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
+                      name=f"{tr.name} musculotendon forces (N, one leg)")
+        write_storage(os.path.join(out, f"{tr.name}_torques.sto"), tr.time,
+                      {**{f"{j}_inverse_dynamics": s1["tau_target"][i] for i, j in enumerate(JOINTS)},
+                       **{f"{j}_muscles": s1["tau_model"][i] for i, j in enumerate(JOINTS)}}, in_degrees=False,
+                      name=f"{tr.name} joint torques (N m)")
+        write_storage(os.path.join(out, f"{tr.name}_energetics.sto"), tr.time,
+                      {"muscle_energy_rate": s1["energy_rate"], "joint_power": s1["joint_power"],
+                       **{f"Edot_{m}": s1["Edot"][i] for i, m in enumerate(MUSCLES)}}, in_degrees=False,
+                      name=f"{tr.name} energy rates (W)")
+    rmse = {**result.rmse_after, **after_val}
+    summary = {
+        "status": result.status, "success": result.success, "iterations": result.iterations,
+        "solve_time_s": result.wall_time, "cost": result.cost,
+        "scale": {m: float(v) for m, v in result.scale.items()},
+        "fiso": {m: float(v) for m, v in result.fiso.items()}, "fiso_nominal": nominal,
+        "parameters": result.x,
+        "rmse": rmse, "rmse_nominal": {**result.rmse_before, **before_val},
+        "rmse_per_kg": {k: {j: v / mass for j, v in r.items()} for k, r in rmse.items()},
+        "training": [t.name for t in train], "validation": [t.name for t in val],
+        "at_bounds": result.at_bounds, "not_identifiable": result.not_identifiable,
+        "standard_error": result.standard_error, "subject": getattr(subject, "name", None),
+        "body_mass_kg": mass, "model": model_path, "effects": [e.name for e in model.effects],
+        "history": result.history,
+    }
+    _write_report(out, summary, figures)
+    return summary
+
+
+def format_summary(s) -> str:
+    """The terminal summary: Table 4.1 and 4.2 in brief, and what the data cannot determine."""
+    lines = [f"status: {s['status']} ({s['iterations']} iterations, {s['solve_time_s']:.2f} s)",
+             "Table 4.1  muscle   Fiso nominal [N]   scale   Fiso calibrated [N]"]
+    for m in MUSCLES:
+        lines.append(f"           {m:6s} {s['fiso_nominal'][m]:12.0f} {s['scale'][m]:11.3f} {s['fiso'][m]:14.0f}")
+    lines.append("Table 4.2  trial                  role        RMSE ankle/knee/hip [N m]  nominal -> calibrated")
+    for t in s["training"] + s["validation"]:
+        role = "training" if t in s["training"] else "validation"
+        a, b = s["rmse_nominal"][t], s["rmse"][t]
+        lines.append(f"           {t:22s} {role:10s}  " + "  ".join(f"{a[j]:6.1f}->{b[j]:6.1f}" for j in JOINTS))
+    for k, v in s["at_bounds"].items():
+        lines.append(f"note: {k} is {v}")
+    for k, v in s["not_identifiable"].items():
+        lines.append(f"note: the data do not determine {k}: {v}")
+    for k, v in s.get("priors", {}).items():
+        lines.append(f"prior: {k} ~ N({v['mean']:g}, {v['sd']:g}^2) -> posterior {v['posterior']:.3f} "
+                     f"+- {v['posterior_standard_error']:.3f}")
+    if s.get("cutoff_hz"):
+        lines.append("kinematics cut-off [Hz]: " + ", ".join(f"{t} {c:g}" for t, c in s["cutoff_hz"].items()))
+    return "\n".join(lines)
+
+
+def _write_report(out, s, figures):
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write(f"# Calibration report\n\nstatus **{s['status']}**, {s['iterations']} iterations, "
+                f"{s['solve_time_s']:.2f} s; effects: {', '.join(s['effects']) or 'none'}\n\n")
+        f.write("## Table 4.1: maximum isometric forces\n\n| muscle | nominal [N] | scale | calibrated [N] |\n"
+                "|---|---|---|---|\n")
+        for m in MUSCLES:
+            f.write(f"| {m} | {s['fiso_nominal'][m]:.0f} | {s['scale'][m]:.3f} | {s['fiso'][m]:.0f} |\n")
+        f.write("\n## Table 4.2: torque RMSE [N m] (per kg in summary.json)\n\n| trial | role | ankle | knee | hip |\n"
+                "|---|---|---|---|---|\n")
+        for t in s["training"] + s["validation"]:
+            role = "training" if t in s["training"] else "validation"
+            a, b = s["rmse_nominal"][t], s["rmse"][t]
+            f.write(f"| {t} | {role} | " + " | ".join(f"{a[j]:.1f} -> {b[j]:.1f}" for j in JOINTS) + " |\n")
+        if s["at_bounds"] or s["not_identifiable"]:
+            f.write("\n## What the data cannot determine\n\n")
+            for k, v in {**s["at_bounds"], **s["not_identifiable"]}.items():
+                f.write(f"- **{k}**: {v}\n")
+        f.write("\n## Figures\n\n")
+        for t, figs in figures.items():
+            for p in figs:
+                f.write(f"![{os.path.basename(p)}]({os.path.basename(p)})\n\n")

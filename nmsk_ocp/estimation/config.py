@@ -1,0 +1,91 @@
+"""The estimation package's config: the ``nmsk calibrate`` YAML, checked before any data is read.
+
+A calibration config (paths relative to the config file's folder)::
+
+    subject: ../nmsk_ocp/data/demo/S1/S1.yaml   # subject YAML (height, mass, optional model)
+    model: consistent                    # parameter set or model YAML (default: subject's, else consistent)
+    effects: []                          # effects to add (names, or a mapping name -> initial values)
+    trials: [S1_squat.csv.gz]            # training trials, fitted jointly
+    validation: [S1_surge_chirp.csv.gz]  # trials the fit never sees (reported)
+    calibrate:                           # free parameters (default: 7 Fiso scales in [0.5, 1.5])
+      - {parameter: Fiso, bounds: [0.5, 1.5]}
+    kinematics: {cutoff_hz: 6.0}         # zero-lag low-pass before the spline derivatives
+    target: auto                         # auto | inverse_dynamics | measured
+    solver: {hessian: gauss-newton, max_iter: 100, tol: 1.0e-8}
+    out: results/calibrate_S1
+
+Every key is checked (an unknown key names the nearest known one); ``trials``, ``validation``
+and ``subject`` must exist.
+
+Example
+-------
+>>> cfg = load_config("configs/calibrate_demo.yaml")         # doctest: +SKIP
+>>> cfg["kinematics"]["cutoff_hz"]                            # doctest: +SKIP
+'auto'
+"""
+
+from __future__ import annotations
+
+import os
+
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.config import check_keys, read_yaml, resolve_path
+from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
+from nmsk_ocp.model.config import flat_model_config
+
+#: The residual torque [N m] the tracking of measured angles expects the model to leave, by default
+#: (``sigma_r``; :mod:`nmsk_ocp.estimation.tracking` says how the choice was measured).
+TRACKING_RESIDUAL_SIGMA = 3.0
+
+CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validation", "calibrate", "kinematics",
+               "target", "solver", "out")
+
+
+#: One entry of the ``calibrate`` list (names are checked against the model by free_parameters).
+FREE_ENTRY = Section({"parameter": Field(str, None), "muscles": Field(object, None), "per_muscle": Field(bool, None),
+                      "scale": Field(bool, None), "bounds": Field(list, None), "initial": Field(float, None),
+                      "prior": Field(dict, None)})
+
+
+def load_config(path) -> dict:
+    """Read and validate a calibration config; paths are resolved against its folder."""
+    cfg = read_yaml(path, "calibration config")
+    return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
+
+
+def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration config") -> dict:
+    """Validate keys, resolve paths, fill defaults; returns a new dict."""
+    check_keys(cfg, CONFIG_KEYS, where)
+    out = dict(cfg)
+    if not out.get("trials"):
+        raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
+    for key in ("trials", "validation"):
+        v = out.get(key) or []
+        v = [v] if isinstance(v, str) else Field(list, items=Field(str)).check(v, key, where)
+        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
+        for t in out[key]:
+            if not os.path.exists(t):
+                raise DataError(f"{where}: {key}: file {t} does not exist")
+    if out.get("subject"):
+        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
+        if not os.path.exists(out["subject"]):
+            raise DataError(f"{where}: subject file {out['subject']} does not exist")
+    out["model_config"] = flat_model_config(out, folder, where)
+    free = out.get("calibrate")
+    if free is not None:
+        out["calibrate"] = [FREE_ENTRY.check(e, where, f"calibrate[{i}].")
+                            for i, e in enumerate(Field(list, min_items=1).check(free, "calibrate", where))]
+        for i, e in enumerate(out["calibrate"]):
+            if e.get("bounds") is not None:
+                check_range_pair(e["bounds"], f"calibrate[{i}].bounds", where)
+            m = e.get("muscles")
+            if m is not None and m != "all":
+                Field(list, items=Field(str, choices=MUSCLES), min_items=1).check(m, f"calibrate[{i}].muscles", where)
+            out["calibrate"][i] = {k: v for k, v in e.items() if v is not None}
+    out["kinematics"] = KINEMATICS.check(out.get("kinematics"), where, "kinematics.")
+    out["solver"] = LEAST_SQUARES_SOLVER.check(out.get("solver"), where, "solver.")
+    out["target"] = Field(str, "auto", choices=("auto", "inverse_dynamics", "measured")).check(
+        out.get("target", "auto"), "target", where)
+    out["out"] = resolve_path(out.get("out", "results/calibrate"), folder, "out", where)
+    return out

@@ -1,0 +1,141 @@
+"""Musculotendon geometry: Menegaldo's polynomials (thesis Table 2.2, eqs 2.49-2.54).
+
+The polynomials take relative joint angles in DEGREES (the only place degrees
+enter the model, docs/model.md section 5); everything returned is SI. The package
+carries its own copy of the decoded coefficients (``data/menegaldo_geometry.yaml``).
+
+Example
+-------
+>>> import casadi as ca
+>>> from nmsk_ocp.physics.geometry import Geometry
+>>> geo = Geometry()
+>>> f = ca.Function("LMT", [geo.q_deg_sym], [geo.length(geo.q_deg_sym)])
+>>> float(f([0, 0, 0])[0])   # GLU length at the neutral posture, m
+0.1992
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from importlib import resources
+
+import casadi as ca
+import numpy as np
+import yaml
+
+from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+
+_FORMS = {  # number of coefficients; evaluated by _poly
+    "lin1": 2, "quad1": 3, "cub1": 4, "quad2": 5, "cub2": 7,
+}
+
+
+def _poly(form, c, x, y=None):
+    """Menegaldo's polynomial forms (2.49-2.53); x, y in degrees."""
+    if len(c) != _FORMS[form]:
+        raise ValueError(f"form {form} needs {_FORMS[form]} coefficients, got {len(c)}")
+    if form == "lin1":
+        return c[0] + c[1] * x
+    if form == "quad1":
+        return c[0] + c[1] * x + c[2] * x**2
+    if form == "cub1":
+        return c[0] + c[1] * x + c[2] * x**2 + c[3] * x**3
+    if form == "quad2":
+        return c[0] + c[1] * x + c[2] * y + c[3] * x**2 + c[4] * y**2
+    return c[0] + c[1] * x + c[2] * y + c[3] * x**2 + c[4] * y**2 + c[5] * x**3 + c[6] * y**3
+
+
+def load_geometry_table():
+    """The decoded Table 2.2 (a dict as in ``data/menegaldo_geometry.yaml``)."""
+    with (resources.files("nmsk_ocp") / "data" / "menegaldo_geometry.yaml").open() as f:
+        return yaml.safe_load(f)
+
+
+class Geometry:
+    """Symbolic musculotendon lengths and moment arms of the seven muscles.
+
+    Parameters
+    ----------
+    moment_arms : {"polynomial", "length_gradient"}
+        ``polynomial`` uses the separately fitted moment-arm polynomials of
+        Table 2.2 (the thesis, eq 2.54); ``length_gradient`` uses
+        ``r = -dLMT/dtheta`` of the length polynomial (theta in rad), which
+        makes muscle power equal joint power exactly (docs/benchmarks.md section 1).
+    """
+
+    def __init__(self, moment_arms: str = "polynomial"):
+        if moment_arms not in ("polynomial", "length_gradient"):
+            raise ValueError(f"moment_arms must be 'polynomial' or 'length_gradient', got {moment_arms!r}")
+        self.moment_arms = moment_arms
+        self.table = load_geometry_table()
+        self.q_deg_sym = ca.SX.sym("q_deg", len(JOINTS))
+
+    def _coords(self, m, q_deg):
+        idx = [JOINTS.index(j) for j in self.table["muscles"][m]["coords"]]
+        xs = [q_deg[i] for i in idx]
+        return xs[0], (xs[1] if len(xs) > 1 else None)
+
+    def length(self, q_deg):
+        """LMT [m] (7x1) at relative joint angles ``q_deg`` [deg] (3x1)."""
+        out = []
+        for m in MUSCLES:
+            e = self.table["muscles"][m]["length"]
+            x, y = self._coords(m, q_deg)
+            out.append(_poly(e["form"], e["coef"], x, y))
+        return ca.vertcat(*out)
+
+    def moment_arm(self, q_deg):
+        """Moment arms r [m] (7x3, MUSCLES x JOINTS) at ``q_deg`` [deg].
+
+        Sign (docs/model.md section 0): positive turns the joint toward its positive angle.
+        """
+        if self.moment_arms == "length_gradient":
+            return -self.length_gradient(q_deg)
+        R = ca.SX.zeros(len(MUSCLES), len(JOINTS)) if isinstance(q_deg, ca.SX) else ca.MX.zeros(7, 3)
+        for i, m in enumerate(MUSCLES):
+            x, y = self._coords(m, q_deg)
+            for joint, e in self.table["muscles"][m]["arm"].items():
+                R[i, JOINTS.index(joint)] = _poly(e["form"], e["coef"], x, y)
+        return R
+
+    def length_gradient(self, q_deg):
+        """dLMT/dtheta [m/rad] (7x3), theta in rad (``q_deg`` may be any expression)."""
+        q = self.q_deg_sym
+        # d/dtheta_rad = (180/pi) d/dtheta_deg, taken on the geometry's own symbol
+        grad = ca.Function("dLMT", [q], [ca.jacobian(self.length(q), q) * (180.0 / np.pi)])
+        return grad(q_deg)
+
+    @cached_property
+    def functions(self):
+        """Numeric helpers: ``LMT(q_deg)``, ``r(q_deg)``, ``dLMT(q_deg)`` as CasADi Functions."""
+        q = self.q_deg_sym
+        return {
+            "LMT": ca.Function("LMT", [q], [self.length(q)], ["q_deg"], ["LMT"]),
+            "r": ca.Function("r", [q], [self.moment_arm(q)], ["q_deg"], ["r"]),
+            "dLMT": ca.Function("dLMT", [q], [self.length_gradient(q)], ["q_deg"], ["dLMT_dtheta"]),
+            "r_gradient": ca.Function("r_gradient", [q], [-self.length_gradient(q)], ["q_deg"], ["r"]),
+        }
+
+    def length_range(self, n: int = 25):
+        """Min and max LMT [m] of each muscle over a grid of the joint ranges (7,), (7,)."""
+        grids = [np.linspace(*JOINT_RANGES_DEG[j], n) for j in JOINTS]
+        Q = np.array(np.meshgrid(*grids, indexing="ij")).reshape(3, -1)
+        L = np.array(self.functions["LMT"].map(Q.shape[1])(Q))
+        return L.min(axis=1), L.max(axis=1)
+
+
+def out_of_range(q_deg) -> list[str]:
+    """Describe the first sample of each joint outside its polynomial range.
+
+    ``q_deg`` is (3, N) in degrees. Returns readable messages (empty if all in range).
+    """
+    q = np.atleast_2d(np.asarray(q_deg, dtype=float))
+    msgs = []
+    for i, j in enumerate(JOINTS):
+        lo, hi = JOINT_RANGES_DEG[j]
+        bad = np.nonzero((q[i] < lo - 1e-9) | (q[i] > hi + 1e-9))[0]
+        if bad.size:
+            k = int(bad[0])
+            msgs.append(f"{j} angle {q[i, k]:.2f} deg at sample {k} is outside the geometry's "
+                        f"range [{lo:g}, {hi:g}] deg ({bad.size} samples in all)")
+    return msgs
