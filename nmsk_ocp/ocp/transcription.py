@@ -464,30 +464,25 @@ class Transcript:
         return out
 
     def _variable_bounds(self):
+        """``(lbx, ubx)``: the bounds of the decision vector ``[X; U_control; V]``."""
         pr = self.problem
-        lx = np.zeros((self.nx, self.n_points))
-        ux = np.zeros((self.nx, self.n_points))
-        for i, n in enumerate(pr.state_names):
-            b = pr.bounds(n)
-            lx[i], ux[i] = b["path"]
-            lx[i, 0], ux[i, 0] = max(b["path"][0], b["initial"][0]), min(b["path"][1], b["initial"][1])
-            lx[i, -1], ux[i, -1] = max(b["path"][0], b["final"][0]), min(b["path"][1], b["final"][1])
-        lu = np.zeros((self.nu, self.n_controls))
-        uu = np.zeros((self.nu, self.n_controls))
-        for i, n in enumerate(pr.control_names):
-            b = pr.bounds(n)
-            lu[i], uu[i] = b["path"]
-            lu[i, 0], uu[i, 0] = max(b["path"][0], b["initial"][0]), min(b["path"][1], b["initial"][1])
-            lu[i, -1], uu[i, -1] = max(b["path"][0], b["final"][0]), min(b["path"][1], b["final"][1])
-        lv = np.zeros((self.nv, self.n_points))
-        uv = np.zeros((self.nv, self.n_points))
-        for i, n in enumerate(pr.algebraic_names):
-            b = pr.bounds(n)
-            lv[i], uv[i] = b["path"]
-            lv[i, 0], uv[i, 0] = max(b["path"][0], b["initial"][0]), min(b["path"][1], b["initial"][1])
-            lv[i, -1], uv[i, -1] = max(b["path"][0], b["final"][0]), min(b["path"][1], b["final"][1])
-        return (np.concatenate([lx.ravel(order="F"), lu.ravel(order="F"), lv.ravel(order="F")]),
-                np.concatenate([ux.ravel(order="F"), uu.ravel(order="F"), uv.ravel(order="F")]))
+        blocks = [self._bounds_grid(pr.state_names, self.n_points),
+                  self._bounds_grid(pr.control_names, self.n_controls),
+                  self._bounds_grid(pr.algebraic_names, self.n_points)]
+        return (np.concatenate([lo.ravel(order="F") for lo, _ in blocks]),
+                np.concatenate([hi.ravel(order="F") for _, hi in blocks]))
+
+    def _bounds_grid(self, names, n):
+        """Lower and upper bounds (len(names), n) of the variables ``names`` at ``n`` points: the
+        path bound everywhere, narrowed by the initial bound at the first point and by the final
+        bound at the last."""
+        lo, hi = np.zeros((len(names), n)), np.zeros((len(names), n))
+        for i, name in enumerate(names):
+            b = self.problem.bounds(name)
+            lo[i], hi[i] = b["path"]
+            for j, end in ((0, "initial"), (-1, "final")):
+                lo[i, j], hi[i, j] = max(b["path"][0], b[end][0]), min(b["path"][1], b[end][1])
+        return lo, hi
 
     # ------------------------------------------------------------------ numbers
     def parameter_values(self) -> np.ndarray:
