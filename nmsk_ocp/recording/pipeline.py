@@ -38,6 +38,7 @@ from scipy.signal import resample_poly
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from nmsk_ocp.signals.processing import resample
+from nmsk_ocp.trials.trial import trial_stem
 
 from . import deck_pose as dp
 from . import emg as em
@@ -96,14 +97,6 @@ class ImportResult:
     warnings: list = field(default_factory=list)
     report: str = ""
     seconds: dict = field(default_factory=dict)
-
-
-def _stem(path):
-    base = os.path.basename(path)
-    for ext in (".csv.gz", ".csv"):
-        if base.endswith(ext):
-            return base[: -len(ext)]
-    return os.path.splitext(base)[0]
 
 
 def read_recording(path, csv_units=None):
@@ -168,7 +161,7 @@ def import_recording(config: dict, progress=print) -> ImportResult:
 
     ecfg, mcfg, dcfg, scfg = cfg["emg"], cfg["markers"], cfg["deck"], cfg["sync"]
     out = os.path.abspath(cfg["out"])
-    stem = cfg.get("name") or _stem(out)
+    stem = cfg.get("name") or trial_stem(out)
     folder = os.path.dirname(out)
     os.makedirs(folder, exist_ok=True)
 

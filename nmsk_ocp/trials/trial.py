@@ -69,7 +69,15 @@ _EMG_HINT = ("expected the processed, MVC-normalized EMG envelope e(t) (0 at res
              "with the muscle's MVC peak first")
 
 
-def _stem(path: str) -> str:
+def trial_stem(path: str) -> str:
+    """The name of a trial file: its base name without the folder and the extension, where
+    ``.csv.gz`` counts as one extension (the trial's default name, and the import's).
+
+    Example
+    -------
+    >>> trial_stem("results/S3/squat_fast.csv.gz"), trial_stem("squat.csv"), trial_stem("S3_lab.c3d")
+    ('squat_fast', 'squat', 'S3_lab')
+    """
     base = os.path.basename(path)
     for ext in (".csv.gz", ".csv"):
         if base.endswith(ext):
@@ -476,7 +484,7 @@ def load_trial(path: str | os.PathLike) -> Trial:
         except ValueError:
             extra[c] = np.array(cells[c], dtype=str)
     return Trial(
-        name=_stem(path), time=time,
+        name=trial_stem(path), time=time,
         platform=np.array([num(c) for c in PLATFORM_COLUMNS]),
         angles_deg=np.array([num(c) for c in JOINTS]),
         emg=np.array([num(c) for c in EMG_COLUMNS]),
