@@ -16,6 +16,8 @@ import yaml
 
 from nmsk_ocp.base.errors import DataError
 
+from .schema import Field
+
 
 class _UniqueKeyLoader(yaml.SafeLoader):
     """A safe loader that refuses a key given twice in one mapping (YAML would keep the last)."""
@@ -106,6 +108,28 @@ def resolve_path(path, folder, key: str = "path", where: str = "config") -> str:
         raise DataError(f"{where}: {key} must be a file path, got {path!r}")
     path = os.path.expanduser(os.fspath(path))
     return path if os.path.isabs(path) else os.path.normpath(os.path.join(folder, path))
+
+
+def resolve_paths(value, folder, key: str, where: str = "config", must_exist: bool = True) -> list:
+    """A list of file paths from a config (``[a.csv, b.csv]``; a single path is taken as a list of
+    one; null as none), each resolved against ``folder`` as :func:`resolve_path` does. With
+    ``must_exist``, a file that is not there is a :class:`DataError` naming ``where``, ``key`` and
+    the file. Whether the list may be empty is the caller's to say.
+
+    Examples
+    --------
+    >>> resolve_paths("C.csv", "/data", "trials", must_exist=False)
+    ['/data/C.csv']
+    >>> resolve_paths(["C.csv", "/lab/V.csv"], "/data", "trials", must_exist=False)
+    ['/data/C.csv', '/lab/V.csv']
+    """
+    value = value or []
+    value = [value] if isinstance(value, str) else Field(list).check(value, key, where)
+    paths = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(value)]
+    for t in paths if must_exist else ():
+        if not os.path.exists(t):
+            raise DataError(f"{where}: {key}: file {t} does not exist")
+    return paths
 
 
 def looks_like_path(value) -> bool:

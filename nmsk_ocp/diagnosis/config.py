@@ -15,7 +15,7 @@ import os
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.registry import DEFAULT_PARAMETERS, MEASUREMENT_NAMES, PARAMETER_PREFIX, check_effect_name
-from nmsk_ocp.config.files import read_yaml, resolve_path
+from nmsk_ocp.config.files import read_yaml, resolve_path, resolve_paths
 from nmsk_ocp.config.keys import check_keys, nearest_hint
 from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section
 from nmsk_ocp.estimation.config import TRACKING_RESIDUAL_SIGMA as RESIDUAL_SIGMA
@@ -54,14 +54,9 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
     for key in ("calibration", "validation"):
-        v = out.get(key) or []
-        v = [v] if isinstance(v, str) else Field(list).check(v, key, where)
-        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
-        if not out[key]:
+        if not out.get(key):
             raise DataError(f"{where}: '{key}' is missing or empty")
-        for t in out[key]:
-            if not os.path.exists(t):
-                raise DataError(f"{where}: {key}: file {t} does not exist")
+        out[key] = resolve_paths(out[key], folder, key, where)
     if out.get("subject"):
         out["subject"] = resolve_path(out["subject"], folder, "subject", where)
     # the candidates are not switched on in the base model: they are tried one by one

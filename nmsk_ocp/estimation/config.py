@@ -31,6 +31,7 @@ import os
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import MUSCLES
 from nmsk_ocp.config import check_keys, read_yaml, resolve_path
+from nmsk_ocp.config.files import resolve_paths
 from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
 from nmsk_ocp.model.config import flat_model_config
 
@@ -61,12 +62,7 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
     if not out.get("trials"):
         raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
     for key in ("trials", "validation"):
-        v = out.get(key) or []
-        v = [v] if isinstance(v, str) else Field(list, items=Field(str)).check(v, key, where)
-        out[key] = [resolve_path(t, folder, f"{key}[{i}]", where) for i, t in enumerate(v)]
-        for t in out[key]:
-            if not os.path.exists(t):
-                raise DataError(f"{where}: {key}: file {t} does not exist")
+        out[key] = resolve_paths(out.get(key), folder, key, where)
     if out.get("subject"):
         out["subject"] = resolve_path(out["subject"], folder, "subject", where)
         if not os.path.exists(out["subject"]):
