@@ -48,7 +48,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from _machine import print_machine  # noqa: E402
 
-from nmsk_ocp.diagnosis.diagnose import PARAMETER_PREFIX, diagnose, pooled, residuals  # noqa: E402
+from nmsk_ocp.diagnosis.ranking import PARAMETER_PREFIX, diagnose, pooled, residuals  # noqa: E402
 from nmsk_ocp.estimation.calibration import prepare_trial  # noqa: E402
 from nmsk_ocp.model.effects import LIBRARY  # noqa: E402
 from nmsk_ocp.synth.generator import NOISE_LEVELS, PARAMETER_RANGES, TrialSpec, generate_trial, hidden_truth  # noqa: E402

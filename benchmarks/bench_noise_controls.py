@@ -37,7 +37,7 @@ PARAMETERS = ("anthropometry.hat.mass", "curves.vmax")
 def control(seed, level, angle_drift_deg=0.0):
     """The diagnosis of one control (no hidden effect) at noise ``level``, with the drift
     ``angle_drift_deg`` [deg] declared."""
-    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.ranking import diagnose
     from nmsk_ocp.synth.generator import NOISE_LEVELS, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=seed)
     cal, val = noise_test_trials(truth, NOISE_LEVELS[level])

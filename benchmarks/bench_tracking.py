@@ -68,7 +68,7 @@ def main():
         with open(args.replot) as f:
             figure(json.load(f), args.figure or "tracking_by_noise.png")
         return
-    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.ranking import diagnose
     print_machine()
     table = levels()
     names, cases = args.levels.split(","), args.cases.split(",")

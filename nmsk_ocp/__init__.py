@@ -35,11 +35,11 @@ _PUBLIC = {
     # model
     "ModelParameters": "model.parameters", "load_parameters": "model.parameters",
     "Effect": "model.effects", "available_effects": "model.effects", "register_effect": "model.effects",
-    "Model": "model.assembly", "build_model": "model.assembly", "simulate": "model.simulate",
+    "Model": "model.assembly", "build_model": "model.assembly", "simulate": "model.forward_simulation",
     "ModelConfig": "model.config", "model_config": "model.config", "read_yaml": "config",
     # calibration and diagnosis
     "Calibration": "estimation.calibration", "CalibrationResult": "estimation.calibration",
-    "calibrate": "estimation.calibration", "diagnose": "diagnosis.diagnose",
+    "calibrate": "estimation.calibration", "diagnose": "diagnosis.ranking",
     # optimal control
     "OptimalControlProblem": "ocp", "goals": "ocp", "DirectCollocation": "ocp", "solve": "ocp", "Result": "ocp",
     # generated C code

@@ -30,7 +30,7 @@ JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**9, 10**9), st.floats
 
 def _load(loader, path):
     from nmsk_ocp.codegen import load_codegen_config
-    from nmsk_ocp.diagnosis.diagnose import load_config as diagnose
+    from nmsk_ocp.diagnosis.ranking import load_config as diagnose
     from nmsk_ocp.estimation.calibration_job import load_config as calibrate
     from nmsk_ocp.jobs.run import load_job_config
     from nmsk_ocp.model.parameters import load_parameters

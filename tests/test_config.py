@@ -148,7 +148,7 @@ def test_calibration_config_values_are_checked_before_any_work(changes, words):
     ({"held_out": {"residual_sigma": 0.0}}, ["held_out.residual_sigma", "out of range", "N m"]),
 ])
 def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
-    from nmsk_ocp.diagnosis.diagnose import normalize_config
+    from nmsk_ocp.diagnosis.ranking import normalize_config
     trial = os.path.join(DEMO, "S1_squat.csv.gz")
     with pytest.raises(DataError) as e:
         normalize_config({"calibration": [trial], "validation": [trial], **changes}, ".", "dia.yaml")
@@ -157,7 +157,7 @@ def test_diagnosis_config_values_are_checked_before_any_work(changes, words):
 
 
 def test_diagnosis_config_reads_the_measurement_detect_and_noise_floor_keys():
-    from nmsk_ocp.diagnosis.diagnose import normalize_config
+    from nmsk_ocp.diagnosis.ranking import normalize_config
     trial = os.path.join(DEMO, "S1_squat.csv.gz")
     base = {"calibration": [trial], "validation": [trial]}
     c = normalize_config(base, ".", "dia.yaml")

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from nmsk_ocp.diagnosis.diagnose import diagnose, pooled, residuals
+from nmsk_ocp.diagnosis.ranking import diagnose, pooled, residuals
 from nmsk_ocp.estimation.calibration import prepare_trial
 from nmsk_ocp.model.effects import LIBRARY
 from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_effect_truth
@@ -152,7 +152,7 @@ def test_control_without_a_hidden_cause_says_none():
 def test_parameter_hypotheses_are_named_and_bounded_by_the_specs():
     import nmsk_ocp as nm
     from nmsk_ocp.base.errors import DataError
-    from nmsk_ocp.diagnosis.diagnose import parameter_hypothesis
+    from nmsk_ocp.diagnosis.ranking import parameter_hypothesis
     from nmsk_ocp.model.parameters import base_specs
     model = nm.build_model("consistent")
     h = parameter_hypothesis(model, "parameter:curves.vmax")
@@ -181,7 +181,7 @@ def test_a_detect_name_that_is_no_hypothesis_of_the_run_is_an_error_before_any_f
 
 def test_candidates_config_key(tmp_path):
     from nmsk_ocp.base.errors import DataError
-    from nmsk_ocp.diagnosis.diagnose import DEFAULT_PARAMETERS, normalize_config
+    from nmsk_ocp.diagnosis.ranking import DEFAULT_PARAMETERS, normalize_config
     t = tmp_path / "t.csv"
     t.write_text("x")
     base = {"calibration": [str(t)], "validation": [str(t)]}
@@ -201,7 +201,7 @@ def test_candidates_config_key(tmp_path):
 def test_unexplained_names_the_regressor_the_rest_follows():
     import numpy as np
 
-    from nmsk_ocp.diagnosis.diagnose import analyse_unexplained, rank_together
+    from nmsk_ocp.diagnosis.ranking import analyse_unexplained, rank_together
     rng = np.random.default_rng(0)
     n = 4000
     vel = np.sin(np.linspace(0, 40, n))

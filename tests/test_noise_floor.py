@@ -74,8 +74,8 @@ def test_noise_floor_is_what_angle_noise_alone_leaves_in_the_truth_models_error(
     # no hidden effect): the truth model's own held-out error is then the angle noise's image in
     # the torques (plus the 6 Hz filter's distortion of the motion, 0.8 N m here without noise), so
     # the floor estimated from the angles alone must match it, joint by joint
-    from nmsk_ocp.diagnosis.diagnose import pooled, residuals
     from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_floor
+    from nmsk_ocp.diagnosis.ranking import pooled, residuals
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
@@ -103,8 +103,8 @@ def test_a_declared_drift_widens_the_floor_to_cover_what_the_generators_drift_do
     # over a trial, so it widens the floor's spread from one realization to the next. Declared,
     # the floor's uncertainty is 2-3 times larger, and the truth model's own held-out error lies
     # within 1.5 of it from the floor for three data sets (without it: 1.4-2.4 of the narrower one)
-    from nmsk_ocp.diagnosis.diagnose import pooled, residuals
     from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_floor
+    from nmsk_ocp.diagnosis.ranking import pooled, residuals
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.synth.generator import NoiseSpec, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
@@ -245,7 +245,7 @@ FEW_PARAMETERS = ["curves.vmax", "L0"]
 def _diagnosed(noise, effects=(), seed=31, detect=None, **kw):
     """A squat and a surge-chirp sway to calibrate on, a slower squat and the combined multisine held
     out (6 s, 12 s), of a truth hiding ``effects`` and measured with ``noise``; diagnosed."""
-    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.ranking import diagnose
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.synth.generator import TrialSpec, generate_trial, hidden_truth
     subject, truth, rec = hidden_truth(list(effects), [], seed=seed, **kw)
@@ -352,7 +352,7 @@ def _lab_case(effect=None, magnitude=0.0, detect=None, candidates=("joint_dampin
     hypotheses and the ``held_out`` comparison."""
     import nmsk_ocp as nm
     from nmsk_ocp.diagnosis.detect import effect_values
-    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.ranking import diagnose
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.synth.generator import NOISE_LEVELS, TrialSpec, generate_trial, hidden_truth
     ranges, effects = None, []
@@ -413,8 +413,8 @@ def test_envelope_baselines_stay_under_the_envelopes_and_do_not_take_a_passive_m
     # 0.012 (negative excitations once subtracted), emg_offset became a correction and the passive
     # moment, refitted on top of it, was worse than the corrected base model. Bounded by the
     # envelopes' quietest level, the baselines are no correction and the passive moment is the verdict.
-    from nmsk_ocp.diagnosis.diagnose import diagnose
     from nmsk_ocp.diagnosis.hypotheses import envelope_floors
+    from nmsk_ocp.diagnosis.ranking import diagnose
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.synth.generator import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
     subject, truth, _ = hidden_truth(["passive_joint_moment"], [], seed=1008)

@@ -196,5 +196,5 @@ def test_rootfinder_and_integrator_failures_are_errors_with_their_time():
                                                   model.function("fibre_length_guess")(q[:, 0], model.p0), model.p0)
     assert len(out) == 2 and np.abs(np.array(out[1])).max() < 1e-8     # the residual, for the caller
     with pytest.raises(SolverError, match="simulation"):
-        from nmsk_ocp.model.simulate import simulate
+        from nmsk_ocp.model.forward_simulation import simulate
         simulate(model, duration=0.2, rate=100.0, activations=np.full(7, np.nan))

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nmsk_ocp.model.simulate import simulate
+from nmsk_ocp.model.forward_simulation import simulate
 from nmsk_ocp.physics.skeleton import hand_mass_matrix, segment_properties
 
 STILL = np.zeros((9, 1))
@@ -30,7 +30,7 @@ def test_inverse_dynamics_along_a_simulated_trajectory(model):
     """A deck-driven, PD-controlled simulation: ID from the integrator's states returns the torques."""
     import casadi as ca
 
-    from nmsk_ocp.model.simulate import PostureController
+    from nmsk_ocp.model.forward_simulation import PostureController
 
     class Surge:
         def symbolic(self, t):

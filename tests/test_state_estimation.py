@@ -114,7 +114,7 @@ def test_tracking_needs_the_measured_angles_and_a_positive_sigma(truths):
 
 def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truths):
     from nmsk_ocp.base.errors import DataError
-    from nmsk_ocp.diagnosis.diagnose import held_out_trials
+    from nmsk_ocp.diagnosis.ranking import held_out_trials
     from nmsk_ocp.estimation.calibration import Calibration, free_parameters
     truth, _, _ = truths
     t = _trial(truth, NOISY)
@@ -133,7 +133,7 @@ def test_a_tracking_comparison_is_for_held_out_trials_with_measured_angles(truth
 def test_with_measured_torques_to_calibrate_on_the_training_bic_stays_on_them(truths):
     # a calibration trial with measured torques cannot be tracked (there is no inverse dynamics to
     # replace); the held-out trials are still compared by tracking and the run says so
-    from nmsk_ocp.diagnosis.diagnose import diagnose
+    from nmsk_ocp.diagnosis.ranking import diagnose
     from nmsk_ocp.synth.generator import hidden_truth
     subject, truth, _ = hidden_truth([], [], seed=5)
     raw, _ = generate_trial(truth, TrialSpec("cal_squat", "squat", duration=4.0), noise=NOISY, seed=1,

@@ -11,7 +11,7 @@ from .common import add_config_command, command_config, config_from_flags
 def run(args) -> int:
     """Run the diagnosis and print the ranked table; writes ``diagnosis.json`` and ``report.md``."""
     from nmsk_ocp.diagnosis.config import HELD_OUT, NOISE_FLOOR, check_detect, check_measurement
-    from nmsk_ocp.diagnosis.diagnose import (
+    from nmsk_ocp.diagnosis.ranking import (
         check_candidates,
         format_ranking,
         load_config,

@@ -13,7 +13,7 @@ def run(args) -> int:
     """Simulate as the flags say and write ``simulation.csv`` and ``simulation.png`` in ``--out``."""
     from nmsk_ocp.base.names import JOINTS, MUSCLES
     from nmsk_ocp.deck.motion import DeckMotion
-    from nmsk_ocp.model.simulate import PostureController, simulate
+    from nmsk_ocp.model.forward_simulation import PostureController, simulate
 
     from .. import plots
     from ..config import read_yaml

@@ -6,22 +6,24 @@ from nmsk_ocp.base.lazy import lazy_exports
 
 #: public name -> the submodule that defines it (the submodules themselves too)
 PUBLIC = {
-    "analysis": "analysis", "config": "config", "detect": "detect", "diagnose": "diagnose", "fits": "fits",
+    "analysis": "analysis", "config": "config", "detect": "detect", "ranking": "ranking", "fits": "fits",
+    "diagnose": "ranking",
     "hypotheses": "hypotheses", "measurement": "measurement", "noise": "noise", "report": "report",
-    "run_diagnosis": "diagnose", "load_config": "diagnose", "normalize_config": "diagnose",
-    "check_candidates": "diagnose", "Criterion": "diagnose", "Hypothesis": "diagnose",
-    "effect_hypothesis": "diagnose", "parameter_hypothesis": "diagnose", "residuals": "diagnose",
-    "pooled": "diagnose", "bic": "diagnose", "analyse_residuals": "diagnose", "analyse_unexplained": "diagnose",
-    "state_regressors": "diagnose", "regression_table": "diagnose", "evidence_text": "diagnose",
-    "rank_together": "diagnose", "held_out_torques": "diagnose", "mapped_function": "diagnose",
-    "unexplained_hint": "diagnose", "format_ranking": "diagnose", "write_outputs": "diagnose",
-    "CROSSING": "diagnose", "GROUP_SCALE": "diagnose", "GROUP_SHIFT": "diagnose",
-    "ANTHROPOMETRY_BAND": "diagnose", "RANK_TOGETHER_SIMILARITY": "diagnose", "UNEXPLAINED_R2": "diagnose",
-    "PARAMETER_PREFIX": "diagnose", "DEFAULT_PARAMETERS": "diagnose", "GREEDY_CANDIDATES": "diagnose",
-    "CONFIG_KEYS": "diagnose", "CANDIDATE_KEYS": "diagnose", "default_workers": "diagnose",
-    "MEASUREMENT_HYPOTHESES": "diagnose", "measurement_hypothesis": "diagnose",
+    "result": "result",
+    "run_diagnosis": "ranking", "load_config": "ranking", "normalize_config": "ranking",
+    "check_candidates": "ranking", "Criterion": "ranking", "Hypothesis": "ranking",
+    "effect_hypothesis": "ranking", "parameter_hypothesis": "ranking", "residuals": "ranking",
+    "pooled": "ranking", "bic": "ranking", "analyse_residuals": "ranking", "analyse_unexplained": "ranking",
+    "state_regressors": "ranking", "regression_table": "ranking", "evidence_text": "ranking",
+    "rank_together": "ranking", "held_out_torques": "ranking", "mapped_function": "ranking",
+    "unexplained_hint": "ranking", "format_ranking": "ranking", "write_outputs": "ranking",
+    "CROSSING": "ranking", "GROUP_SCALE": "ranking", "GROUP_SHIFT": "ranking",
+    "ANTHROPOMETRY_BAND": "ranking", "RANK_TOGETHER_SIMILARITY": "ranking", "UNEXPLAINED_R2": "ranking",
+    "PARAMETER_PREFIX": "ranking", "DEFAULT_PARAMETERS": "ranking", "GREEDY_CANDIDATES": "ranking",
+    "CONFIG_KEYS": "ranking", "CANDIDATE_KEYS": "ranking", "default_workers": "ranking",
+    "MEASUREMENT_HYPOTHESES": "ranking", "measurement_hypothesis": "ranking",
 }
 
-__all__ = [n for n, m in PUBLIC.items() if m == "diagnose"]
+__all__ = [n for n, m in PUBLIC.items() if m == "ranking"]
 
 __getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

@@ -96,7 +96,7 @@ def run_job(job: str, config, progress: bool = True):
         from nmsk_ocp.estimation.calibration_job import run_calibration
         return run_calibration(config, progress=progress)
     if job == "diagnose":
-        from nmsk_ocp.diagnosis.diagnose import run_diagnosis
+        from nmsk_ocp.diagnosis.ranking import run_diagnosis
         return run_diagnosis(config, progress=print if progress else None)
     if job == "ocp":
         from nmsk_ocp.ocp import run_config

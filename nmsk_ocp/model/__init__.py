@@ -9,7 +9,8 @@ from nmsk_ocp.base.lazy import lazy_exports
 PUBLIC = {
     "activation_series": "activation_series", "assembly": "assembly", "check": "check", "config": "config",
     "effects": "effects", "excitation_chain": "excitation_chain", "measurement_effects": "measurement_effects",
-    "parameters": "parameters", "series": "series", "simulate": "simulate",
+    "parameters": "parameters", "series": "series", "forward_simulation": "forward_simulation",
+    "simulate": "forward_simulation",
     "skeleton_functions": "skeleton_functions", "subject": "subject", "tendon_functions": "tendon_functions",
     "Model": "assembly", "build_model": "assembly", "DEG": "assembly", "MAX_DELAY": "assembly",
     "MIN_COMPLIANT_LS": "assembly", "MUSCLE_MODELS": "assembly",

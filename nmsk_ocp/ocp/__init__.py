@@ -32,13 +32,13 @@ _MODULE_NAMES = {
     "goals": ("Goal", "Sample"),
     "problem": ("OptimalControlProblem", "variable_names"),
     "result": ("Result",),
-    "solve": ("IpoptOptions", "deck_expression", "dynamics_error", "initial_guess", "solve"),
+    "solver": ("IpoptOptions", "deck_expression", "dynamics_error", "initial_guess", "solve"),
     "strategies": ("run_config",),
     "transcription": ("DirectCollocation", "Transcript"),
     "inverse": ("identify_strategy",),
 }
 _SUBMODULES = ("build", "chain", "config", "effort_goals", "goal_base", "goals", "problem", "result", "sample",
-               "solve", "strategies", "tracking_goals", "transcription", "variables", "inverse")
+               "solver", "strategies", "tracking_goals", "transcription", "variables", "inverse")
 #: public name -> the submodule that defines it (the submodules themselves too)
 PUBLIC = {**{m: m for m in _SUBMODULES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
 

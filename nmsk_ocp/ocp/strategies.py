@@ -32,7 +32,7 @@ from nmsk_ocp.base.names import JOINTS
 from nmsk_ocp.base.worker_pool import WorkerPool, usable_cores
 from nmsk_ocp.ocp.build import build_deck, build_model_from_config, build_problem, resolve_guess
 
-from .solve import COMPILE_PAYS_AFTER_S, compile_if_it_pays, solve
+from .solver import COMPILE_PAYS_AFTER_S, compile_if_it_pays, solve
 
 
 def report_line(name, res) -> str:

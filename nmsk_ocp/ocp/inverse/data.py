@@ -99,7 +99,7 @@ def simulate_measurement(model, deck, goals, duration, n_intervals, rate=100.0, 
                          posture_deg=POSTURE_DEG, options=None, name="ocp_trial"):
     """Solve :func:`bracing_problem` for ``goals`` (tolerance 1e-8) and sample it (:func:`trial_from_result`).
     Returns ``(trial, result)``; raises SolverError when the solve fails."""
-    from nmsk_ocp.ocp.solve import IpoptOptions, solve
+    from nmsk_ocp.ocp.solver import IpoptOptions, solve
     pr = bracing_problem(model, deck, goals, duration, n_intervals, posture_deg)
     res = solve(pr, options or IpoptOptions(tol=1e-8, constr_viol_tol=1e-8), resimulate=False)
     if not res.success:

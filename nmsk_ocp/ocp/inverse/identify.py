@@ -112,7 +112,7 @@ class Setup:
                                        delay=excitation_delay(self.model))
         ends = resample(t, np.vstack([q, kin.qdot[:, keep]]), [self.start, self.start + self.duration])
         self.initial_state, self.final_state = ends[:, 0], ends[:, 1]
-        from nmsk_ocp.ocp.solve import IpoptOptions
+        from nmsk_ocp.ocp.solver import IpoptOptions
         self.options = IpoptOptions.from_config(cfg.solver)
 
     def candidates(self, weights=None) -> list:
@@ -167,7 +167,7 @@ def measured_trajectory(setup, problem) -> np.ndarray:
     other state (the activation chain's, fibre lengths and velocities) as the model's own dynamics give
     it on the grid (:func:`~nmsk_ocp.ocp.inverse.kkt.complete_states`)."""
     from nmsk_ocp.ocp.inverse.kkt import complete_states, decision_index
-    from nmsk_ocp.ocp.solve import initial_guess
+    from nmsk_ocp.ocp.solver import initial_guess
     from nmsk_ocp.signals.processing import resample
     if problem.actuation != "muscle":
         raise DataError("inverse optimal control needs a muscle-driven problem (the EMG gives the excitations)")
@@ -192,7 +192,7 @@ def reconstruct(setup, problem, w_raw):
     speeds at both ends free, so the reconstruction estimates them), from the raw measured trajectory.
     Returns the Result."""
     from nmsk_ocp.ocp.goals import EMGTracking, KinematicsTracking
-    from nmsk_ocp.ocp.solve import solve
+    from nmsk_ocp.ocp.solver import solve
     m, ms = setup.measurement, setup.cfg.measurement
     T = setup.duration
     kt = KinematicsTracking(m.time, m.q,
@@ -251,7 +251,7 @@ def pure_optima(setup, w_measured, guess=None, progress=print) -> tuple:
     optimum is zero: the goal's value on the measurement; ``unit`` when that is zero too).
     """
     from nmsk_ocp.ocp.goals import Effort
-    from nmsk_ocp.ocp.solve import solve
+    from nmsk_ocp.ocp.solver import solve
     eps = setup.cfg.kkt["pure_regularization"]
     kkt_problem = setup.problem(setup.candidates(), name=f"{setup.cfg.name}:candidates")
     tr = kkt_problem.transcript
@@ -288,7 +288,7 @@ def pure_optima(setup, w_measured, guess=None, progress=print) -> tuple:
 def forward(setup, weights, scales, guess=None, name="identified"):
     """The OCP at normalized ``weights`` (goal ``i`` with raw weight ``weights[i] / scales[i]``), from
     the measured initial state under the measured deck; a Result."""
-    from nmsk_ocp.ocp.solve import solve
+    from nmsk_ocp.ocp.solver import solve
     raw = np.asarray(weights, float) / np.asarray(scales, float)
     keep = raw > 0
     goals = [g for g, k in zip(setup.candidates(np.where(keep, raw, 1.0)), keep) if k]
@@ -450,7 +450,7 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
         if not rec.success:
             raise SolverError(f"{cfg.source or cfg.name}: the reconstruction of the measurement did not converge "
                               f"({rec.status}); check the trial and measurement.angle_sd_deg / emg_sd")
-        from nmsk_ocp.ocp.solve import initial_guess
+        from nmsk_ocp.ocp.solver import initial_guess
         setup.set_ends(rec)         # the measured end states: the reconstruction's estimate
         kkt_problem = setup.problem(setup.candidates(), name=f"{cfg.name}:candidates")
         w = initial_guess(kkt_problem, rec)

@@ -111,6 +111,7 @@ from nmsk_ocp.diagnosis.hypotheses import (
 from nmsk_ocp.diagnosis.measurement import choose_corrections, corrected_baseline, failed_test
 from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_corrected_drop, noise_floor
 from nmsk_ocp.diagnosis.report import format_ranking, improvement_text, write_outputs
+from nmsk_ocp.diagnosis.result import DiagnosisResult
 from nmsk_ocp.estimation.calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial
 from nmsk_ocp.model.effects import LIBRARY, get_effect
 from nmsk_ocp.signals.statistics import effective_sample_size
@@ -187,7 +188,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
              candidate_parameters=None, workers=None, measurement=None, detect=None,
              angle_drift_deg: float = 0.0, held_out: str = "inverse_dynamics",
              residual_sigma: float = TRACKING_RESIDUAL_SIGMA) -> dict:
-    """Rank the candidate hypotheses by how much each explains; returns the ``diagnosis.json`` dict.
+    """Rank the candidate hypotheses by how much each explains; returns a :class:`DiagnosisResult`
+    (the ``diagnosis.json`` document, read as a mapping, with the result protocol).
 
     Parameters
     ----------
@@ -410,7 +412,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
             verdict_fit = by_name[verdict][1]["series"]
         write_outputs(result, out, base_model, base_res, verdict_fit, val, analysis, base_val,
                       regressors=regs, final_residual=final_R)
-    return result
+    return DiagnosisResult(result, out or None)
 
 
 def _calibrate(base, P, subject, effects, cal_trials, free_spec, solver_opts):
@@ -537,8 +539,9 @@ def held_out_trials(val, held_out="inverse_dynamics", residual_sigma=TRACKING_RE
     return out
 
 
-def run_diagnosis(cfg: dict, progress=print) -> dict:
-    """Run a normalized diagnosis config; writes ``cfg['out']/diagnosis.json`` and the report."""
+def run_diagnosis(cfg: dict, progress=print) -> DiagnosisResult:
+    """Run a normalized diagnosis config; writes ``cfg['out']/diagnosis.json`` and the report, and
+    returns the :class:`DiagnosisResult`."""
     mc = cfg["model_config"]
     subject = mc.load_subject()
     cut = (cfg.get("kinematics") or {}).get("cutoff_hz", "auto")

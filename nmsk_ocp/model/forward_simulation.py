@@ -10,7 +10,7 @@ static torque that holds it) is available for torque-driven runs.
 Example
 -------
 >>> import nmsk_ocp as nm
->>> from nmsk_ocp.model.simulate import simulate, PostureController
+>>> from nmsk_ocp.model.forward_simulation import simulate, PostureController
 >>> model = nm.build_model("consistent", height=1.75, mass=75.0)
 >>> res = simulate(model, duration=0.5, rate=100, controller=PostureController(model))
 >>> abs(res.q_deg[1, -1] - (-40.0)) < 0.5      # the knee holds its posture on a still deck
