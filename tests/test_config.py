@@ -21,7 +21,7 @@ SECTION = {"parameters": "thesis", "subject": os.path.join(DEMO, "S1.yaml"), "ef
 def _through_each_loader(tmp_path):
     """The model each command builds from the same section, by its own loader."""
     from nmsk_ocp.codegen import load_codegen_config
-    from nmsk_ocp.diagnosis import diagnose as diagnosis
+    from nmsk_ocp.diagnosis import ranking as diagnosis
     from nmsk_ocp.estimation import calibration_job as calibration_io
     from nmsk_ocp.ocp.build import build_model_from_config, config_from_dict
     trial = os.path.join(DEMO, "S1_squat.csv.gz")

@@ -147,6 +147,22 @@ class Section:
         return out
 
 
+def check_number(value, key: str, where: str, unit: str = "", lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False, hi_open: bool = False) -> float:
+    """``value`` as a float: a finite number (``true`` refused: ``height: yes`` is not 1 m), within
+    ``lo``/``hi`` when given (open ends with ``lo_open``/``hi_open``), in ``unit``. Errors are a
+    :class:`DataError` naming ``where`` and ``key``; the range message is :class:`Field`'s.
+
+    Example
+    -------
+    >>> check_number(1.75, "'height'", "S1.yaml", "m", lo=0.5, hi=2.5)
+    1.75
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise DataError(f"{where}: {key} must be a finite number{' in ' + unit if unit else ''}, got {value!r}")
+    return Field(float, lo=lo, hi=hi, unit=unit, lo_open=lo_open, hi_open=hi_open).check(value, key, where)
+
+
 def check_range_pair(pair, key: str, where: str, lo=None, hi=None, unit=""):
     """A ``[low, high]`` pair with low < high (within ``lo``/``hi``)."""
     f = Field(float, lo=lo, hi=hi, unit=unit)

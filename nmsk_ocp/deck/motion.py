@@ -32,7 +32,6 @@ Deck motion within the MOOG 6DOF-2000E limits (Table 3.3) ...
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -44,6 +43,7 @@ import numpy as np
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import DECK
 from nmsk_ocp.config.keys import check_keys, nearest_hint
+from nmsk_ocp.config.schema import check_number
 from nmsk_ocp.deck.limits import (
     PLATFORM_LIMITS,
     QUANTITIES,
@@ -71,14 +71,6 @@ __all__ = ["AXES", "AXIS_COLUMN", "AXIS_UNIT", "STANDARD_GRAVITY", "PLATFORM_LIM
 
 # ---------------------------------------------------------------------------
 # the deck
-
-
-def _number(value, key, where, positive=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise DataError(f"{where}: '{key}' must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise DataError(f"{where}: '{key}' must be > 0, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -222,10 +214,10 @@ class DeckMotion:
         if all(v is None for v in per_axis.values()):
             raise DataError(f"{where}: no amplitude given (axis + amplitude, or "
                             "surge_amplitude / heave_amplitude / pitch_amplitude)")
-        f0 = _number(f0, "f0", where)
-        kf = _number(kf, "kf", where)
-        duration = _number(duration, "duration", where, positive=True)
-        parts = {a: Chirp(_number(v, f"{a}_amplitude", where), f0, kf)
+        f0 = check_number(f0, "'f0'", where)
+        kf = check_number(kf, "'kf'", where)
+        duration = check_number(duration, "'duration'", where, "s", lo=0.0, lo_open=True)
+        parts = {a: Chirp(check_number(v, f"'{a}_amplitude'", where), f0, kf)
                  for a, v in per_axis.items() if v is not None}
         return cls(**parts, duration=duration, name=name)
 
@@ -264,8 +256,9 @@ class DeckMotion:
         0.5
         """
         where = f"deck multisine '{name}'"
-        duration = _number(duration, "duration", where, positive=True)
-        w0 = 2.0 * np.pi / duration if w0 is None else _number(w0, "w0", where, positive=True)
+        duration = check_number(duration, "'duration'", where, "s", lo=0.0, lo_open=True)
+        w0 = 2.0 * np.pi / duration if w0 is None else check_number(w0, "'w0'", where, "rad/s", lo=0.0,
+                                                                    lo_open=True)
         harmonics = tuple(int(h) for h in harmonics)
         if not harmonics or min(harmonics) < 1:
             raise DataError(f"{where}: harmonics must be positive integers, got {harmonics}")
@@ -287,8 +280,8 @@ class DeckMotion:
                                     (len(harmonics),)).copy()
             ms = Multisine(tuple(shape), harmonics, w0, tuple(phases[axis]))
             if axis in peak_acceleration:
-                target = _number(peak_acceleration[axis], f"peak_acceleration.{axis}", where,
-                                 positive=True)
+                target = check_number(peak_acceleration[axis], f"'peak_acceleration.{axis}'", where,
+                                      lo=0.0, lo_open=True)
                 peak = np.abs(ms.evaluate(grid)[2]).max()
                 ms = Multisine(tuple(shape * (target / peak)), harmonics, w0, tuple(phases[axis]))
             parts[axis] = ms
@@ -303,7 +296,8 @@ class DeckMotion:
         >>> float(np.abs(DeckMotion.still(3.0).evaluate([1.0])).max())
         0.0
         """
-        return cls(duration=_number(duration, "duration", f"deck '{name}'", positive=True),
+        return cls(duration=check_number(duration, "'duration'", f"deck '{name}'", "s", lo=0.0,
+                                           lo_open=True),
                    name=name)
 
     @classmethod

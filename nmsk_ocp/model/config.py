@@ -28,6 +28,7 @@ from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.registry import check_effect_name
 from nmsk_ocp.config.files import looks_like_path, resolve_path
 from nmsk_ocp.config.keys import check_keys, nearest_hint
+from nmsk_ocp.config.schema import check_number
 
 #: Keys of the nested ``model:`` section.
 MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects", "muscle_model", "moment_arms",
@@ -116,14 +117,6 @@ class ModelConfig:
                            activation_smoothing=self.activation_smoothing, muscle_model=self.muscle_model)
 
 
-def _number(value, where, key, lo, hi, unit):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DataError(f"{where}: {key} must be a number [{unit}], got {value!r}")
-    if not lo <= float(value) <= hi:
-        raise DataError(f"{where}: {key} = {value!r} is outside [{lo:g}, {hi:g}] {unit}")
-    return float(value)
-
-
 def _choice(value, where, key, allowed):
     if value not in allowed:
         raise DataError(f"{where}: {key} = {value!r}; allowed: {', '.join(allowed)}"
@@ -161,9 +154,9 @@ def model_config(section, folder: str = ".", where: str = "config", prefix: str 
         kw["subject"] = subj if subj in THESIS_SUBJECTS and not looks_like_path(subj) \
             else resolve_path(subj, folder, f"{prefix}subject", where)
     if section.get("height") is not None:
-        kw["height"] = _number(section["height"], where, f"{prefix}height", 0.5, 2.5, "m")
+        kw["height"] = check_number(section["height"], f"{prefix}height", where, "m", 0.5, 2.5)
     if section.get("mass") is not None:
-        kw["mass"] = _number(section["mass"], where, f"{prefix}mass", 10.0, 250.0, "kg")
+        kw["mass"] = check_number(section["mass"], f"{prefix}mass", where, "kg", 10.0, 250.0)
     effects = section.get("effects")
     if effects is not None:
         if isinstance(effects, str):
@@ -189,8 +182,8 @@ def model_config(section, folder: str = ".", where: str = "config", prefix: str 
     if section.get("fibre_velocity") is not None:
         kw["fibre_velocity"] = _choice(section["fibre_velocity"], where, f"{prefix}fibre_velocity", FIBRE_VELOCITY)
     if section.get("activation_smoothing") is not None:
-        kw["activation_smoothing"] = _number(section["activation_smoothing"], where,
-                                             f"{prefix}activation_smoothing", 1e-6, 10.0, "(tanh width)")
+        kw["activation_smoothing"] = check_number(section["activation_smoothing"], f"{prefix}activation_smoothing",
+                                                  where, "(tanh width)", 1e-6, 10.0)
     return ModelConfig(**kw)
 
 

@@ -20,7 +20,6 @@ Examples
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -29,6 +28,7 @@ import yaml
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.config.keys import check_keys
+from nmsk_ocp.config.schema import check_number
 
 #: Keys of a subject file, in the order they are written.
 SUBJECT_KEYS = ("name", "sex", "age", "height", "mass", "model")
@@ -54,13 +54,6 @@ def is_model_path(model: str) -> bool:
     return "/" in model or model.endswith((".yaml", ".yml"))
 
 
-def _number(value, key, unit, where):
-    # bool is an int subclass: 'height: yes' must not become 1.0 m.
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise DataError(f"{where}: '{key}' must be a finite number in {unit}, got {value!r}")
-    return float(value)
-
-
 def _validate(values: dict, where: str) -> dict:
     """Check and normalise the fields of a subject; return them as a new dict."""
     for key in REQUIRED_KEYS:
@@ -73,18 +66,18 @@ def _validate(values: dict, where: str) -> dict:
     out["name"] = str(values["name"])
     if values["sex"] not in SEXES:
         raise DataError(f"{where}: 'sex' must be 'F' or 'M', got {values['sex']!r}")
-    out["height"] = _number(values["height"], "height", "m", where)
+    out["height"] = check_number(values["height"], "'height'", where, "m")
     lo, hi = HEIGHT_RANGE_M
     if not lo < out["height"] < hi:
         raise DataError(f"{where}: 'height' = {out['height']} m is outside ({lo}, {hi}) m; "
                         "give the height in metres (e.g. 1.75, not 175)")
-    out["mass"] = _number(values["mass"], "mass", "kg", where)
+    out["mass"] = check_number(values["mass"], "'mass'", where, "kg")
     lo, hi = MASS_RANGE_KG
     if not lo < out["mass"] < hi:
         raise DataError(f"{where}: 'mass' = {out['mass']} kg is outside ({lo}, {hi}) kg; "
                         "give the body mass in kilograms")
     if values.get("age") is not None:
-        out["age"] = _number(values["age"], "age", "years", where)
+        out["age"] = check_number(values["age"], "'age'", where, "years")
         if out["age"] < 0:
             raise DataError(f"{where}: 'age' = {out['age']} years must be >= 0")
     if values.get("model") is not None and not isinstance(values["model"], str):
