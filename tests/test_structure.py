@@ -162,3 +162,51 @@ def test_only_the_cli_builds_argument_parsers():
     offenders = [n for n, p in _modules() if not n.startswith("nmsk_ocp.cli")
                  and "ArgumentParser(" in open(p).read()]
     assert not offenders, offenders
+
+
+def private_uses(sources: dict) -> list:
+    """(module, 'other.module._name') for each private name of a package module that another
+    module imports (``from m import _x``) or reaches as an attribute (``import m as k; k._x``).
+    ``sources`` maps module names to their text. Dunder names are not private."""
+    def private(n):
+        return n.startswith("_") and not n.startswith("__")
+
+    bad = []
+    for name, src in sources.items():
+        pkg = name.split(".") if name.endswith("__init__") else name.split(".")[:-1]
+        aliases = {}
+        for node in ast.walk(ast.parse(src)):
+            if isinstance(node, ast.ImportFrom):
+                base = pkg[:len(pkg) - node.level + 1] if node.level else []
+                mod = ".".join(base + ([node.module] if node.module else []))
+                if not mod.startswith("nmsk_ocp"):
+                    continue
+                for a in node.names:
+                    if private(a.name):
+                        bad.append((name, f"{mod}.{a.name}"))
+                    elif f"{mod}.{a.name}" in sources:
+                        aliases[a.asname or a.name] = f"{mod}.{a.name}"
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name.startswith("nmsk_ocp") and a.asname:
+                        aliases[a.asname] = a.name
+        for node in ast.walk(ast.parse(src)):
+            if (isinstance(node, ast.Attribute) and private(node.attr) and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases):
+                bad.append((name, f"{aliases[node.value.id]}.{node.attr}"))
+    return sorted(set(bad))
+
+
+def test_no_private_name_is_used_outside_its_module():
+    sources = {n: open(p).read() for n, p in _modules()}
+    bad = private_uses(sources)
+    assert not bad, "private names used outside their module: " + "; ".join(f"{a} uses {b}" for a, b in bad)
+
+
+def test_the_private_name_check_finds_planted_uses():
+    sources = {"nmsk_ocp.physics.contraction": "def _hill(): pass\n",
+               "nmsk_ocp.model.assembly": "from nmsk_ocp.physics.contraction import _hill\n",
+               "nmsk_ocp.model.check": "from nmsk_ocp.physics import contraction as con\ncon._hill()\n",
+               "nmsk_ocp.model.series": "from nmsk_ocp.physics.contraction import __doc__\n"}
+    assert private_uses(sources) == [("nmsk_ocp.model.assembly", "nmsk_ocp.physics.contraction._hill"),
+                                     ("nmsk_ocp.model.check", "nmsk_ocp.physics.contraction._hill")]
