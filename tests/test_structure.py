@@ -210,3 +210,29 @@ def test_the_private_name_check_finds_planted_uses():
                "nmsk_ocp.model.series": "from nmsk_ocp.physics.contraction import __doc__\n"}
     assert private_uses(sources) == [("nmsk_ocp.model.assembly", "nmsk_ocp.physics.contraction._hill"),
                                      ("nmsk_ocp.model.check", "nmsk_ocp.physics.contraction._hill")]
+
+
+def shadowed_submodules(package_dir: str, public: dict) -> list:
+    """Public names of a lazily exporting package that equal one of its submodules' names but are
+    defined elsewhere: importing that submodule would replace the exported value on the package."""
+    subs = {f[:-3] for f in os.listdir(package_dir) if f.endswith(".py") and f != "__init__.py"}
+    subs |= {d for d in os.listdir(package_dir) if os.path.isfile(os.path.join(package_dir, d, "__init__.py"))}
+    return sorted(n for n, where in public.items() if n in subs and where != n)
+
+
+def test_no_public_name_is_shadowed_by_a_submodule():
+    import importlib
+    bad = {}
+    for name, path in _modules():
+        if path.endswith("__init__.py") and "lazy_exports" in open(path).read():
+            public = getattr(importlib.import_module(name), "PUBLIC", {})
+            hits = shadowed_submodules(os.path.dirname(path), public)
+            if hits:
+                bad[name] = hits
+    assert not bad, f"exported names equal to a submodule's name: {bad}"
+
+
+def test_the_shadow_check_finds_a_planted_collision(tmp_path):
+    (tmp_path / "solve.py").write_text("def solve(): pass\n")
+    (tmp_path / "result.py").write_text("")
+    assert shadowed_submodules(str(tmp_path), {"solve": "solver", "result": "result"}) == ["solve"]
