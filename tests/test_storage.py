@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from nmsk_ocp.base.errors import DataError
-from nmsk_ocp.trials.storage import kinematics_from_storage, read_storage, write_storage
+from nmsk_ocp.trials.storage import kinematics_from_storage, knee_sign_from_data, read_storage, write_storage
+
+
+@pytest.fixture
+def opensim_data():
+    from pathlib import Path
+    return Path(__file__).parent / "data" / "opensim"
 
 
 def test_round_trip_exact(tmp_path):
@@ -103,11 +109,91 @@ def test_bad_cell_names_line_and_column(tmp_path):
     assert str(path) in msg and "line 9 (data row 2)" in msg and "column 'knee'" in msg
 
 
-def test_row_count_mismatch_and_no_endheader(tmp_path):
-    path = tmp_path / "short.sto"
-    path.write_text("s\nversion=1\nnRows=3\nnColumns=2\ninDegrees=no\nendheader\ntime\tx\n0\t1\n")
-    with pytest.raises(DataError, match="nRows=3 but the file has 1 data rows"):
-        read_storage(path)
+def test_header_counts_that_disagree_are_noted_not_refused(tmp_path):
+    # OpenSim 4.5 writes nColumns=40 over 32 labels in some analyses; OpenSim reads the table.
+    path = tmp_path / "coordinates.sto"
+    path.write_text("Coordinates\nversion=1\nnRows=3\nnColumns=40\ninDegrees=yes\nendheader\n"
+                    "time\tknee_angle_r\n0\t-40\n0.01\t-41\n")
+    header, labels, data = read_storage(path)
+    assert labels == ["time", "knee_angle_r"] and data[:, 1].tolist() == [-40.0, -41.0]
+    assert len(header["notes"]) == 2
+    assert "nRows=3, the file has 2 data rows" in header["notes"][0]
+    assert "nColumns=40, the label row (line 7) has 2 columns" in header["notes"][1]
     path.write_text("s\nversion=1\ntime\tx\n0\t1\n")
     with pytest.raises(DataError, match="no 'endheader'"):
         read_storage(path)
+
+
+def test_row_with_wrong_value_count_is_refused(tmp_path):
+    path = tmp_path / "ragged.sto"
+    path.write_text("r\nendheader\ntime knee hip\n0 -40 30\n0.01 -41\n")
+    with pytest.raises(DataError, match="line 5 has 2 values, the label row .line 3. has 3 columns"):
+        read_storage(path)
+
+
+def test_quaternion_table_is_refused_by_name(tmp_path):
+    path = tmp_path / "orientations.sto"
+    path.write_text("DataType=Quaternion\nversion=3\nendheader\ntime\ttorso_imu\n0\t0.5,0.4,-0.6,0.2\n")
+    with pytest.raises(DataError, match="DataType=Quaternion"):
+        read_storage(path)
+
+
+# ------------------------------------------------------------------ OpenSim's own example files
+
+
+def test_opensim3_ik_file_gait2354(opensim_data):
+    header, labels, data = read_storage(opensim_data / "gait2354_subject01_walk1_ik.mot")
+    assert header["name"] == "Coordinates" and header["inDegrees"] is True and header["version"] == 1
+    assert header["comments"] == ["Units are S.I. units (second, meters, Newtons, ...)", "Angles are in degrees."]
+    assert header["notes"] == [] and data.shape == (73, 24) and labels[10] == "knee_angle_r"
+    assert data[0, 0] == 0.4 and data[0, 10] == -55.24623342
+    # gait2354's knee is negative in flexion, as ours: kept, not negated.
+    t, q = kinematics_from_storage(opensim_data / "gait2354_subject01_walk1_ik.mot")
+    assert q[1].min() < -60.0 and q[1].max() < 10.0
+    np.testing.assert_array_equal(q[1], data[:, 10])
+
+
+def test_opensim_id_file_gait2354(opensim_data):
+    header, labels, data = read_storage(opensim_data / "gait2354_inverse_dynamics.sto")
+    assert header["name"] == "Inverse Dynamics Generalized Forces" and header["inDegrees"] is False
+    assert labels[7] == "hip_flexion_r_moment" and data.shape == (73, 24)
+    assert data[0, 7] == 25.83422421
+
+
+def test_opensim_tutorial_file_with_wrong_nrows(opensim_data):
+    header, labels, data = read_storage(opensim_data / "crouch1.mot")
+    assert data.shape[0] == 119 and header["nRows"] == 120
+    assert "nRows=120, the file has 119 data rows" in header["notes"][0]
+
+
+def test_opensim4_table_with_empty_first_line_and_trailing_tabs(opensim_data):
+    header, labels, data = read_storage(opensim_data / "moco_emg.sto")
+    assert header["name"] is None and header["version"] == 3 and header["inDegrees"] is None
+    assert header["OpenSimVersion"].startswith("4.3")
+    assert labels == ["time", "soleus", "gastrocnemius", "tibialis_anterior", "hamstrings", "biceps_femoris",
+                      "vastus", "rectus_femoris", "gluteus"]
+    assert data.shape == (235, 9) and data[0, 0] == 0.83
+    header, labels, data = read_storage(opensim_data / "muscle_emg.sto")
+    assert header["name"] == "muscle_emg" and header["nRows"] == 11 and header["notes"] == []
+    assert labels == ["time", "BIClong.activation"] and data[8].tolist() == [0.8, 1.0]
+
+
+def test_knee_sign_follows_the_opensim_model(opensim_data):
+    # Rajagopal-type model (Moco example): knee_angle_r positive in flexion -> negated.
+    _, q = kinematics_from_storage(opensim_data / "moco_coordinates.mot")
+    assert q[1].max() <= 0.0 and q[1].min() < -60.0
+    # gait10dof18musc: negative in flexion -> kept (up to 4.9 deg of hyperextension in the file).
+    _, q = kinematics_from_storage(opensim_data / "gait10dof18musc_subject01_walk_IK.mot")
+    assert q[1].min() < -60.0 and 4.9 < q[1].max() < 5.0
+    assert knee_sign_from_data([1.0, 70.0]) == -1.0 and knee_sign_from_data([2.0, -70.0]) == 1.0
+
+
+def test_knee_sign_of_a_standing_trial_must_be_given(tmp_path):
+    path = tmp_path / "stand.mot"
+    write_storage(path, [0.0, 0.01], {"ankle_angle_r": [2.0, 2.0], "knee_angle_r": [3.0, 4.0],
+                                      "hip_flexion_r": [5.0, 5.0]}, in_degrees=True)
+    with pytest.raises(DataError, match="cannot tell whether the OpenSim model's knee") as e:
+        kinematics_from_storage(path)
+    assert str(path) in str(e.value) and "'knee_angle_r'" in str(e.value)
+    _, q = kinematics_from_storage(path, knee_sign=-1.0)
+    assert q[1].tolist() == [-3.0, -4.0]

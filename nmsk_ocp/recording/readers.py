@@ -556,7 +556,8 @@ def read_joint_angles(path, **options) -> JointAngles:
 
     ``.mot``/``.sto`` go through :func:`nmsk_ocp.trials.storage.kinematics_from_storage`
     (our own ``ankle/knee/hip`` columns, or OpenSim's ``ankle_angle_r``,
-    ``knee_angle_r`` (sign flipped), ``hip_flexion_r``); ``.bvh`` through
+    ``knee_angle_r`` (its sign from the data: kept when negative in flexion, as in
+    gait2354, flipped when positive, as in Rajagopal), ``hip_flexion_r``); ``.bvh`` through
     :func:`nmsk_ocp.trials.bvh.bvh_to_trial_columns` (sagittal joint centres).
     ``options`` go to those functions (``in_degrees``, ``side``; ``joints``,
     ``forward_axis``, ``up_axis``).

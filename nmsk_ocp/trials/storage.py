@@ -9,7 +9,16 @@ variants in use are all read:
 * SIMM-era ``.mot``: a name line, ``datacolumns N``, ``datarows N``,
   ``range a b``;
 * OpenSim 4 TimeSeriesTable: only ``key=value`` lines (``DataType=``,
-  ``version=3``, ``OpenSimVersion=``, ``inDegrees=``), no name line.
+  ``version=3``, ``OpenSimVersion=``, ``inDegrees=``), no name line (or an
+  empty first line).
+
+Labels and values are separated by tabs or spaces. As in OpenSim 4's own
+reader (``DelimFileAdapter``), the table is what the label row and the data
+rows say: ``nRows`` and ``nColumns`` are informational, and when they
+disagree with the table (OpenSim writes ``nColumns=40`` over 32 labels in
+some analyses; some tutorial files say ``nRows=120`` over 119 rows) the file
+is read and the header's ``notes`` say so. A data row whose number of values
+differs from the label row is an error, as it is for OpenSim.
 
 :func:`write_storage` writes the OpenSim 4 Storage form (name line,
 ``version=1``, ``nRows``, ``nColumns``, ``inDegrees``, ``endheader``, tab
@@ -37,11 +46,16 @@ from nmsk_ocp.base.names import JOINTS
 
 _SIMM_KEYS = {"datacolumns": "nColumns", "datarows": "nRows"}
 
-#: OpenSim coordinate names of the right leg (gait2392 / Rajagopal models),
-#: with the sign that turns each into the geometry convention of docs/model.md section 0.
-#: OpenSim's knee_angle_r is positive in flexion; ours is negative in flexion.
-OPENSIM_COORDINATES = {"ankle": ("ankle_angle", 1.0), "knee": ("knee_angle", -1.0),
+#: OpenSim coordinate names of the right leg, with the sign that turns each into the geometry
+#: convention of docs/model.md section 0 (ankle + dorsiflexion, knee negative in flexion, hip
+#: + flexion). The knee's sign depends on the OpenSim model: gait2354, gait2392 and
+#: gait10dof18musc have knee_angle_r negative in flexion (range -120..10 deg), as ours is;
+#: Rajagopal-type models have it positive in flexion (range 0..120 deg). ``None``: decided
+#: from the data (:func:`knee_sign_from_data`).
+OPENSIM_COORDINATES = {"ankle": ("ankle_angle", 1.0), "knee": ("knee_angle", None),
                        "hip": ("hip_flexion", 1.0)}
+#: Knee angles [deg] inside +-this are possible in both OpenSim knee conventions.
+KNEE_AMBIGUOUS_DEG = 10.0
 
 
 def _parse_bool(value: str, where: str, line_no: int) -> bool:
@@ -102,9 +116,9 @@ def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
     Raises
     ------
     DataError
-        No ``endheader``, a label count that differs from the rows, a
-        non-numeric cell (naming the line and the column), or nRows/nColumns
-        that disagree with the data.
+        No ``endheader``, a data row whose number of values differs from the
+        label row, a non-numeric cell (naming the line and the column), or a
+        ``DataType`` other than ``double`` (quaternion or vector tables).
 
     Examples
     --------
@@ -137,6 +151,10 @@ def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
             header["name"] = s          # the first line is the name when it is not key=value
         else:
             header["comments"].append(s)
+    dtype = str(header.get("DataType", "double")).strip()
+    if dtype.lower() != "double":
+        raise DataError(f"{where}: DataType={dtype}: each cell holds a {dtype}, not one number; only "
+                        "tables of numbers (DataType=double: angles, moments, envelopes) are read")
     body = [(i, s) for i, s in enumerate(lines[end + 1:], start=end + 2) if s.strip()]
     if not body:
         raise DataError(f"{where}: no column label row after 'endheader'")
@@ -155,13 +173,14 @@ def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
             except ValueError:
                 raise DataError(f"{where}: line {line_no} (data row {r + 1}), column "
                                 f"'{labels[c]}': {cell!r} is not a number") from None
-    if "nRows" in header and isinstance(header["nRows"], int) and header["nRows"] != data.shape[0]:
-        raise DataError(f"{where}: header says nRows={header['nRows']} but the file has "
-                        f"{data.shape[0]} data rows; the file is truncated or the header is wrong")
-    if ("nColumns" in header and isinstance(header["nColumns"], int)
-            and header["nColumns"] != len(labels)):
-        raise DataError(f"{where}: header says nColumns={header['nColumns']} but the label row "
-                        f"has {len(labels)} columns (time included)")
+    header["notes"] = []
+    if isinstance(header.get("nRows"), int) and header["nRows"] != data.shape[0]:
+        header["notes"].append(f"{where}: the header says nRows={header['nRows']}, the file has "
+                               f"{data.shape[0]} data rows; the rows were read (as OpenSim does)")
+    if isinstance(header.get("nColumns"), int) and header["nColumns"] != len(labels):
+        header["notes"].append(f"{where}: the header says nColumns={header['nColumns']}, the label row "
+                               f"(line {label_line}) has {len(labels)} columns (time included); the "
+                               "label row was used (as OpenSim does)")
     return header, labels, data
 
 
@@ -220,8 +239,49 @@ def _find(labels: list[str], candidates: list[str]) -> int | None:
     return None
 
 
+def knee_sign_from_data(knee_deg, where: str = "storage file", column: str = "knee_angle_r") -> float:
+    """The sign that turns an OpenSim knee angle into the model's (negative in flexion).
+
+    The two OpenSim conventions do not overlap outside +-:data:`KNEE_AMBIGUOUS_DEG`:
+    gait2354/gait2392/gait10dof18musc knees range over -120..10 deg (negative in flexion:
+    the sign is +1), Rajagopal-type knees over 0..120 deg (positive in flexion: -1). The
+    sign is the one under which the largest excursion is flexion.
+
+    Parameters
+    ----------
+    knee_deg : array (N,)
+        The file's knee angle, deg.
+    where, column : str
+        For the message.
+
+    Returns
+    -------
+    float
+        +1.0 or -1.0.
+
+    Raises
+    ------
+    DataError
+        The knee never leaves +-10 deg (a standing trial): either convention fits, and the
+        sign must be given (a map's ``knee: -knee_angle_r`` or ``knee_sign``).
+
+    Example
+    -------
+    >>> knee_sign_from_data([5.0, 40.0, 70.0]), knee_sign_from_data([-5.0, -55.0])
+    (-1.0, 1.0)
+    """
+    x = np.asarray(knee_deg, float)
+    lo, hi = float(np.nanmin(x)), float(np.nanmax(x))
+    if max(abs(lo), abs(hi)) <= KNEE_AMBIGUOUS_DEG:
+        raise DataError(f"{where}: column '{column}' stays within +-{KNEE_AMBIGUOUS_DEG:g} deg "
+                        f"({lo:.1f} to {hi:.1f} deg), so it cannot tell whether the OpenSim model's knee "
+                        "is positive in flexion (Rajagopal: flip it, 'knee: -knee_angle_r' in a map) or "
+                        "negative (gait2354, gait2392, gait10dof18musc: keep it); say which")
+    return -1.0 if hi > -lo else 1.0
+
+
 def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = None,
-                            side: str = "r") -> tuple[np.ndarray, np.ndarray]:
+                            side: str = "r", knee_sign: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Time and the three relative joint angles (degrees, geometry convention).
 
     Columns are found, per joint, first by our own names ``ankle``, ``knee``,
@@ -230,11 +290,14 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
     ``knee_angle_r``, ``hip_flexion_r`` (or ``_l`` with ``side='l'``, or
     the OpenSim 4 path form ``/jointset/.../knee_angle_r/value``).
 
-    Conversions: radians -> degrees when the file says ``inDegrees=no``;
-    OpenSim's ``knee_angle_r`` is positive in flexion, so it is negated
-    (our knee is 0 at full extension and negative in flexion). OpenSim's
-    ankle (+ dorsiflexion) and hip_flexion (+ flexion) already agree in
-    sign. Note that OpenSim's hip_flexion is thigh-to-pelvis, while the
+    Conversions: radians -> degrees when the file says ``inDegrees=no``.
+    Our knee is 0 at full extension and negative in flexion; OpenSim's
+    ``knee_angle_r`` is negative in flexion in gait2354, gait2392 and
+    gait10dof18musc (kept) and positive in flexion in Rajagopal-type models
+    (negated). ``knee_sign`` says which (+1 keeps, -1 flips); without it the
+    data decide (:func:`knee_sign_from_data`, an error when the knee never
+    leaves +-10 deg). OpenSim's ankle (+ dorsiflexion) and hip_flexion
+    (+ flexion) already agree in sign. Note that OpenSim's hip_flexion is thigh-to-pelvis, while the
     model's hip is thigh-to-HAT; the lumbar angle is not added here.
 
     Parameters
@@ -244,6 +307,8 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
         Overrides the header; required when the header has no ``inDegrees``.
     side : {'r', 'l'}
         Which leg's OpenSim coordinates to use.
+    knee_sign : {1.0, -1.0}, optional
+        Multiplies an OpenSim knee column; default: from the data.
 
     Returns
     -------
@@ -280,5 +345,7 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
             raise DataError(f"{where}: no column for the {joint} angle; expected '{joint}' or "
                             f"'{opensim}_{side}' (labels: {', '.join(labels)})")
         x = data[:, i] if in_degrees else np.degrees(data[:, i])
+        if sign is None:
+            sign = knee_sign if knee_sign is not None else knee_sign_from_data(x, where, labels[i])
         angles.append(sign * x)
     return data[:, it].copy(), np.array(angles)
