@@ -48,6 +48,8 @@ from nmsk_ocp.base.jsonio import jsonable
 from nmsk_ocp.base.layout import DECK_LAYOUT
 from nmsk_ocp.base.layout import GROUPS as VARIABLE_GROUPS
 from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES
+from nmsk_ocp.base.result import Summary
+from nmsk_ocp.trials.trajectory import Trajectory
 
 from .goals import ANTAGONIST_PAIRS
 
@@ -68,8 +70,9 @@ def _is_angular(name):
     return name in JOINTS or (name.endswith("_vel") and name[:-4] in JOINTS)
 
 
-class Result:
-    """Trajectories by name, the solver's report and the study metrics of one solve.
+class Result(Trajectory):
+    """Trajectories by name, the solver's report and the study metrics of one solve: a
+    :class:`~nmsk_ocp.trials.trajectory.Trajectory` on the transcription's grid.
 
     Parameters
     ----------
@@ -93,8 +96,7 @@ class Result:
     """
 
     def __init__(self, time, trajectories, summary, weights=None, is_node=None):
-        self.time = np.asarray(time, float)
-        self.trajectories = {k: np.asarray(v, float) for k, v in trajectories.items()}
+        super().__init__(time, trajectories, name="result")
         self.summary = summary
         if weights is None:
             dt = np.diff(self.time)
@@ -103,6 +105,52 @@ class Result:
             weights[1:] += dt / 2
         self.weights = np.asarray(weights, float)
         self.is_node = np.ones(self.time.size, bool) if is_node is None else np.asarray(is_node, bool)
+
+    # ------------------------------------------------------------------ the result protocol
+    #: the tables of :meth:`table` (nmsk_ocp.base.result)
+    TABLES = ("trajectories", "metrics")
+
+    @property
+    def summary(self) -> Summary:
+        """The solver's report (``summary.json``) by name; called, the line a person reads."""
+        return self._summary
+
+    @summary.setter
+    def summary(self, figures) -> None:
+        self._summary = figures if isinstance(figures, Summary) else Summary(figures, report_text)
+
+    @property
+    def tables(self) -> tuple:
+        return self.TABLES
+
+    def table(self, name) -> list:
+        """The rows of table ``name``: ``trajectories`` (one row per grid point, the columns of
+        ``trajectories.csv``: angles in deg, speeds in deg/s, else SI) or ``metrics`` (one row per
+        study metric and member: ``metric``, ``of`` (a muscle, joint or axis; "" for a scalar),
+        ``value`` in the metric's unit, see :meth:`metrics`).
+
+        Example
+        -------
+        >>> r.table("metrics")[0]                  # doctest: +SKIP
+        {'metric': 'energy_J', 'of': '', 'value': 311.2}
+        """
+        if name == "trajectories":
+            cols = self.columns()
+            return [dict(zip(cols, row)) for row in zip(*(v.tolist() for v in cols.values()))]
+        if name == "metrics":
+            m = self.summary.get("metrics") or self.metrics()
+            return [{"metric": k, "of": of, "value": jsonable(v)} for k, fig in m.items()
+                    for of, v in (fig.items() if isinstance(fig, dict) else [("", fig)])]
+        from nmsk_ocp.base.result import unknown_table
+        raise unknown_table(name, self.TABLES)
+
+    def columns(self) -> dict:
+        """The columns of ``trajectories.csv`` by name: ``time`` [s], ``quadrature_weight`` [s],
+        ``is_node`` (1 or 0), then each trajectory (angles deg, speeds deg/s, else SI)."""
+        cols = {"time": self.time, "quadrature_weight": self.weights, "is_node": self.is_node.astype(float)}
+        for k, v in self.trajectories.items():
+            cols[k] = np.degrees(v) if _is_angular(k) else v
+        return cols
 
     # ------------------------------------------------------------------ access
     @property
@@ -205,7 +253,7 @@ class Result:
         traj.update({n: V[i] for i, n in enumerate(problem.algebraic_names)})
         Xl = problem.layout("x")
         q, qd = X[Xl.q], X[Xl.qdot]
-        D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
+        D = problem.deck.evaluate(tr.time)
         if problem.actuation == "muscle":
             from .chain import outputs
             A, Un = (np.array(v) for v in outputs(problem, X, U, p, tr.n_points))
@@ -233,15 +281,13 @@ class Result:
         summary = dict(info)
         summary["problem"] = describe_problem(problem)
         res = cls(tr.time, traj, summary, tr.quadrature_weights(), tr.is_node)
-        summary["metrics"] = res.metrics()
+        res.summary["metrics"] = res.metrics()
         return res
 
     # ------------------------------------------------------------------ files
     def to_csv(self, path):
         """Write ``trajectories.csv`` (angles deg, speeds deg/s, else SI; a quadrature_weight column)."""
-        cols = {"time": self.time, "quadrature_weight": self.weights, "is_node": self.is_node.astype(float)}
-        for k, v in self.trajectories.items():
-            cols[k] = np.degrees(v) if _is_angular(k) else v
+        cols = self.columns()
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         with open(path, "w", newline="") as f:
             wr = csv.writer(f)
@@ -319,6 +365,30 @@ class Result:
     def __repr__(self):
         return (f"<Result {self.summary.get('problem', {}).get('name', '')}: {self.status}, "
                 f"{self.iterations} iterations, objective {self.objective}>")
+
+
+def report_text(summary) -> str:
+    """The text of a solve's report: status, iterations, solve time, objective, largest constraint
+    violation and the scalar study metrics.
+
+    Example
+    -------
+    >>> report_text({"status": "Solve_Succeeded", "iterations": 12, "objective": 0.5})
+    'Solve_Succeeded in 12 iterations; objective 0.5'
+    """
+    def number(v):
+        return f"{v:.6g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+    parts = [f"{summary.get('status', 'unknown')} in {summary.get('iterations')} iterations"]
+    if "solve_s" in summary.get("wall_time", {}):
+        parts.append(f"{summary['wall_time']['solve_s']:.2f} s")
+    if summary.get("objective") is not None:
+        parts.append(f"objective {number(summary['objective'])}")
+    if "max" in summary.get("constraint_violation", {}):
+        parts.append(f"max constraint violation {number(summary['constraint_violation']['max'])}")
+    line = "; ".join(parts)
+    scalars = {k: v for k, v in (summary.get("metrics") or {}).items() if not isinstance(v, dict)}
+    return line + "".join(f"\n{k}: {number(v)}" for k, v in scalars.items())
 
 
 def _head_motion(problem):

@@ -13,6 +13,8 @@ Example
 >>> results = run_config(load_config("configs/bracing_surge.yaml"))      # doctest: +SKIP
 >>> sorted(results)                                                       # doctest: +SKIP
 ['co_contraction', 'head_stability', 'min_effort', 'min_metabolic_energy']
+>>> results.status, results.table("comparison")[0]["strategy"]            # doctest: +SKIP
+('all 4 converged', 'min_effort')
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import csv
 import json
 import os
 import time
+from collections.abc import Mapping
 from concurrent.futures import wait
 from dataclasses import dataclass
 
@@ -29,9 +32,11 @@ import numpy as np
 from nmsk_ocp.base.errors import SolverError
 from nmsk_ocp.base.jsonio import jsonable
 from nmsk_ocp.base.names import JOINTS
+from nmsk_ocp.base.object_result import ObjectResult
 from nmsk_ocp.base.worker_pool import WorkerPool, usable_cores
 from nmsk_ocp.ocp.build import build_deck, build_model_from_config, build_problem, resolve_guess
 
+from .result import Result
 from .solver import COMPILE_PAYS_AFTER_S, compile_if_it_pays, solve
 
 
@@ -63,7 +68,7 @@ def default_workers(n_problems: int) -> int:
 
 
 @dataclass
-class StrategyRun:
+class SolvePlan:
     """What each solve of a config needs (set once per worker process)."""
 
     cfg: object
@@ -75,15 +80,15 @@ class StrategyRun:
 
 
 #: the run a worker process solves for (set by its initializer)
-_RUN: StrategyRun | None = None
+_RUN: SolvePlan | None = None
 
 
-def _set_run(run: StrategyRun) -> None:
+def _set_run(run: SolvePlan) -> None:
     global _RUN
     _RUN = run
 
 
-def solve_strategy(run: StrategyRun, name: str, compile_if_slow: bool = True):
+def solve_strategy(run: SolvePlan, name: str, compile_if_slow: bool = True):
     """Solve one strategy (or the config's one problem) and write its result folder."""
     res = solve(run.problems[name], run.cfg.solver_for(name), guess=run.guess, compile_if_slow=compile_if_slow)
     if run.descriptions.get(name):
@@ -97,7 +102,7 @@ def _solve_in_worker(name: str):
     return solve_strategy(_RUN, name, compile_if_slow=False)
 
 
-def request_compile(run: StrategyRun, job) -> None:
+def request_compile(run: SolvePlan, job) -> None:
     """Ask for the background compile of strategy ``job = (name, solve_s)``'s NLP (for the next
     run) if that solve was slow; the compiles queue and run one at a time, at the lowest
     priority."""
@@ -109,7 +114,7 @@ def _request_compile_in_worker(job) -> None:
     request_compile(_RUN, job)
 
 
-def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=None) -> dict:
+def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=None) -> "StrategyRun":
     """Solve a config's problem (or each of its strategies) and write the results.
 
     The strategies are independent problems on one model, solved side by side
@@ -134,13 +139,13 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
 
     Returns
     -------
-    dict
-        Strategy name (or the config's name) -> Result.
+    StrategyRun
+        Strategy name (or the config's name) -> Result, and their comparison.
 
     Raises
     ------
     SolverError
-        After writing everything, if a solve did not converge.
+        After writing everything, if a solve did not converge (its ``result``: the StrategyRun).
     """
     echo = echo or (lambda *a, **k: None)
     out_dir = out_dir or cfg.output.get("directory") or os.path.join("results", cfg.name)
@@ -164,7 +169,7 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
         p.validate()
     names = list(problems)
     single = len(problems) == 1 and not cfg.strategies
-    run = StrategyRun(cfg, problems, guess,
+    run = SolvePlan(cfg, problems, guess,
                       folders={n: out_dir if single else os.path.join(out_dir, n) for n in names}, plots=plots,
                       descriptions={n: s.get("description") for n, s in runs.items()} if cfg.strategies else {})
     workers = default_workers(len(names)) if workers is None else max(1, min(int(workers), len(names)))
@@ -202,19 +207,109 @@ def run_config(cfg, out_dir=None, plots=None, echo=print, only=None, workers=Non
         else:
             for job in slow:
                 request_compile(run, job)
-    failed = [f"{n} ({r.status})" for n, r in results.items() if not r.success]
     echo(f"total {time.perf_counter() - t0:.1f} s")
-    if failed:
-        raise SolverError(f"{len(failed)} of {len(results)} solve(s) did not converge: {', '.join(failed)}; "
-                          f"results written to {out_dir}")
-    return results
+    outcome = StrategyRun(results, out_dir, single=single)
+    if not outcome.success:
+        error = SolverError(f"{outcome.status}; results written to {out_dir}")
+        error.result = outcome
+        raise error
+    return outcome
+
+
+class StrategyRun(ObjectResult, Mapping):
+    """What :func:`run_config` solved: strategy name (or the config's name) -> :class:`Result`,
+    read as that mapping (``run["min_effort"].objective``), with the result protocol of
+    :mod:`nmsk_ocp.base.result` around it.
+
+    ``summary`` is the comparison (``comparison.json``: per strategy the study metrics of
+    :meth:`Result.metrics`, status, iterations, objective, solve time [s]); ``table("comparison")``
+    the rows of ``comparison.csv``; ``success`` is True when every solve converged. ``single``: the
+    config had no strategies, its one result is the folder itself (no comparison files).
+
+    Example
+    -------
+    >>> run = StrategyRun.load("results/bracing_surge")          # doctest: +SKIP
+    >>> run.status, run.table("comparison")[0]["energy_J"]       # doctest: +SKIP
+    ('all 4 converged', 311.2)
+    """
+
+    FILENAME = "comparison.json"
+    TABLES = {"comparison": lambda document: comparison_rows(document)}
+    INFINITY = 1e308
+
+    def __init__(self, results: Mapping, folder=None, single: bool = False):
+        self.results = dict(results)
+        self.folder = None if folder is None else os.fspath(folder)
+        self.single = bool(single)
+
+    def __getitem__(self, name):
+        return self.results[name]
+
+    def __iter__(self):
+        return iter(self.results)
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def __repr__(self):
+        return f"<StrategyRun {list(self.results)}: {self.status}>"
+
+    def to_document(self) -> dict:
+        return comparison(self.results)
+
+    @property
+    def success(self) -> bool:
+        return bool(self.results) and all(r.success for r in self.results.values())
+
+    @property
+    def status(self) -> str:
+        if self.single:
+            return next(iter(self.results.values())).status
+        failed = [f"{n} ({r.status})" for n, r in self.results.items() if not r.success]
+        if not failed:
+            return f"all {len(self.results)} converged"
+        return f"{len(failed)} of {len(self.results)} solve(s) did not converge: {', '.join(failed)}"
+
+    def summary_text(self, figures) -> str:
+        lines = [report_line(n, r) for n, r in self.results.items()]
+        return "\n".join(lines if self.single else lines + [format_comparison(figures)])
+
+    def save(self, folder, plots: bool = False) -> str:
+        """Write each result's folder (``folder/<strategy>``, or ``folder`` itself for a config
+        without strategies) and, with strategies, ``comparison.json`` and ``.csv`` (and ``.png``
+        with ``plots``); returns the folder."""
+        for name, res in self.results.items():
+            res.save(folder if self.single else os.path.join(folder, name), plot=plots)
+        if not self.single:
+            write_comparison_files(self.results, folder, plots, lambda *a, **k: None)
+        self.folder = os.fspath(folder)
+        return self.folder
+
+    @classmethod
+    def from_document(cls, document, folder):
+        return cls({n: Result.load(os.path.join(folder, n)) for n in document}, folder)
+
+    @classmethod
+    def load(cls, folder):
+        """Reopen a folder :func:`run_config` (or :meth:`save`) wrote: a comparison's, or one result's."""
+        if not os.path.exists(os.path.join(folder, cls.FILENAME)) and \
+                os.path.exists(os.path.join(folder, "trajectories.csv")):
+            res = Result.load(folder)
+            name = res.summary.get("problem", {}).get("name") or os.path.basename(os.path.abspath(folder))
+            return cls({name: res}, folder, single=True)
+        return super().load(folder)
 
 
 def write_comparison(cfg, results, out_dir, plots, echo) -> None:
     """With strategies: ``comparison.json``, ``.csv`` and (with ``plots``) ``.png`` in ``out_dir``,
     and the table on ``echo``."""
-    if not cfg.strategies:
-        return
+    if cfg.strategies:
+        write_comparison_files(results, out_dir, plots, echo)
+
+
+def write_comparison_files(results, out_dir, plots, echo) -> None:
+    """``comparison.json``, ``.csv`` and (with ``plots``) ``.png`` of ``results`` (name -> Result)
+    in ``out_dir``, and the table on ``echo``."""
     table = comparison(results)
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, "comparison.json"), "w") as f:
@@ -236,8 +331,17 @@ def comparison(results) -> dict:
     return out
 
 
-def write_comparison_csv(table, path):
-    """One row per strategy, one column per scalar metric."""
+def comparison_rows(table) -> list:
+    """One row per strategy of a :func:`comparison` table: ``strategy``, ``status``, ``iterations``,
+    ``objective``, ``energy_J`` [J], ``mean_metabolic_power_W`` [W], ``effort``, then per muscle
+    ``peak_force_<M>_N`` [N], per joint ``excursion_<j>_deg`` [deg] and ``cci_<j>``, per axis
+    ``head_excursion_<x|y>_mm`` [mm] and ``head_acc_rms_<x|y>`` [m/s^2].
+
+    Example
+    -------
+    >>> comparison_rows({"a": {"status": "Solve_Succeeded", "energy_J": 2.0}})[0]["energy_J"]
+    2.0
+    """
     rows = []
     for name, m in table.items():
         row = {"strategy": name, "status": m.get("status"), "iterations": m.get("iterations"),
@@ -254,6 +358,12 @@ def write_comparison_csv(table, path):
         for a, v in m.get("head_acceleration_rms", {}).items():
             row[f"head_acc_rms_{a}"] = v
         rows.append(row)
+    return rows
+
+
+def write_comparison_csv(table, path):
+    """One row per strategy, one column per scalar metric (:func:`comparison_rows`)."""
+    rows = comparison_rows(table)
     keys = list(dict.fromkeys(k for r in rows for k in r))
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
