@@ -194,3 +194,25 @@ def test_bad_config_names_the_key(generated, change, message):
     from nmsk_ocp.ocp.inverse.identify import Setup
     with pytest.raises(DataError, match=message):
         Setup(identify_config_from_dict({**_config(generated["clean"]), **change}, source="bad.yaml"))
+
+
+def test_a_small_weight_whose_interval_reaches_zero_is_not_determined():
+    """Planted gradients (no OCP): goal 3's weight (0.064) is needed but its gradient is 0.9 collinear with
+    goal 2's, so its interval runs from below 0 to 0.135. Clipped to [0, 0.135] its half-width is 0.068,
+    under the absolute 0.1; taken before clipping and against the weight itself it is not determined.
+    Goal 1 (0.63 +/- 0.02) stays determined."""
+    from nmsk_ocp.ocp.inverse.kkt import Projection, fit_weights
+    rng = np.random.default_rng(1)
+    n = 40
+    rng.normal(size=n)                     # the draw the planted numbers were found with
+    d = rng.normal(size=n)
+    r3 = 0.9 * d + np.sqrt(1 - 0.81) * rng.normal(size=n)
+    R = np.column_stack([-(0.3 * d + 0.075 * r3) / 0.625 + 0.02 * rng.normal(size=n), d, r3])
+    proj = Projection(gram=R.T @ R, raw_norms=10 * np.linalg.norm(R, axis=0), bound_rows=np.zeros((0, 3)),
+                      bound_sign=np.zeros(0), counts={}, timing={})
+    fit = fit_weights(proj)
+    assert fit.weights[2] < 0.1 and fit.intervals[2, 0] == 0.0
+    assert (fit.intervals[2, 1] - fit.intervals[2, 0]) / 2 < 0.1      # what the clipped width would have passed
+    assert not fit.determined[2] and fit.determined[0]
+    # the relative test is what decides here: with it switched off the goal would pass
+    assert fit_weights(proj, determined_relative_width=np.inf).determined[2]

@@ -22,7 +22,7 @@ section 4 gives units and defaults)::
     final: measured                 # the measured angles and speeds at the end, or free
     measurement: {cutoff_hz: null, reconstruct: true, angle_sd_deg: 0.2, emg_sd: 0.05}
     kkt: {bound_tolerance: 0.01, rows: controls, interval_margin: 0.5, interval_floor: 0.05,
-          determined_width: 0.1, pure_regularization: 0.01}
+          determined_width: 0.1, determined_relative_width: 0.5, pure_regularization: 0.01}
     refine: false                   # the bilevel refinement (derivative-free, on the simplex)
     refinement: {max_evaluations: 40, initial_step: 0.5, angle_scale_deg: 1.0, emg_scale: 0.05}
     solver: {max_iter: 1000}
@@ -58,6 +58,8 @@ KKT = Section({"bound_tolerance": Field(float, 0.01, lo=0.0, hi=0.5, unit="(frac
                "interval_margin": Field(float, 0.5, lo=0.0, unit="(relative to the best residual)"),
                "interval_floor": Field(float, 0.05, lo=0.0, hi=1.0, unit="(relative residual)"),
                "determined_width": Field(float, 0.1, lo=0.0, hi=1.0, unit="(weight on the simplex)"),
+               "determined_relative_width": Field(float, 0.5, lo=0.0, lo_open=True,
+                                                  unit="(half-width over the weight)"),
                "pure_regularization": Field(float, 0.01, lo=0.0, unit="(relative to the measurement's)")})
 REFINEMENT = Section({"max_evaluations": Field(int, 40, lo=1, hi=100000),
                       "initial_step": Field(float, 0.5, lo=0.0, lo_open=True, unit="(log weight)"),

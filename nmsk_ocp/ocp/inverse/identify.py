@@ -462,7 +462,7 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
     tr = kkt_problem.transcript
     measured_values = np.abs(np.array(tr.goal_values(w, tr.parameter_values())).ravel())
     first = fit_weights(proj, np.where(measured_values > 0, measured_values, 1.0), k["interval_margin"],
-                        k["interval_floor"], k["determined_width"])
+                        k["interval_floor"], k["determined_width"], k["determined_relative_width"])
     timing["step1_s"] = time.perf_counter() - t1
     timing["kkt_s"] = first.timing["gradients"] + first.timing["projection"] + first.timing["qp"]
     progress(f"inverse KKT: relative residual {first.residual:.3g}, {timing['step1_s']:.1f} s (the KKT itself "
@@ -478,7 +478,8 @@ def identify_strategy(config, out_dir=None, progress=print, plots=None, model=No
         progress("pure optima (each goal nearly alone; their values scale the goals):")
         pure_results, scales, sources = pure_optima(setup, w, guess=guess, progress=progress)
     timing["pure_optima_s"] = time.perf_counter() - t
-    fit = fit_weights(proj, scales, k["interval_margin"], k["interval_floor"], k["determined_width"])
+    fit = fit_weights(proj, scales, k["interval_margin"], k["interval_floor"], k["determined_width"],
+                      k["determined_relative_width"])
     progress(f"weights with each goal in units of its pure optimum: {_fmt(cfg.labels, fit.weights)}; "
              f"singular values {', '.join(f'{s_:.3g}' for s_ in fit.singular_values)}")
     undetermined = [lab for lab, d in zip(cfg.labels, fit.determined) if not d]

@@ -329,11 +329,39 @@ def _theta_of(phi, c, i, value):
     return float(a / (a + b)) if a + b > 0 else 0.0
 
 
+def determined_half_widths(theta, phi, phi_half, act) -> np.ndarray:
+    """Each goal's interval half-width in the weights ``theta`` [1], before any clipping to [0, 1].
+
+    ``phi_half`` is the half-width of the active goals ``act`` in the unit-column weights ``phi``
+    (from the residual's ellipsoid, unclipped, ``inf`` along a direction the trial does not bound);
+    near the best weights ``theta_i`` is proportional to ``phi_i``, so the relative width carries
+    over: ``half_i = theta_i * phi_half / phi_i``. Goals outside ``act``, and a goal at weight 0 whose
+    ellipsoid has no width in ``phi`` terms, get ``inf``. Taking the width before clipping keeps an interval such
+    as [-0.03, 0.18], reported as [0, 0.18], from counting as half as wide as it is.
+
+    Example
+    -------
+    >>> determined_half_widths(np.array([0.5, 0.5]), np.array([0.5, 0.5]), np.array([0.05, 0.6]), [0, 1])
+    array([0.05, 0.6 ])
+    """
+    theta = np.asarray(theta, float)
+    half = np.full(theta.size, np.inf)
+    for j, i in enumerate(act):
+        if np.isfinite(phi_half[j]) and phi[i] > 0:
+            half[i] = theta[i] * phi_half[j] / phi[i]
+    return half
+
+
 def fit_weights(proj: Projection, scales=None, interval_margin: float = 0.5, interval_floor: float = 0.05,
-                determined_width: float = 0.1) -> KKTFit:
+                determined_width: float = 0.1, determined_relative_width: float = 0.5) -> KKTFit:
     """The weights on the simplex for goals divided by ``scales`` (default 1), from a :class:`Projection`:
     the small QP (the relative residual minimized, so the scales set only the units), the residual,
-    the singular values, the intervals and what is determined."""
+    the singular values, the intervals and what is determined.
+
+    A goal is determined when its interval's half-width, before clipping to [0, 1]
+    (:func:`determined_half_widths`), is at most ``determined_width`` on the simplex and at most
+    ``determined_relative_width`` times its own weight: a weight of 0.075 with an interval reaching
+    0.18 is not determined, whatever the absolute width."""
     t0 = time.perf_counter()
     k = proj.gram.shape[0]
     scales = np.ones(k) if scales is None else np.asarray(scales, float)
@@ -367,11 +395,14 @@ def fit_weights(proj: Projection, scales=None, interval_margin: float = 0.5, int
     iv, _ = _intervals(C[A], phi[act], interval_margin, interval_floor)
     intervals[act] = [[_theta_of(phi[act], nz[act], j, a), _theta_of(phi[act], nz[act], j, b)]
                       for j, (a, b) in enumerate(iv)]
-    half = np.where(np.isin(np.arange(k), act), (intervals[:, 1] - intervals[:, 0]) / 2, np.inf)
-    if len(act) > 1:            # an unbounded direction stays unbounded
-        half[act] = np.where(np.isinf(_intervals(C[A], phi[act], interval_margin, interval_floor)[1]), np.inf,
-                             half[act])
-    determined = (half <= determined_width) & ~np.isin(np.arange(k), no_effect)
+    phi_half = _intervals(C[A], phi[act], interval_margin, interval_floor)[1]
+    half = determined_half_widths(theta, phi, phi_half, act)
+    # a goal at weight 0: its interval, symmetric about 0 before clipping, is [0, upper] after it, so
+    # the upper end is its half-width; it is determined (absent) when that is small on the simplex
+    zero = [i for j, i in enumerate(act) if phi[i] == 0 and np.isfinite(phi_half[j])]
+    half[zero] = intervals[zero, 1]
+    relative_ok = (half <= determined_relative_width * theta) | (theta == 0)
+    determined = (half <= determined_width) & relative_ok & ~np.isin(np.arange(k), no_effect)
     pairs = []
     for i, j in itertools.combinations(range(k), 2):
         if determined[i] and determined[j] or col[i] == 0 or col[j] == 0:
@@ -390,7 +421,7 @@ def fit_weights(proj: Projection, scales=None, interval_margin: float = 0.5, int
 
 def inverse_kkt(problem, w, scales=None, bound_tolerance: float = 0.01, rows: str = "controls",
                 interval_margin: float = 0.5, interval_floor: float = 0.05, determined_width: float = 0.1,
-                P=None) -> KKTFit:
+                P=None, determined_relative_width: float = 0.5) -> KKTFit:
     """The normalized goal weights that make trajectory ``w`` most nearly stationary (module docstring).
 
     Parameters
@@ -412,13 +443,14 @@ def inverse_kkt(problem, w, scales=None, bound_tolerance: float = 0.01, rows: st
         A goal's interval holds the weights whose residual stays below
         ``max((1 + interval_margin) x best, interval_floor x sum_i theta_i |r_i|)`` [1]: up to half
         again the best residual, and at least a relative residual that cannot be told from zero.
-    determined_width : float
-        A goal is determined when its interval's half-width is at most this (weights on the
-        simplex).
+    determined_width, determined_relative_width : float
+        A goal is determined when its interval's half-width (before clipping) is at most
+        ``determined_width`` (weights on the simplex) and at most ``determined_relative_width``
+        times its weight [1].
 
     Returns
     -------
     KKTFit
     """
     proj = project_gradients(problem, w, bound_tolerance, rows, P)
-    return fit_weights(proj, scales, interval_margin, interval_floor, determined_width)
+    return fit_weights(proj, scales, interval_margin, interval_floor, determined_width, determined_relative_width)
