@@ -54,7 +54,25 @@ def test_tracking_leaves_a_fraction_of_the_angle_noise_that_inverse_dynamics_lea
     # against 0.015 deg): a slow deviation costs the dynamics almost no torque, so there tracking
     # can only average the measurement, as the filter does
     assert np.all(_rms(est.q - clean.raw_q) < 1.25 * _rms(noisy.q - clean.raw_q))
-    assert np.allclose(est.target, est.muscle_torque + est.residual)
+    # the torque the tracking says the skeleton needs is the skeleton's inverse dynamics (its own
+    # Function, not the tracking's stencil) along the tracked motion, at every interior sample
+    m = noisy.n - 2
+    tau_id = np.array(truth.function("inverse_dynamics").map(m)(
+        est.q[:, 1:-1], est.qdot[:, 1:-1], est.qddot[:, 1:-1], np.asarray(noisy.deck)[:, 1:-1], truth.p0))
+    assert np.allclose(est.target[:, 1:-1], tau_id, rtol=1e-9, atol=1e-7), np.abs(est.target[:, 1:-1] - tau_id).max()
+    assert est.converged and est.iterations < 20, (est.iterations, est.last_step, est.decrement)
+
+
+def test_tracking_says_when_it_stopped_before_converging(truths, monkeypatch):
+    # one Gauss-Newton iteration from the filtered angles is not the minimum under angle noise: the
+    # result says so instead of passing as converged
+    import nmsk_ocp.estimation.tracking as tracking
+    truth, _, _ = truths
+    noisy = _trial(truth, NOISY)
+    A = np.array(truth.activation_series(noisy.n, noisy.dt)(noisy.emg, truth.p0)[2])
+    monkeypatch.setattr(tracking, "MAX_ITERATIONS", 1)
+    one = track_states(truth, noisy, truth.p0, A)
+    assert not one.converged and one.iterations == 1 and one.last_step > tracking.STEP_TOL
 
 
 def test_tracking_recovers_a_hidden_damping_torque(truths):

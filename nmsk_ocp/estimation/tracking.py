@@ -62,8 +62,11 @@ from nmsk_ocp.estimation.config import TRACKING_RESIDUAL_SIGMA
 RESIDUAL_SIGMA = TRACKING_RESIDUAL_SIGMA
 #: The smallest angle noise [deg] the tracking assumes (clean data: Winter's intercept is ~0).
 MIN_ANGLE_SIGMA_DEG = 0.005
-#: Gauss-Newton stops when no angle moves by more than this [rad] or after MAX_ITERATIONS.
+#: Gauss-Newton stops, converged, when no angle moves by more than this [rad], or when the
+#: Gauss-Newton decrement (twice the predicted decrease of the objective) is below DECREMENT_TOL of
+#: the objective; otherwise it stops after MAX_ITERATIONS and says so (``converged`` False).
 STEP_TOL = 1e-8
+DECREMENT_TOL = 1e-10
 MAX_ITERATIONS = 20
 
 
@@ -76,7 +79,10 @@ class TrackedStates:
     model's joint torques along ``q`` (in both, the two end samples, where the central
     differences are not defined, take their neighbours' values);
     ``angle_misfit_deg``: per joint, the RMS of ``q - q_measured`` [deg]; ``sigma_q_deg`` per joint
-    and ``sigma_r`` [N m]: the weights used; ``iterations``.
+    and ``sigma_r`` [N m]: the weights used; ``iterations``; ``converged``: whether Gauss-Newton
+    met its stopping test (:data:`STEP_TOL`, :data:`DECREMENT_TOL`) before :data:`MAX_ITERATIONS`;
+    ``last_step`` [rad]: the largest angle change of the last iteration; ``decrement`` [1]: the
+    last Gauss-Newton decrement.
     """
 
     q: np.ndarray
@@ -88,6 +94,9 @@ class TrackedStates:
     sigma_q_deg: dict
     sigma_r: float
     iterations: int
+    converged: bool = True
+    last_step: float = 0.0
+    decrement: float = 0.0
 
     @property
     def target(self) -> np.ndarray:
@@ -192,7 +201,15 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
     rows = np.tile(np.broadcast_to(3 * k + i, (m, 3, 3)).ravel(), 3)
     cols = np.concatenate([np.broadcast_to(3 * (k + s) + j, (m, 3, 3)).ravel() for s in range(3)])
     Wq = sp.diags(np.tile(wq, n))
-    it = 0
+    def objective(Q):
+        """Half the weighted sum of squares: angle misfits and residual torques [1]."""
+        qd, qdd = _differences(Q, dt)
+        r = np.asarray(F(Q[:, 1:-1], qd, qdd, deck, a_in, *extra, p)[0])
+        e = (Q - qm).T.ravel()
+        return 0.5 * float(e @ (Wq @ e) + np.sum(r ** 2) / sigma_r ** 2)
+
+    it, converged, decrement, step = 0, False, np.inf, np.inf
+    f = objective(Q)
     for it in range(1, MAX_ITERATIONS + 1):
         qd, qdd = _differences(Q, dt)
         r, Jq, Jqd, Jqdd, _ = (np.asarray(v) for v in F(Q[:, 1:-1], qd, qdd, deck, a_in, *extra, p))
@@ -207,8 +224,20 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
         dx = spl.spsolve(H, -g)
         if not np.all(np.isfinite(dx)):
             raise SolverError(f"{trial.name}: the tracking's Gauss-Newton step is not finite (iteration {it})")
-        Q = Q + dx.reshape(n, 3).T
-        if np.abs(dx).max() < STEP_TOL:
+        decrement = float(-g @ dx)                      # the Gauss-Newton decrement: the model's decrease x 2
+        # a backtracking line search: the full step unless it raises the objective (the linearised
+        # dynamics overshoot), then halved until it lowers it (Armijo, 1e-4 of the predicted decrease)
+        alpha = 1.0
+        while True:
+            Qt = Q + alpha * dx.reshape(n, 3).T
+            ft = objective(Qt)
+            if ft <= f - 1e-4 * alpha * 0.5 * decrement or alpha < 2 ** -10:
+                break
+            alpha /= 2
+        Q, f = Qt, ft
+        step = alpha * float(np.abs(dx).max())
+        if step < STEP_TOL or decrement <= DECREMENT_TOL * max(f, 1.0):
+            converged = True
             break
     qd, qdd = _differences(Q, dt)
     r, _, _, _, tau = (np.asarray(v) for v in F(Q[:, 1:-1], qd, qdd, deck, a_in, *extra, p))
@@ -220,4 +249,5 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
     qdot[:, 1:-1] = qd
     misfit = np.degrees(np.sqrt(np.mean((Q - qm) ** 2, axis=1)))
     return TrackedStates(Q, qdot, qddot, pad(r), pad(tau), dict(zip(JOINTS, map(float, misfit))),
-                         dict(zip(JOINTS, map(float, sq))), float(sigma_r), it)
+                         dict(zip(JOINTS, map(float, sq))), float(sigma_r), it, converged, float(step),
+                         float(decrement))
