@@ -9,7 +9,8 @@ from .common import add_config_command, command_config, config_from_flags, split
 
 def run(args) -> int:
     """Calibrate as the config (or the flags) say and write every output in ``out``."""
-    from nmsk_ocp.estimation.calibration_job import load_config, normalize_config, run_calibration
+    from nmsk_ocp.estimation.calibration_job import load_config, normalize_config
+    from nmsk_ocp.jobs.run import run_job
     if args.config and (args.trial or args.subject):
         raise DataError("give either a CONFIG.yaml or --subject/--trial flags, not both")
 
@@ -24,8 +25,8 @@ def run(args) -> int:
         return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
-    run_calibration(cfg, progress=not args.quiet)
-    print(f"wrote {cfg['out']}/summary.json, report.md, tables, figures and .sto files")
+    run_job("calibrate", cfg, progress=not args.quiet)
+    print(f"wrote {cfg['out']}/summary.json, report.md, config.yaml, tables, figures and .sto files")
     return 0
 
 

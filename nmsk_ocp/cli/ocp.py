@@ -14,7 +14,8 @@ def run(args) -> int:
 
     from nmsk_ocp.ocp.build import check_size
 
-    from ..ocp import load_config, run_config
+    from ..jobs.run import run_job
+    from ..ocp import load_config
     cfg = load_config(args.config)
     check_size(cfg, allow_large=args.allow_large)
     if args.print_level is not None or args.max_iter is not None:
@@ -28,7 +29,7 @@ def run(args) -> int:
                       for n, st in cfg.strategies.items()}
         cfg = dataclasses.replace(cfg, solver=dataclasses.replace(cfg.solver, **changes), strategies=strategies)
     only = [s.strip() for s in args.strategy.split(",")] if args.strategy else None
-    run_config(cfg, out_dir=args.out, plots=not args.no_plots, only=only, workers=args.workers)
+    run_job("ocp", cfg, out_dir=args.out, plots=not args.no_plots, only=only, workers=args.workers)
     return 0
 
 

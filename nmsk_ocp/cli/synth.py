@@ -2,20 +2,16 @@
 
 from __future__ import annotations
 
-import os
-
 
 def run(args) -> int:
     """Generate the config's trials (``--out`` overrides its ``out``)."""
-    from nmsk_ocp.synth.config import check_synth_config
-    from nmsk_ocp.synth.generator import synthesize
-
-    from ..config import read_yaml
-    cfg = read_yaml(args.config, "synth config")
-    check_synth_config(cfg, args.config, allow_large=args.allow_large)
+    from nmsk_ocp.config import resolve_path
+    from nmsk_ocp.jobs.run import run_job
+    from nmsk_ocp.synth.config import load_synth_config
+    cfg = load_synth_config(args.config, allow_large=args.allow_large)
     if args.out:
-        cfg["out"] = args.out
-    summary = synthesize(cfg, os.path.dirname(os.path.abspath(args.config)))
+        cfg["out"] = resolve_path(args.out, cfg.folder)
+    summary = run_job("synth", cfg)
     n = sum(len(s["trials"]) for s in summary["subjects"].values())
     print(f"wrote {n} trials for {len(summary['subjects'])} subjects to {summary['out']}")
     return 0

@@ -147,6 +147,64 @@ class Section:
         return out
 
 
+def plain(value):
+    """``value`` in plain YAML types: tuples and read-only mappings as lists and dicts, all the way down.
+
+    Example
+    -------
+    >>> plain({"a": (1, 2)})
+    {'a': [1, 2]}
+    """
+    if isinstance(value, Mapping):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    return value
+
+
+class ConfigRecord(Mapping):
+    """The base of a package's typed config (a dataclass whose fields are the YAML keys, defaults
+    filled and paths resolved), read as a mapping too: ``cfg["out"]``, ``cfg.get(...)``,
+    ``dict(cfg)``. A field whose metadata says ``yaml=False`` is derived (``model_config``) or a
+    record of the run, not a YAML key. Setting an item sets a field; an unknown key is a
+    :class:`DataError` naming the nearest (a typo must not add a setting that nothing reads).
+
+    Example
+    -------
+    >>> @dataclasses.dataclass
+    ... class Demo(ConfigRecord):
+    ...     out: str = "results"
+    >>> d = Demo(); d["out"] = "/tmp/r"; d.to_yaml()
+    {'out': '/tmp/r'}
+    """
+
+    def __getitem__(self, key):
+        if key in self.__dataclass_fields__:
+            return getattr(self, key)
+        raise KeyError(key)
+
+    def __iter__(self):
+        return iter(self.__dataclass_fields__)
+
+    def __len__(self):
+        return len(self.__dataclass_fields__)
+
+    def __setitem__(self, key, value):
+        if key not in self.__dataclass_fields__:
+            raise DataError(f"{type(self).__name__}: unknown key '{key}'{nearest_hint(key, self.__dataclass_fields__)}")
+        setattr(self, key, value)
+
+    def setdefault(self, key, default=None):
+        """The value of ``key``, set to ``default`` first when it is None."""
+        if self[key] is None:
+            self[key] = default
+        return self[key]
+
+    def to_yaml(self) -> dict:
+        """The YAML form: every YAML key with its resolved value, in plain YAML types."""
+        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self) if f.metadata.get("yaml", True)}
+
+
 def check_number(value, key: str, where: str, unit: str = "", lo: float | None = None, hi: float | None = None,
                  lo_open: bool = False, hi_open: bool = False) -> float:
     """``value`` as a float: a finite number (``true`` refused: ``height: yes`` is not 1 m), within

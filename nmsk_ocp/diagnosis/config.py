@@ -15,9 +15,9 @@ import os
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.registry import DEFAULT_PARAMETERS, MEASUREMENT_NAMES, PARAMETER_PREFIX, check_effect_name
-from nmsk_ocp.config.files import read_yaml, resolve_path, resolve_paths
+from nmsk_ocp.config.files import looks_like_path, read_yaml, resolve_path, resolve_paths
 from nmsk_ocp.config.keys import check_keys, nearest_hint
-from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section
+from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, plain
 from nmsk_ocp.estimation.config import TRACKING_RESIDUAL_SIGMA as RESIDUAL_SIGMA
 from nmsk_ocp.model.config import flat_model_config
 
@@ -61,6 +61,8 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
         out["subject"] = resolve_path(out["subject"], folder, "subject", where)
     # the candidates are not switched on in the base model: they are tried one by one
     out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
+    if isinstance(out.get("model"), str) and looks_like_path(out["model"]):
+        out["model"] = resolve_path(out["model"], folder, "model", where)
     effects = out.get("effects")
     if isinstance(effects, str):
         raise DataError(f"{where}: effects must be a list of effect names (e.g. [{effects}]), got a string")
@@ -77,6 +79,18 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out["held_out"] = HELD_OUT.check(out.get("held_out"), where, "held_out.")
     out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
     return out
+
+
+def resolved_config(cfg, **options):
+    """``(output folder, YAML mapping)`` of a checked diagnosis config: its YAML keys, defaults
+    filled and paths absolute (``model_config`` and the run's records left out).
+
+    Example
+    -------
+    >>> resolved_config(load_config("configs/diagnose_demo.yaml"))[1]["greedy"]      # doctest: +SKIP
+    False
+    """
+    return cfg["out"], {k: plain(cfg[k]) for k in CONFIG_KEYS if k in cfg}
 
 
 #: The residual torque [N m] a tracking comparison expects the model to leave, by default

@@ -15,7 +15,7 @@ A calibration config (paths relative to the config file's folder)::
     out: results/calibrate_S1
 
 Every key is checked (an unknown key names the nearest known one); ``trials``, ``validation``
-and ``subject`` must exist.
+and ``subject`` must exist. The checked config is a :class:`CalibrationConfig`.
 
 Example
 -------
@@ -26,14 +26,22 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import MUSCLES
 from nmsk_ocp.config import check_keys, read_yaml, resolve_path
-from nmsk_ocp.config.files import resolve_paths
-from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, check_range_pair
-from nmsk_ocp.model.config import flat_model_config
+from nmsk_ocp.config.files import looks_like_path, resolve_paths
+from nmsk_ocp.config.schema import (
+    KINEMATICS,
+    LEAST_SQUARES_SOLVER,
+    ConfigRecord,
+    Field,
+    Section,
+    check_range_pair,
+)
+from nmsk_ocp.model.config import ModelConfig, flat_model_config
 
 #: The residual torque [N m] the tracking of measured angles expects the model to leave, by default
 #: (``sigma_r``; :mod:`nmsk_ocp.estimation.tracking` says how the choice was measured).
@@ -49,14 +57,79 @@ FREE_ENTRY = Section({"parameter": Field(str, None), "muscles": Field(object, No
                       "prior": Field(dict, None)})
 
 
-def load_config(path) -> dict:
-    """Read and validate a calibration config; paths are resolved against its folder."""
+@dataclasses.dataclass
+class CalibrationConfig(ConfigRecord):
+    """A checked calibration config: the YAML keys (module docstring) with defaults filled and
+    every path absolute, read as a mapping too (``cfg["trials"]``).
+
+    Attributes
+    ----------
+    trials, validation : list of str
+        Trial files (absolute).
+    subject : str or None
+        Subject YAML (absolute). ``model`` (a parameter set or a model YAML, absolute),
+        ``effects``, ``muscle_model``: the flat model keys.
+    calibrate : list of dict or None
+        The free parameters (None: the 7 Fiso scales).
+    kinematics, solver : dict
+        ``cutoff_hz`` [Hz or auto]; ``hessian``, ``max_iter``, ``tol``, ``max_wall_time`` [s].
+    target : str
+        ``auto``, ``inverse_dynamics`` or ``measured``.
+    out : str
+        The output folder (absolute).
+    model_config : ModelConfig
+        The model the flat keys name (derived, not a YAML key).
+    cutoff_hz : dict
+        The cut-off [Hz] each trial got, recorded by the run (not a YAML key).
+
+    Example
+    -------
+    >>> cfg = load_config("configs/calibrate_demo.yaml")         # doctest: +SKIP
+    >>> cfg.target, cfg["solver"]["max_iter"]                    # doctest: +SKIP
+    ('auto', 100)
+    """
+
+    trials: list
+    out: str
+    validation: list = dataclasses.field(default_factory=list)
+    subject: str | None = None
+    model: str | None = None
+    effects: object = None
+    muscle_model: str | None = None
+    calibrate: list | None = None
+    kinematics: dict = dataclasses.field(default_factory=lambda: KINEMATICS.check(None, "config"))
+    target: str = "auto"
+    solver: dict = dataclasses.field(default_factory=lambda: LEAST_SQUARES_SOLVER.check(None, "config"))
+    model_config: ModelConfig = dataclasses.field(default_factory=ModelConfig, metadata={"yaml": False})
+    cutoff_hz: dict | None = dataclasses.field(default=None, metadata={"yaml": False})
+
+
+def resolved_config(cfg: CalibrationConfig, **options):
+    """``(output folder, YAML mapping)`` of a checked calibration config (what is written as
+    ``config.yaml`` beside the results).
+
+    Example
+    -------
+    >>> resolved_config(load_config("configs/calibrate_demo.yaml"))[1]["target"]      # doctest: +SKIP
+    'auto'
+    """
+    return cfg.out, cfg.to_yaml()
+
+
+def load_config(path) -> CalibrationConfig:
+    """Read and validate a calibration config; paths are resolved against its folder.
+
+    Example
+    -------
+    >>> load_config("configs/calibrate_demo.yaml").kinematics      # doctest: +SKIP
+    {'cutoff_hz': 'auto'}
+    """
     cfg = read_yaml(path, "calibration config")
     return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
 
 
-def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration config") -> dict:
-    """Validate keys, resolve paths, fill defaults; returns a new dict."""
+def normalize_config(cfg, folder: str = ".", where: str = "calibration config") -> CalibrationConfig:
+    """Validate keys, resolve paths, fill defaults; returns a new :class:`CalibrationConfig`."""
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
     if not out.get("trials"):
@@ -68,6 +141,8 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
         if not os.path.exists(out["subject"]):
             raise DataError(f"{where}: subject file {out['subject']} does not exist")
     out["model_config"] = flat_model_config(out, folder, where)
+    if isinstance(out.get("model"), str) and looks_like_path(out["model"]):
+        out["model"] = resolve_path(out["model"], folder, "model", where)
     free = out.get("calibrate")
     if free is not None:
         out["calibrate"] = [FREE_ENTRY.check(e, where, f"calibrate[{i}].")
@@ -84,4 +159,4 @@ def normalize_config(cfg: dict, folder: str = ".", where: str = "calibration con
     out["target"] = Field(str, "auto", choices=("auto", "inverse_dynamics", "measured")).check(
         out.get("target", "auto"), "target", where)
     out["out"] = resolve_path(out.get("out", "results/calibrate"), folder, "out", where)
-    return out
+    return CalibrationConfig(**{k: v for k, v in out.items() if k in CalibrationConfig.__dataclass_fields__})

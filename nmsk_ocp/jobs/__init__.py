@@ -1,4 +1,5 @@
-"""One entry point per job (:func:`run_job`) and the inputs of ``nmsk animate``.
+"""The table of ``nmsk`` commands (:data:`COMMANDS`), one entry point per job (:func:`run_job`)
+and the inputs of ``nmsk animate``.
 """
 
 from nmsk_ocp.base.lazy import lazy_exports
@@ -7,8 +8,10 @@ from nmsk_ocp.base.lazy import lazy_exports
 PUBLIC = {
     "animation_inputs": "animation_inputs", "run": "run", "JOBS": "run", "load_job_config": "run",
     "COMMAND_CHECKERS": "run", "check_config": "run", "run_job": "run",
+    "commands": "commands", "COMMANDS": "commands", "Command": "commands", "command": "commands",
+    "write_resolved_config": "commands", "resolved": "resolved", "runners": "runners",
 }
 
-__all__ = [n for n, m in PUBLIC.items() if m == "run"]
+__all__ = [n for n, m in PUBLIC.items() if m in ("run", "commands")]
 
 __getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

@@ -1,16 +1,23 @@
-"""One entry point per job, all of one shape: ``load_job_config(job, path)`` reads and checks a
-job's YAML, ``run_job(job, config)`` runs it and returns its result object.
+"""One entry point per command, all of one shape: ``load_job_config(job, path)`` reads and checks a
+command's YAML, ``run_job(job, config)`` runs it and returns its result object. Both go through
+the one command table, :data:`nmsk_ocp.jobs.commands.COMMANDS`, which also says what each returns.
 
-=============  ===============================================  =========================================
-job            config (YAML)                                    result
-=============  ===============================================  =========================================
-``synth``      subjects, truth effects, trials, noise, out      the ``synth_summary.json`` dict
-``calibrate``  subject, model, trials, validation, calibrate    ``(CalibrationResult, summary dict)``
-``diagnose``   subject, model, calibration, validation          the ``diagnosis.json`` dict
-``ocp``        model, deck, horizon, goals, bounds, strategies  ``{strategy: Result}``
-``codegen``    model, functions, jacobians, directory, prefix   the ``CExport`` of :func:`export_c`
-``study``      base config, sweep or cases, workers             the ``StudyRun``
-=============  ===============================================  =========================================
+=====================  ===============================================  ===================================
+job                    config (YAML)                                    result
+=====================  ===============================================  ===================================
+``synth``              subjects, truth effects, trials, noise, out      the ``synth_summary.json`` dict
+``import``             c3d, kinematics, mvc, map, deck, sync, out       the ``ImportResult``
+``calibrate``          subject, model, trials, validation, calibrate    ``(CalibrationResult, summary dict)``
+``diagnose``           subject, model, calibration, validation          the ``DiagnosisResult``
+``ocp``                model, deck, horizon, goals, bounds, strategies  ``{strategy: Result}``
+``identify-strategy``  trial, model, horizon, candidate goals, kkt      the ``Identification``
+``codegen``            model, functions, jacobians, directory, prefix   the ``CExport`` of :func:`export_c`
+``study``              base config, sweep or cases, workers             the ``StudyRun``
+=====================  ===============================================  ===================================
+
+Before a job runs, :func:`run_job` writes its resolved config (every default filled, every path
+absolute) beside its results (``config.yaml``; ``<trial>.import.yaml`` for ``import``, whose
+result is one file); that file is a config of the same job.
 
 These are what the ``nmsk`` commands call; use them to script a job from Python.
 
@@ -24,12 +31,16 @@ Example
 
 from __future__ import annotations
 
-import os
-
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.config import nearest_hint
 
-JOBS = ("synth", "calibrate", "diagnose", "ocp", "codegen", "study")
+from .commands import COMMANDS, function, load_config, write_resolved_config
+
+#: The commands :func:`run_job` runs (those of the table with a runner), in ``nmsk --help`` order.
+JOBS = tuple(c.name for c in COMMANDS.values() if c.runner)
+
+#: command -> ``(module, function)`` of its config checker (the table's ``config_loader``).
+COMMAND_CHECKERS = {c.name: tuple(c.config_loader.split(":")) for c in COMMANDS.values() if c.config_loader}
 
 
 def _check(job):
@@ -39,71 +50,36 @@ def _check(job):
 
 def load_job_config(job: str, path):
     """Read and check the YAML config of ``job`` (see the module table); paths inside it are
-    relative to the file's folder. Errors are :class:`DataError` naming the file and key."""
+    relative to the file's folder. Errors are :class:`DataError` naming the file and key.
+
+    Example
+    -------
+    >>> load_job_config("calibrate", "configs/calibrate_demo.yaml")["target"]      # doctest: +SKIP
+    'auto'
+    """
     _check(job)
-    path = os.fspath(path)
-    if job == "synth":
-        from nmsk_ocp.config import read_yaml
-        from nmsk_ocp.synth.config import check_synth_config
-        cfg = read_yaml(path, "synth config")
-        check_synth_config(cfg, path)
-        return {"config": cfg, "folder": os.path.dirname(os.path.abspath(path))}
-    # the checking modules only: none of them imports CasADi, SciPy or matplotlib
-    if job == "calibrate":
-        from nmsk_ocp.estimation.calibration_job import load_config
-    elif job == "diagnose":
-        from nmsk_ocp.diagnosis.config import load_config
-    elif job == "ocp":
-        from nmsk_ocp.ocp.config import load_config
-    elif job == "codegen":
-        from nmsk_ocp.codegen.config import load_codegen_config as load_config
-    else:
-        from nmsk_ocp.study.config import load_study as load_config
-    return load_config(path)
-
-
-#: The commands whose configs are not jobs of :func:`load_job_config`: their own checkers.
-COMMAND_CHECKERS = {"import": ("nmsk_ocp.recording.config", "load_import_config"),
-                    "identify-strategy": ("nmsk_ocp.ocp.inverse.config", "load_identify_config")}
+    return load_config(job, path)
 
 
 def check_config(command: str, path):
-    """Read and check the YAML config of an ``nmsk`` command: a job's (:func:`load_job_config`), or
-    ``import``'s and ``identify-strategy``'s with their own checkers. Imports no CasADi, SciPy or
-    matplotlib. Returns the checked config.
+    """Read and check the YAML config of an ``nmsk`` command through its loader in the command
+    table. Imports no CasADi, SciPy or matplotlib. Returns the checked config.
 
     Example
     -------
     >>> check_config("import", "configs/import_demo.yaml")                  # doctest: +SKIP
     """
-    if command in COMMAND_CHECKERS:
-        import importlib
-        module, function = COMMAND_CHECKERS[command]
-        return getattr(importlib.import_module(module), function)(os.fspath(path))
-    return load_job_config(command, path)
+    return load_config(command, path)
 
 
-def run_job(job: str, config, progress: bool = True):
+def run_job(job: str, config, progress: bool = True, **options):
     """Run ``job`` on a config from :func:`load_job_config`; returns the job's result (module table).
 
-    ``progress`` prints progress lines (iterations, cases) on the terminal.
+    The resolved config is written beside the results first. ``progress`` prints progress lines
+    (iterations, cases) on the terminal; ``options`` are the job's runner's own (``nmsk ocp``:
+    ``out_dir``, ``plots``, ``only``, ``workers``; ``nmsk identify-strategy``: ``out_dir``,
+    ``plots``; ``nmsk study``: those of :func:`nmsk_ocp.study.run_study`).
     """
     _check(job)
-    if job == "synth":
-        from nmsk_ocp.synth.generator import synthesize
-        return synthesize(config["config"], config["folder"])
-    if job == "calibrate":
-        from nmsk_ocp.estimation.calibration_job import run_calibration
-        return run_calibration(config, progress=progress)
-    if job == "diagnose":
-        from nmsk_ocp.diagnosis.ranking import run_diagnosis
-        return run_diagnosis(config, progress=print if progress else None)
-    if job == "ocp":
-        from nmsk_ocp.ocp import run_config
-        return run_config(config)
-    if job == "codegen":
-        from nmsk_ocp.codegen import export_c
-        return export_c(config.build_model(), config.functions, config.directory, config.prefix,
-                        jacobians=config.jacobians)
-    from nmsk_ocp.study import run_study
-    return run_study(config)
+    write_resolved_config(job, config, **options)
+    return function(COMMANDS[job].runner)(config, progress=progress, **options)

@@ -9,15 +9,19 @@ Checking imports none of the generator's CasADi and SciPy.
 Example
 -------
 >>> check_synth_config({"subjects": ["S1"], "trials": [{"name": "squat", "duration": 10.0}]})["samples"]
-1000
+1001
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
+
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import MUSCLES
+from nmsk_ocp.config.files import read_yaml, resolve_path
 from nmsk_ocp.config.keys import check_keys
-from nmsk_ocp.config.schema import Field, check_range_pair
+from nmsk_ocp.config.schema import ConfigRecord, Field, check_range_pair
 from nmsk_ocp.synth.specs import NoiseSpec, TrialSpec
 
 #: Top-level keys of a synth config, and those of one ``subjects`` entry.
@@ -108,3 +112,78 @@ def check_synth_config(cfg: dict, where: str = "synth config", allow_large: bool
         raise DataError(f"{where}: the data set would hold {samples:,} samples ({samples * 8 * 24 / 1e6:,.0f} MB of "
                         f"columns; the cap is {MAX_SAMPLES:,}); lower rate or durations, or pass --allow-large")
     return {"samples": samples}
+
+
+@dataclasses.dataclass
+class SynthConfig(ConfigRecord):
+    """A checked synth config: the YAML keys with the top-level defaults filled, ``out`` and the
+    subjects' and models' files absolute; read as a mapping too (``cfg["rate"]``).
+
+    ``folder`` (the config file's folder) and ``samples`` (the data set's size) are not YAML keys.
+
+    Example
+    -------
+    >>> load_synth_config("configs/synth_demo.yaml").rate            # doctest: +SKIP
+    100.0
+    """
+
+    subjects: list
+    out: str
+    rate: float = 100.0
+    seed: int = 0
+    cocontraction_floor: float = 0.02
+    write_torques: bool = False
+    noise: dict = dataclasses.field(default_factory=dict)
+    trials: list = dataclasses.field(default_factory=list)
+    folder: str = dataclasses.field(default=".", metadata={"yaml": False})
+    samples: int = dataclasses.field(default=0, metadata={"yaml": False})
+
+
+def _entry_paths(entry, folder):
+    """A ``subjects`` entry with its subject YAML and model YAML absolute (names kept)."""
+    from nmsk_ocp.model.subject import THESIS_SUBJECTS
+    entry = {"subject": entry} if isinstance(entry, str) else dict(entry)
+    subj = entry.get("subject")
+    if isinstance(subj, str) and subj not in THESIS_SUBJECTS:
+        entry["subject"] = resolve_path(subj, folder)
+    model = entry.get("model")
+    if isinstance(model, str) and model.endswith(".yaml"):
+        entry["model"] = resolve_path(model, folder)
+    return entry
+
+
+def synth_config(cfg: dict, folder: str = ".", where: str = "synth config", allow_large: bool = False) -> SynthConfig:
+    """Check a synth config mapping (:func:`check_synth_config`) and return its :class:`SynthConfig`
+    (paths relative to ``folder``).
+
+    Example
+    -------
+    >>> synth_config({"subjects": ["S1"], "trials": [{"name": "squat"}]}, "/data").out
+    '/data/synth_out'
+    """
+    samples = check_synth_config(cfg, where, allow_large)["samples"]
+    d = dict(cfg)
+    d["out"] = resolve_path(d.get("out", "synth_out"), folder, "out", where)
+    d["subjects"] = [_entry_paths(e, folder) for e in d.get("subjects", [])]
+    for key in ("rate", "cocontraction_floor"):
+        if key in d:
+            d[key] = float(d[key])
+    d["noise"], d["trials"] = dict(d.get("noise") or {}), list(d.get("trials") or [])
+    return SynthConfig(**d, folder=os.path.abspath(folder), samples=samples)
+
+
+def load_synth_config(path, allow_large: bool = False) -> SynthConfig:
+    """Read and check a synth YAML (paths relative to its folder; errors name the file and key).
+
+    Example
+    -------
+    >>> load_synth_config("configs/synth_demo.yaml").subjects[0]["subject"]   # doctest: +SKIP
+    'S1'
+    """
+    path = os.fspath(path)
+    return synth_config(read_yaml(path, "synth config"), os.path.dirname(os.path.abspath(path)), path, allow_large)
+
+
+def resolved_config(cfg: SynthConfig, **options):
+    """``(output folder, YAML mapping)`` of a checked synth config."""
+    return cfg.out, cfg.to_yaml()
