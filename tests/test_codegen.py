@@ -18,6 +18,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # Not allowed_skip: under CI a machine without a C compiler (or make, for the export) fails the run.
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 FAST = {"flags": ["-O1"]}          # small, quick compiles in tests
+#: a model with every state of the EMG-to-activation chain (twitch lags, activation dynamics, fatigue),
+#: the delay as a parameter and the fibre lengths as states
+CHAIN_SECTION = {"parameters": "consistent", "height": 1.75, "mass": 75.0,
+                 "effects": ["activation_dynamics", "fatigue", "electromechanical_delay", "tendon_compliance"]}
 
 
 @pytest.fixture(autouse=True)
@@ -321,3 +325,22 @@ def test_cli_export_and_check(tmp_path, capsys, monkeypatch):
                         lambda *a, **k: {"function": k.get("label", "f"), "max_abs": 1.0, "max_rel": 1e-9})
     assert main(["codegen", "--check", "--samples", "10", str(cfg)]) == 1
     assert "FAILED" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------------- nmsk codegen --check
+def test_check_inputs_cover_the_chain_states(rng):
+    from nmsk_ocp.model.config import model_config
+    model = model_config(CHAIN_SECTION).build()
+    f, lay = model.function("ode_excitation"), model.layout("ode_excitation")
+    assert {"twitch1", "twitch2", "activation_dynamics", "fatigue", "fibre_lengths"} <= set(lay.group_names)
+    X = np.array([codegen.random_inputs(f, rng, model)[0] for _ in range(200)]).T
+    for group, symbol in (("twitch1", "twitch1"), ("twitch2", "twitch2"), ("activation_dynamics", "ad"),
+                          ("fatigue", "MF")):
+        low, high = codegen.CHAIN_RANGES[symbol]
+        rows = X[lay.slice(group)]
+        assert low <= rows.min() and rows.max() <= high and rows.max() - rows.min() > 0.5 * (high - low), group
+    # the reference sample holds the chain at rest: its twitch lags and activation state do not move
+    ref = codegen.reference_inputs(f, model)
+    xdot = lay.split(np.array(f(*ref.values())).ravel())
+    for group in ("twitch1", "twitch2", "activation_dynamics"):
+        np.testing.assert_allclose(xdot[group], 0.0, atol=1e-12, err_msg=group)
