@@ -9,6 +9,7 @@ import subprocess
 import casadi as ca
 import numpy as np
 import pytest
+import yaml
 
 from nmsk_ocp import codegen
 from nmsk_ocp.base.errors import DataError
@@ -325,6 +326,48 @@ def test_cli_export_and_check(tmp_path, capsys, monkeypatch):
                         lambda *a, **k: {"function": k.get("label", "f"), "max_abs": 1.0, "max_rel": 1e-9})
     assert main(["codegen", "--check", "--samples", "10", str(cfg)]) == 1
     assert "FAILED" in capsys.readouterr().out
+
+
+def test_codegen_config_builds_the_model_of_ocp_and_calibrate(tmp_path):
+    """One model section (muscle_model and effect values included) is one model in every command."""
+    from nmsk_ocp.estimation.config import normalize_config
+    from nmsk_ocp.ocp.build import build_model_from_config, config_from_dict
+    subject = os.path.join(HERE, "..", "nmsk_ocp", "data", "demo", "S1", "S1.yaml")
+    section = {"parameters": "consistent", "subject": os.path.abspath(subject), "muscle_model": "degroote2016",
+               "effects": {"joint_damping": {"knee": 5.0}, "electromechanical_delay": {"delay": 0.08}}}
+    path = tmp_path / "cg.yaml"
+    path.write_text(yaml.safe_dump({"model": section, "functions": ["muscle_torques", "ode_excitation"]},
+                                   sort_keys=False))
+    cfg = codegen.load_codegen_config(path)
+    built = cfg.build_model()
+    assert built.muscle_model == "degroote2016"
+    assert built.p0[built.index["joint_damping.knee"]] == 5.0
+    assert built.p0[built.index["electromechanical_delay.delay"]] == 0.08
+    ocp = build_model_from_config(config_from_dict(
+        {"model": section, "horizon": 1.0, "goals": [{"type": "effort", "weight": 1.0}]}, base_dir=str(tmp_path)))
+    flat = {("model" if k == "parameters" else k): v for k, v in section.items()}
+    trial = os.path.join(HERE, "..", "nmsk_ocp", "data", "demo", "S1", "S1_squat.csv.gz")
+    mc = normalize_config({**flat, "trials": [trial]}, str(tmp_path))["model_config"]
+    assert cfg.model == mc
+    calibrate = mc.build(subject=mc.load_subject())
+    for command, other in {"ocp": ocp, "calibrate": calibrate}.items():
+        assert other.names == built.names, command
+        np.testing.assert_array_equal(other.p0, built.p0, err_msg=command)
+        for name in ("joint_torques", "ode_excitation", "energetics"):
+            f, g = built.function(name), other.function(name)
+            args = list(codegen.reference_inputs(f, built).values())
+            for a, b in zip(f.call(args), g.call(args)):
+                np.testing.assert_array_equal(np.array(a), np.array(b), err_msg=f"{command}: {name}")
+
+
+def test_codegen_config_refuses_what_every_command_refuses(tmp_path):
+    path = tmp_path / "cg.yaml"
+    path.write_text("model: {parameters: consistent, muscle_model: hill}\n")
+    with pytest.raises(DataError, match=r"model.muscle_model = 'hill'; allowed: thesis, degroote2016"):
+        codegen.load_codegen_config(path)
+    path.write_text("model: {effects: [tendon_complaince]}\n")
+    with pytest.raises(DataError, match="tendon_compliance"):
+        codegen.load_codegen_config(path)
 
 
 # ---------------------------------------------------------------------------- nmsk codegen --check

@@ -210,3 +210,31 @@ def test_joint_order_is_names_order(tmp_path):
     save_trial(tr, tmp_path / "o.csv")
     header = (tmp_path / "o.csv").read_text().splitlines()[0].split(",")
     assert header[4:7] == list(JOINTS) and header[7:14] == [f"emg_{m}" for m in MUSCLES]
+
+
+def test_trial_as_trajectory_and_back():
+    """The trajectory view is SI (angles and their derivative columns in rad), the way back the
+    trial format (deg); the deck, the torques and the numeric extras keep their values."""
+    tr = full_trial()
+    traj = tr.to_trajectory()
+    assert traj.unit("knee") == "rad" and traj.unit("ankle_vel") == "rad/s"
+    np.testing.assert_array_equal(traj["knee"], np.radians(tr.angles_deg[1]))
+    np.testing.assert_array_equal(traj["ankle_vel"], np.radians(tr.derivatives["ankle_vel"]))
+    np.testing.assert_array_equal(traj.platform, tr.platform)
+    np.testing.assert_array_equal(traj["platform_pitch_acc"], tr.derivatives["platform_pitch_acc"])
+    np.testing.assert_array_equal(traj.rows([f"joint_torque_{j}" for j in JOINTS]), tr.torque)
+    assert "phase" not in traj and "marker_gap" in traj            # text extras have no SI column
+    back = Trial.from_trajectory(traj)
+    np.testing.assert_array_max_ulp(back.angles_deg, tr.angles_deg, maxulp=2)
+    np.testing.assert_array_max_ulp(back.derivatives["ankle_vel"], tr.derivatives["ankle_vel"], maxulp=2)
+    for a, b in ((back.platform, tr.platform), (back.emg, tr.emg), (back.torque, tr.torque),
+                 (back.extra["marker_gap"], tr.extra["marker_gap"])):
+        assert np.array_equal(a, b)
+    assert np.array_equal(back.metabolic_power, tr.metabolic_power, equal_nan=True)
+    assert set(back.derivatives) == {"ankle_vel", "platform_pitch_acc"}
+    no_emg = traj.slice(0.0, 1.0)
+    for m in MUSCLES:
+        no_emg.trajectories.pop(f"emg_{m}")
+    with pytest.raises(DataError, match="needs the EMG envelopes"):
+        Trial.from_trajectory(no_emg)
+    assert Trial.from_trajectory(no_emg, emg=np.zeros((7, no_emg.time.size))).n_samples == 101

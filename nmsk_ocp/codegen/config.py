@@ -1,26 +1,31 @@
 """The ``nmsk codegen`` config: which model, which functions, where the export goes.
 
+The ``model`` section is read by :func:`nmsk_ocp.model.config.model_config`, as in
+every other command (same keys, defaults and errors), so a model section is the
+same model in ``nmsk codegen`` as in ``nmsk ocp`` or ``nmsk calibrate``.
+
 Example
 -------
 >>> CodegenConfig().functions
 ('muscle_torques', 'inverse_dynamics', 'ode_activation', 'energetics')
+>>> CodegenConfig().model.parameters is None       # the subject's model, else consistent
+True
 """
 
 from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from nmsk_ocp.base.errors import DataError
-from nmsk_ocp.config import check_keys, looks_like_path, nearest_hint, read_yaml, resolve_path
-from nmsk_ocp.model.config import ModelConfig
+from nmsk_ocp.config import check_keys, nearest_hint, read_yaml
+from nmsk_ocp.model.config import MODEL_KEYS, ModelConfig, model_config
 
 __all__ = ["CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"]
 
-#: Top-level keys of the codegen YAML, and those of its ``model`` section.
+#: Top-level keys of the codegen YAML (those of its ``model`` section are the model config's ``MODEL_KEYS``).
 CONFIG_KEYS = ("model", "functions", "jacobians", "directory", "prefix")
-MODEL_KEYS = ("parameters", "subject", "height", "mass", "effects")
 
 #: The model's per-sample Functions that can be exported (model.py's table; defined here so that checking a config
 #: needs no CasADi).
@@ -37,30 +42,26 @@ C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 class CodegenConfig:
     """The ``nmsk codegen`` YAML, validated (``configs/codegen_S1.yaml`` is an example).
 
-    Keys: ``model`` {``parameters`` (set name or model YAML; default the
-    subject's model, else ``consistent``), ``subject`` (a thesis subject name
-    such as ``S1`` or a subject YAML) or ``height`` [m] / ``mass`` [kg],
-    ``effects`` (list)}; ``functions`` (model function names, default
+    Keys: ``model`` (the model section of every command,
+    :class:`~nmsk_ocp.model.config.ModelConfig`: ``parameters``, ``subject``,
+    ``height`` [m], ``mass`` [kg], ``effects`` (a list, or a mapping effect ->
+    initial parameter values), ``muscle_model``, ``moment_arms``,
+    ``fibre_velocity``, ``activation_smoothing``; paths relative to the config
+    file); ``functions`` (model function names, default
     :data:`DEFAULT_FUNCTIONS`); ``jacobians`` (bool, default false);
     ``directory`` (default ``build/c/<prefix>``, relative to the working
-    folder); ``prefix`` (C identifier, default ``nmsk``). Paths inside ``model``
-    are relative to the config file.
+    folder); ``prefix`` (C identifier, default ``nmsk``).
     """
 
-    parameters: str | None = None
-    subject: str | None = None
-    height: float | None = None
-    mass: float | None = None
-    effects: tuple = ()
+    model: ModelConfig = field(default_factory=ModelConfig)
     functions: tuple = DEFAULT_FUNCTIONS
     jacobians: bool = False
     directory: str = "build/c/nmsk"
     prefix: str = "nmsk"
 
     def build_model(self):
-        """The configured :class:`~nmsk_ocp.model.Model` (through :class:`~nmsk_ocp.config.ModelConfig`)."""
-        return ModelConfig(parameters=self.parameters, subject=self.subject, height=self.height, mass=self.mass,
-                           effects=tuple(self.effects)).build()
+        """The configured :class:`~nmsk_ocp.model.Model` (:meth:`ModelConfig.build`, as in every command)."""
+        return self.model.build()
 
 
 def load_codegen_config(path) -> CodegenConfig:
@@ -69,34 +70,13 @@ def load_codegen_config(path) -> CodegenConfig:
     Example
     -------
     >>> cfg = load_codegen_config("configs/codegen_S1.yaml")     # doctest: +SKIP
-    >>> cfg.prefix                                               # doctest: +SKIP
-    'nmsk_S1'
+    >>> cfg.prefix, cfg.model.subject                            # doctest: +SKIP
+    ('nmsk_S1', 'S1')
     """
     where = str(path)
     raw = read_yaml(path, "codegen config")
     check_keys(raw, CONFIG_KEYS, where)
-    mod = raw.get("model") or {}
-    check_keys(mod, MODEL_KEYS, f"{where}: model")
-    folder = os.path.dirname(os.path.abspath(where))
-
-    def local(value):
-        # a name (thesis, S1) stays a name; a path is taken relative to the config file
-        return resolve_path(value, folder) if looks_like_path(value) else str(value)
-
-    kw = {}
-    if mod.get("parameters") is not None:
-        kw["parameters"] = local(mod["parameters"])
-    if mod.get("subject") is not None:
-        kw["subject"] = local(mod["subject"])
-    for k in ("height", "mass"):
-        if mod.get(k) is not None:
-            if isinstance(mod[k], bool) or not isinstance(mod[k], (int, float)):
-                raise DataError(f"{where}: model.{k} must be a number, got {mod[k]!r}")
-            kw[k] = float(mod[k])
-    effects = mod.get("effects") or []
-    if not isinstance(effects, list) or not all(isinstance(e, str) for e in effects):
-        raise DataError(f"{where}: model.effects must be a list of effect names, got {effects!r}")
-    kw["effects"] = tuple(effects)
+    kw = {"model": model_config(raw.get("model"), os.path.dirname(os.path.abspath(where)), where)}
     functions = raw.get("functions", list(DEFAULT_FUNCTIONS))
     if not isinstance(functions, list) or not functions or not all(isinstance(n, str) for n in functions):
         raise DataError(f"{where}: functions must be a non-empty list of names ({', '.join(MODEL_FUNCTIONS)})")

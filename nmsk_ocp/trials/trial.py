@@ -282,6 +282,79 @@ class Trial:
             derivatives={k: v[keep] for k, v in self.derivatives.items()},
             extra={k: v[keep] for k, v in self.extra.items()}, source=self.source)
 
+    # -- the trial as a trajectory ----------------------------------------
+    def to_trajectory(self):
+        """The trial as a :class:`~nmsk_ocp.trials.trajectory.Trajectory` (SI: angles in rad, their
+        given derivatives in rad/s and rad/s^2): the joint angles, the deck columns (positions, and
+        the velocities and accelerations the trial gives), ``emg_<M>``, ``joint_torque_<joint>``
+        (the measured torques), ``metabolic_power`` and the numeric extra columns.
+
+        Examples
+        --------
+        >>> traj = tr.to_trajectory()                    # doctest: +SKIP
+        >>> traj.unit("knee"), traj.column("knee", "deg")[0] == tr.angles_deg[1, 0]   # doctest: +SKIP
+        ('rad', True)
+        """
+        from .trajectory import Trajectory
+        cols = dict(zip(JOINTS, np.radians(self.angles_deg)))
+        for j in JOINTS:
+            for d in ("vel", "acc"):
+                if f"{j}_{d}" in self.derivatives:
+                    cols[f"{j}_{d}"] = np.radians(self.derivatives[f"{j}_{d}"])
+        cols.update(zip(PLATFORM_COLUMNS, self.platform))
+        cols.update({k: v for k, v in self.derivatives.items() if k.startswith("platform_")})
+        cols.update(zip(EMG_COLUMNS, self.emg))
+        if self.torque is not None:
+            cols.update(zip((f"joint_{c}" for c in TORQUE_COLUMNS), self.torque))
+        if self.metabolic_power is not None:
+            cols[METABOLIC_COLUMN] = self.metabolic_power
+        cols.update({k: v for k, v in self.extra.items() if v.dtype.kind in "fiub"})
+        return Trajectory(self.time, cols, name=self.name)
+
+    @classmethod
+    def from_trajectory(cls, trajectory, emg=None, name: str | None = None,
+                        source: str | None = None) -> "Trial":
+        """A trial from a :class:`~nmsk_ocp.trials.trajectory.Trajectory` (a simulation, an OCP
+        solution, a .sto file): the joint angles [rad] to degrees, their ``_vel``/``_acc`` columns
+        as derivative columns (deg/s, deg/s^2), the deck columns, ``joint_torque_<joint>`` as the
+        torque columns, ``metabolic_power``; other columns are kept as extras.
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            Uniformly sampled, with the joint angles and the deck's positions.
+        emg : array (7, N), optional
+            The EMG envelopes when the trajectory has no ``emg_<M>`` columns (a trial always has
+            EMG; nothing is made up from activations or excitations).
+        name, source : str, optional
+            Default: the trajectory's name.
+
+        Examples
+        --------
+        >>> tr = Trial.from_trajectory(simulation, emg=np.zeros((7, simulation.time.size)))   # doctest: +SKIP
+        """
+        where = f"trajectory '{trajectory.name}'"
+        emg_given = all(c in trajectory for c in EMG_COLUMNS)
+        if emg is None and not emg_given:
+            raise DataError(f"{where}: no emg_<M> columns; a trial needs the EMG envelopes: pass emg= "
+                            f"(7, N) in the order {', '.join(MUSCLES)}")
+        emg = trajectory.rows(EMG_COLUMNS) if emg is None else emg
+        derivatives = {}
+        for j in JOINTS:
+            for d in ("vel", "acc"):
+                if f"{j}_{d}" in trajectory:
+                    derivatives[f"{j}_{d}"] = np.degrees(trajectory[f"{j}_{d}"])
+        derivatives.update({c: trajectory[c] for c in DECK[3:] if c in trajectory})
+        joint_torque = [f"joint_{c}" for c in TORQUE_COLUMNS]
+        torque = trajectory.rows(joint_torque) if trajectory.has(joint_torque) else None
+        power = trajectory[METABOLIC_COLUMN] if METABOLIC_COLUMN in trajectory else None
+        used = set(JOINTS) | set(DECK) | set(EMG_COLUMNS) | set(derivatives) | set(joint_torque) \
+            | set(TORQUE_COLUMNS) | {METABOLIC_COLUMN}
+        extra = {k: trajectory[k] for k in trajectory.names if k not in used}
+        return cls.from_arrays(trajectory.time, trajectory.platform, np.degrees(trajectory.q), emg, torque=torque,
+                               metabolic_power=power, derivatives=derivatives, extra=extra,
+                               name=name or trajectory.name, source=source)
+
     def animate(self, model, path, **options) -> str:
         """Animate the trial (the body of ``model`` on the deck, muscles coloured by the
         activations ``model`` computes from the EMG) to ``path`` (.gif, .mp4 or .png); options
