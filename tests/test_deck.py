@@ -184,3 +184,23 @@ def test_from_trial_sampled_table():
                             derivatives={"platform_x_vel": v, "platform_x_acc": a})
     d2 = DeckMotion.from_trial(tr2).evaluate(te)
     np.testing.assert_allclose(d2[IX["platform_x_acc"]], ae, atol=1e-9)
+
+
+def test_deck_pose_is_a_deck_motion():
+    """A recorded deck pose becomes the one DeckMotion: splines through its samples, still when at rest."""
+    from nmsk_ocp.recording.deck_pose import DeckPose, still_deck
+    t = np.arange(0, 5.0001, 0.01)
+    chirp = Chirp(0.03, 0.2, 0.1)
+    x, v, a = chirp.evaluate(t)
+    pose = DeckPose(t, x, 0.5 * x, 0.1 * x, None, "test log")
+    deck = pose.to_deck_motion()
+    assert (deck.start, deck.end, deck.name) == (0.0, 5.0, "test log")
+    np.testing.assert_allclose(deck.evaluate(t)[:3], pose.as_rows(), atol=1e-15)
+    te = np.linspace(0.5, 4.5, 77)
+    np.testing.assert_allclose(deck.evaluate(te)[IX["platform_x_vel"]], chirp.evaluate(te)[1], atol=1e-7)
+    still = still_deck(t + 2.0).to_deck_motion()
+    assert still == DeckMotion.still(still.duration, name=still.name, start=2.0)     # Zero axes
+    assert still.duration == pytest.approx(5.0, abs=1e-12)
+    assert not np.any(still.evaluate(t + 2.0))
+    with pytest.raises(DataError, match="six or more"):
+        DeckPose(t[:3], x[:3], x[:3], x[:3]).to_deck_motion()

@@ -11,6 +11,7 @@ PUBLIC = {
     "PROFILES": "motion", "Zero": "motion", "Chirp": "motion", "Multisine": "motion", "Sampled": "motion",
     "DeckMotion": "motion", "LimitViolation": "motion", "LimitReport": "motion",
     "check_platform_limits": "motion", "chirp_expression": "motion", "multisine_expression": "motion",
+    "still_if_none": "motion",
 }
 
 __all__ = [n for n, m in PUBLIC.items() if m == "motion"]

@@ -66,7 +66,7 @@ from nmsk_ocp.deck.profiles import (
 
 __all__ = ["AXES", "AXIS_COLUMN", "AXIS_UNIT", "STANDARD_GRAVITY", "PLATFORM_LIMITS", "QUANTITIES", "PROFILES",
            "Zero", "Chirp", "Multisine", "Sampled", "DeckMotion", "LimitViolation", "LimitReport",
-           "check_platform_limits", "chirp_expression", "multisine_expression"]
+           "check_platform_limits", "chirp_expression", "multisine_expression", "still_if_none"]
 
 
 # ---------------------------------------------------------------------------
@@ -288,17 +288,30 @@ class DeckMotion:
         return cls(**parts, duration=duration, name=name)
 
     @classmethod
-    def still(cls, duration: float, name: str = "still") -> "DeckMotion":
-        """A deck at rest for ``duration`` s.
+    def still(cls, duration: float, name: str = "still", start: float = 0.0) -> "DeckMotion":
+        """A deck at rest for ``duration`` s from ``start`` s.
 
         Examples
         --------
         >>> float(np.abs(DeckMotion.still(3.0).evaluate([1.0])).max())
         0.0
+        >>> DeckMotion.still(2.0, start=1.0).end
+        3.0
         """
         return cls(duration=check_number(duration, "'duration'", f"deck '{name}'", "s", lo=0.0,
                                            lo_open=True),
-                   name=name)
+                   start=check_number(start, "'start'", f"deck '{name}'", "s"), name=name)
+
+    def columns(self, t) -> dict:
+        """The deck at times ``t`` [s] as trajectory columns: names.DECK name -> (N,) values, SI
+        (what :class:`~nmsk_ocp.trials.trajectory.Trajectory` holds).
+
+        Examples
+        --------
+        >>> sorted(DeckMotion.still(1.0).columns([0.0, 0.5]))[:2]
+        ['platform_pitch', 'platform_pitch_acc']
+        """
+        return dict(zip(DECK, self.evaluate(t)))
 
     @classmethod
     def from_trial(cls, trial, cutoff_hz: float | None = None) -> "DeckMotion":
@@ -313,18 +326,39 @@ class DeckMotion:
         --------
         >>> deck = DeckMotion.from_trial(load_trial("S1_pitch.csv.gz"))   # doctest: +SKIP
         """
+        return cls.from_trajectory(trial.to_trajectory(), cutoff_hz, name=f"trial {trial.name}")
+
+    @classmethod
+    def from_trajectory(cls, trajectory, cutoff_hz: float | None = None, name: str | None = None
+                        ) -> "DeckMotion":
+        """The deck motion of a :class:`~nmsk_ocp.trials.trajectory.Trajectory`'s deck columns
+        (``platform_x`` [m], ``platform_y`` [m], ``platform_pitch`` [rad]; their ``_vel`` and
+        ``_acc`` columns when present), through quintic splines; the samples are low-pass filtered
+        at ``cutoff_hz`` [Hz] only when given and the axis has no derivative column. A trajectory
+        sampled from a deck motion gives that motion back.
+
+        Examples
+        --------
+        >>> from nmsk_ocp.trials.trajectory import Trajectory
+        >>> t = np.linspace(0.0, 2.0, 201)
+        >>> deck = PROFILES["surge_chirp"].truncated(2.0)
+        >>> back = DeckMotion.from_trajectory(Trajectory(t, deck=deck))
+        >>> bool(np.allclose(back.evaluate(t), deck.evaluate(t), atol=1e-12))
+        True
+        """
         from nmsk_ocp.signals.processing import butter_lowpass
 
-        t = trial.time
+        t = trajectory.time
         parts = {}
-        for axis, x in zip(AXES, trial.platform):
+        for axis in AXES:
             col = AXIS_COLUMN[axis]
-            vel, acc = trial.derivatives.get(f"{col}_vel"), trial.derivatives.get(f"{col}_acc")
+            x = trajectory[col]
+            vel, acc = (trajectory[c] if c in trajectory else None for c in (f"{col}_vel", f"{col}_acc"))
             if cutoff_hz is not None and vel is None and acc is None:
-                x = butter_lowpass(x, trial.rate, cutoff_hz)
+                x = butter_lowpass(x, (t.size - 1) / (t[-1] - t[0]), cutoff_hz)
             parts[axis] = Sampled.from_samples(t, x, vel, acc)
         return cls(**parts, duration=float(t[-1] - t[0]), start=float(t[0]),
-                   name=f"trial {trial.name}")
+                   name=name or f"trajectory {trajectory.name}")
 
     @classmethod
     def from_config(cls, config: Mapping, base_dir: str | None = None) -> "DeckMotion":
@@ -389,6 +423,19 @@ class DeckMotion:
         if base_dir is not None and not os.path.isabs(path):
             path = os.path.join(base_dir, path)
         return cls.from_trial(load_trial(path), cutoff_hz=cfg.get("cutoff_hz"))
+
+
+def still_if_none(deck, duration: float, start: float = 0.0) -> "DeckMotion":
+    """The deck motion a function was given, or, for ``None``, a still deck over ``[start, start +
+    duration]`` s: the one place where "no deck" becomes :meth:`DeckMotion.still` (public functions
+    accept ``deck=None`` for a still deck and convert it here, once).
+
+    Examples
+    --------
+    >>> still_if_none(None, 2.0).name, still_if_none(PROFILES["combined"], 2.0).name
+    ('still', 'combined')
+    """
+    return DeckMotion.still(duration, start=start) if deck is None else deck
 
 
 _CONFIG_KEYS = {

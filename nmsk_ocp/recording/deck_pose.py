@@ -86,6 +86,30 @@ class DeckPose:
         """
         return np.vstack([self.x, self.y, self.pitch])
 
+    def to_deck_motion(self, name: str | None = None):
+        """The pose as the package's one deck motion, a :class:`~nmsk_ocp.deck.DeckMotion` over
+        ``[time[0], time[-1]]`` s: quintic splines through x, y [m] and pitch [rad] (through
+        :meth:`~nmsk_ocp.deck.DeckMotion.from_trajectory`), or ``DeckMotion.still`` when the deck
+        does not move (every sample zero). Needs two samples (a still deck) or six (a moving one).
+
+        Examples
+        --------
+        >>> still_deck(np.arange(3) * 0.01).to_deck_motion().duration
+        0.02
+        """
+        from nmsk_ocp.deck.motion import DeckMotion
+        from nmsk_ocp.trials.trajectory import Trajectory
+        rows = self.as_rows()
+        n = self.time.size
+        label = name or self.source or "deck pose"
+        if n >= 2 and not np.any(rows):
+            return DeckMotion.still(float(self.time[-1] - self.time[0]), name=label, start=float(self.time[0]))
+        if n < 6:
+            raise DataError(f"deck pose '{label}': {n} sample(s); a moving deck's splines need six or more "
+                            "(bring the pose onto the trial's time base first: pose_at)")
+        cols = dict(zip(("platform_x", "platform_y", "platform_pitch"), rows))
+        return DeckMotion.from_trajectory(Trajectory(self.time, cols, name=label), name=label)
+
 
 def still_deck(time) -> DeckPose:
     """A deck that does not move: zeros.
