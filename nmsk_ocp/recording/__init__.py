@@ -14,6 +14,9 @@ module              stage
 ``deck_pose``       the deck's surge, heave, pitch: rigid-body fit, log, or IMU
 ``sync``            EMG onto the kinematics clock: trigger or foot stomp
 ``pipeline``        :func:`import_recording`: all of it -> trial, subject, report
+``opensim_map``     OpenSim's column names -> the model's joints and muscles, with signs
+``opensim_import``  :func:`import_opensim`: OpenSim's IK, ID, EMG envelopes -> trial, report
+``input_checks``    what valid numbers can still get wrong: peak-normalised EMG, EMG floors, legs
 ``report``          the import report (Markdown) and its figures
 ``config``          the ``nmsk import`` YAML: keys, defaults, paths
 ``demo``            a synthetic lab recording with a known truth (tests, demo data)
@@ -35,18 +38,21 @@ _MODULE_NAMES = {
     "deck_pose": ("DeckPose", "deck_from_imu", "deck_from_log", "deck_from_markers", "rigid_fit"),
     "markers": ("MarkerSet", "load_markerset"),
     "pipeline": ("ImportResult", "import_recording"),
+    "opensim_import": ("import_opensim",),
+    "opensim_map": ("OpenSimMap", "load_opensim_map", "opensim_map_from_dict"),
     "readers": ("JointAngles", "Recording", "read_c3d", "read_joint_angles", "read_trc"),
     "writers": ("write_c3d", "write_trc"),
 }
 #: the stage modules (the table above)
 _STAGES = ("readers", "deck_logs", "writers", "channel_map", "emg", "markers", "deck_pose", "sync", "pipeline",
-          "report", "config")
+          "report", "config", "opensim_map", "opensim_import", "input_checks")
 #: public name -> the module that defines it (the modules themselves too)
 PUBLIC = {**{m: m for m in _STAGES}, **{n: m for m, names in _MODULE_NAMES.items() for n in names}}
 
 __all__ = ["ChannelMap", "channel_map_from_dict", "load_channel_map", "load_import_config",
            "normalize_import_config", "DeckPose", "deck_from_imu", "deck_from_log", "deck_from_markers",
-           "rigid_fit", "MarkerSet", "load_markerset", "ImportResult", "import_recording", "JointAngles",
+           "rigid_fit", "MarkerSet", "load_markerset", "ImportResult", "import_recording", "import_opensim",
+           "OpenSimMap", "load_opensim_map", "opensim_map_from_dict", "JointAngles",
            "Recording", "read_c3d", "read_joint_angles", "read_trc", "write_c3d", "write_trc"]
 
 __getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

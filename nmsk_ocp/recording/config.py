@@ -35,6 +35,9 @@ from ..config import check_keys, read_yaml, resolve_path
 
 IMPORT_KEYS = ("c3d", "kinematics", "mvc", "map", "markerset", "subject", "out", "name", "csv_units",
                "emg", "markers", "deck", "sync", "figures")
+#: Keys of the OpenSim-outputs form (:func:`normalize_opensim_config`): IK angles, ID moments and
+#: EMG envelopes as OpenSim Storage files, with an OpenSim map (:mod:`.opensim_map`).
+OPENSIM_IMPORT_KEYS = ("opensim_ik", "opensim_id", "opensim_emg", "map", "subject", "out", "name", "window_s")
 MARKER_KEYS = ("max_gap_s", "axes")
 AXES_KEYS = ("forward", "up")
 CSV_UNIT_DEFAULTS = {"markers": "mm", "analogs": "V"}
@@ -179,6 +182,8 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
     ...                         "/lab")["mvc"]
     ['/lab/mvc.c3d']
     """
+    if isinstance(cfg, dict) and any(k in cfg for k in ("opensim_ik", "opensim_id", "opensim_emg")):
+        return normalize_opensim_config(cfg, folder, where)
     check_keys(cfg, IMPORT_KEYS, where)
     out = {"kinematics": None, "subject": None, "name": None, **cfg}
     for key in ("c3d", "map", "out"):
@@ -236,6 +241,51 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
 
     out["sync"] = _section(out, "sync", SYNC_KEYS, SYNC_DEFAULTS, where, ("method", METHODS))
     out["figures"] = bool(out.get("figures", True))
+    return out
+
+
+def normalize_opensim_config(cfg: dict, folder: str = ".", where: str = "import config") -> dict:
+    """The OpenSim-outputs form of an import config, checked, its paths resolved against ``folder``.
+
+    Keys: ``opensim_ik`` (the IK ``.mot``/``.sto``, required), ``opensim_emg`` (the EMG
+    envelopes ``.sto``/``.mot``, required: a trial needs the seven muscles' excitations),
+    ``opensim_id`` (the ID moments ``.sto``, optional: then the trial's torques are these measured
+    moments), ``map`` (an OpenSim map YAML or the mapping, :mod:`.opensim_map`), ``out`` (the
+    trial ``.csv.gz``), ``subject``, ``name``, ``window_s`` (``[t0, t1]`` s on the IK clock:
+    only that part is imported).
+
+    Example
+    -------
+    >>> cfg = normalize_opensim_config({"opensim_ik": "ik.mot", "opensim_emg": "emg.sto",
+    ...                                 "map": "map.yaml", "out": "walk.csv.gz"}, "/lab")
+    >>> cfg["opensim_ik"], cfg["opensim_id"], cfg["window_s"]
+    ('/lab/ik.mot', None, None)
+    """
+    if cfg.get("c3d"):
+        raise DataError(f"{where}: give either c3d (a lab recording) or opensim_ik (OpenSim's outputs), not both")
+    check_keys(cfg, OPENSIM_IMPORT_KEYS, where)
+    out = {"opensim_id": None, "subject": None, "name": None, "window_s": None, **cfg}
+    for key, what in (("opensim_ik", "the OpenSim IK angles (.mot/.sto)"),
+                      ("opensim_emg", "the EMG envelopes (.sto/.mot): a trial needs the seven muscles' excitations"),
+                      ("map", "the OpenSim map (which column is which joint and muscle, with its sign)"),
+                      ("out", "the trial .csv.gz to write")):
+        if not out.get(key):
+            raise DataError(f"{where}: '{key}' is missing: {what}")
+    _resolve_paths(out, ("opensim_ik", "opensim_id", "opensim_emg", "subject", "out"), folder, where)
+    if not str(out["out"]).endswith((".csv", ".csv.gz")):
+        raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
+    if isinstance(out["map"], dict):
+        out["map"] = dict(out["map"])
+    elif _is_path_like(out["map"]):
+        out["map"] = resolve_path(out["map"], folder)
+    else:
+        raise DataError(f"{where}: 'map' must be an OpenSim map YAML path or the mapping itself")
+    w = out["window_s"]
+    if w is not None:
+        if not (isinstance(w, (list, tuple)) and len(w) == 2
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w) and w[0] < w[1]):
+            raise DataError(f"{where}: window_s must be [t0, t1] in s with t0 < t1, got {w!r}")
+        out["window_s"] = [float(w[0]), float(w[1])]
     return out
 
 

@@ -129,7 +129,9 @@ def import_recording(config: dict, progress=print) -> ImportResult:
     ----------
     config : dict
         An import config; paths relative to the working folder unless it came
-        from :func:`~nmsk_ocp.recording.config.load_import_config`.
+        from :func:`~nmsk_ocp.recording.config.load_import_config`. A config with
+        ``opensim_ik`` (OpenSim's IK, ID and EMG-envelope files) is for
+        :func:`~nmsk_ocp.recording.opensim_import.import_opensim`.
     progress : callable or None
         Receives one line per stage (default ``print``).
 
@@ -148,6 +150,10 @@ def import_recording(config: dict, progress=print) -> ImportResult:
     >>> res = import_recording({"c3d": "S3_lab.c3d", "mvc": ["S3_mvc.c3d"], "map": "S3_map.yaml",
     ...                         "out": "out/S3_lab.csv.gz"})               # doctest: +SKIP
     """
+    if any(config.get(k) for k in ("opensim_ik", "opensim_id", "opensim_emg")):
+        raise DataError("import config: opensim_ik/opensim_id/opensim_emg are OpenSim's outputs, imported by "
+                        "nmsk_ocp.recording.import_opensim (nmsk import picks it); import_recording reads lab "
+                        "recordings (c3d)")
     cfg = normalize_import_config(config, os.getcwd(), "import config")
     say = progress or (lambda s: None)
     seconds, warnings, notes = {}, [], []
@@ -311,7 +317,7 @@ def import_recording(config: dict, progress=print) -> ImportResult:
     except DataError as e:
         raise DataError(f"the imported trial is not valid: {e}") from None
     save_trial(trial, out)
-    subject_path, subject_lines = _subject(cfg, folder, stem, md, markerset)
+    subject_path, subject_lines = subject_template(cfg, folder, stem, md, markerset)
     figures = []
     if cfg["figures"]:
         figures = draw_figures(folder, stem, rec, cmap, env_fs, peaks, T, E, sync, md, md_deck, angles, deck_T)
@@ -521,8 +527,20 @@ def _check_ranges(E, angles, T, peaks, cmap, emg_path, kin_path, markerset):
                             "markers.axes (forward, up), the marker labels, and docs/model.md section 0's signs")
 
 
-def _subject(cfg, folder, stem, md, markerset):
-    """Check a given subject against the markers, or write a template to fill in."""
+def subject_template(cfg, folder, stem, md=None, markerset=None):
+    """Check the config's subject against the markers, or write a subject template to fill in.
+
+    Returns ``(path, lines)``: the template written beside the trial as
+    ``<stem>_subject.yaml`` (None when ``cfg["subject"]`` is given or the file exists) and the
+    report's lines about the subject (its height and mass; the markers' segment lengths when
+    ``md`` holds markers).
+
+    Example
+    -------
+    >>> path, lines = subject_template({"subject": None}, "/tmp/out", "walk")    # doctest: +SKIP
+    >>> lines                                                                   # doctest: +SKIP
+    ['no subject given: wrote walk_subject.yaml to fill in (sex, height, mass)']
+    """
     lines = []
     est = None
     if md is not None:

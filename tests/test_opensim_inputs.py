@@ -1,0 +1,240 @@
+"""OpenSim's outputs in: IK, ID and EMG-envelope files through ``nmsk import``, with a map, and
+what is wrong with the input said (OpenSim's own example files, tests/data/opensim)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.names import JOINTS, MUSCLES
+from nmsk_ocp.recording import import_opensim, import_recording
+from nmsk_ocp.recording.opensim_map import opensim_map_from_dict
+from nmsk_ocp.trials.storage import read_storage, write_storage
+from nmsk_ocp.trials.trial import load_trial
+
+DATA = Path(__file__).parent / "data" / "opensim"
+
+MOCO_EMG = {"GLU": "gluteus", "RF": "rectus_femoris", "VAS": "vastus", "BF": ["hamstrings", "biceps_femoris"],
+            "TA": "tibialis_anterior", "GAS": "gastrocnemius", "SOL": "soleus"}
+#: gait2354 and gait10dof18musc: knee_angle_r negative in flexion, as the model's knee.
+GAIT2354_MAP = {"coordinates": {"ankle": "ankle_angle_r", "knee": "knee_angle_r", "hip": "hip_flexion_r"},
+                "moments": {"ankle": "ankle_angle_r_moment", "knee": "knee_angle_r_moment",
+                            "hip": "hip_flexion_r_moment"},
+                "legs": 1, "emg": {m: f"emg_{m}" for m in MUSCLES}}
+
+
+def write_map(folder, d):
+    path = folder / "map.yaml"
+    path.write_text(yaml.safe_dump(d))
+    return str(path)
+
+
+def envelopes(t, peak=0.8):
+    """Smooth MVC-normalised bursts that fall to zero, one channel per muscle."""
+    return {f"emg_{m}": peak * np.clip(np.sin(2 * np.pi * (0.7 + 0.1 * k) * t + k), 0, None) ** 2
+            for k, m in enumerate(MUSCLES)}
+
+
+def test_moco_walk_imports_with_a_rajagopal_knee(tmp_path):
+    """The Moco example's IK (OpenSim 4 Storage, Rajagopal knee positive in flexion) and its
+    peak-normalised envelopes (OpenSim 4.3 table) import without conversion; both faults are said."""
+    cfg = {"opensim_ik": str(DATA / "moco_coordinates.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
+           "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r", "hip": "hip_flexion_r"},
+                   "emg": MOCO_EMG},
+           "window_s": [0.97, 1.85], "out": str(tmp_path / "walk.csv.gz")}
+    res = import_opensim(cfg, progress=None)
+    trial = load_trial(res.trial_path)
+    assert trial.n_samples == 89 and trial.rate == pytest.approx(100.0)
+    _, labels, data = read_storage(DATA / "moco_coordinates.mot")
+    rows = (data[:, 0] >= 0.9699) & (data[:, 0] <= 1.8501)
+    np.testing.assert_allclose(trial.angles_deg[JOINTS.index("knee")], -data[rows, labels.index("knee_angle_r")])
+    np.testing.assert_allclose(trial.angles_deg[JOINTS.index("hip")], data[rows, labels.index("hip_flexion_r")])
+    assert trial.torque is None
+    # BF is the mean of two channels; at the EMG file's own sample times the value is exact.
+    _, el, ed = read_storage(DATA / "moco_emg.sto")
+    k = int(np.flatnonzero(np.isclose(ed[:, 0], 1.28))[0])
+    i = int(np.flatnonzero(np.isclose(trial.time, 1.28))[0])
+    bf = 0.5 * (ed[k, el.index("hamstrings")] + ed[k, el.index("biceps_femoris")])
+    assert trial.emg[MUSCLES.index("BF"), i] == pytest.approx(bf, rel=1e-9)
+    assert len(res.warnings) == 2
+    assert "peak-normalised" in res.warnings[0] and "emg_scale" in res.warnings[0]
+    assert "'rectus_femoris' never falls near zero" in res.warnings[1]
+    report = Path(res.report_path).read_text()
+    assert "peak-normalised" in report and "| knee | -knee_angle_r |" in report
+
+
+def test_range_error_names_column_row_and_the_window_to_use(tmp_path):
+    cfg = {"opensim_ik": str(DATA / "moco_coordinates.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
+           "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "knee_angle_r", "hip": "hip_flexion_r"},
+                   "emg": MOCO_EMG}, "out": str(tmp_path / "walk.csv.gz")}
+    with pytest.raises(DataError) as e:
+        import_opensim(cfg, progress=None)
+    msg = str(e.value)
+    # the knee sign left as it is: positive in flexion, outside [-120, 0]; the fix is named.
+    assert "moco_coordinates.mot: column 'knee_angle_r'" in msg and "data row" in msg
+    assert "knee: -knee_angle_r" in msg
+    cfg["map"]["coordinates"]["knee"] = "-knee_angle_r"
+    with pytest.raises(DataError) as e:
+        import_opensim(cfg, progress=None)
+    msg = str(e.value)
+    assert "column 'hip_flexion_r'" in msg and "-14.40 deg at t = 0.830 s (data row 4)" in msg
+    assert "--window 0.970 1.850" in msg
+
+
+def test_gait2354_ik_and_id_give_measured_torques(tmp_path):
+    """gait2354's IK and ID files (OpenSim 3 Storage, ID times 0.24 us off the IK's): the trial's
+    torques are the right leg's moments times the model's legs (2) over the map's (1)."""
+    _, il, ik = read_storage(DATA / "gait2354_subject01_walk1_ik.mot")
+    t = np.arange(0.4, 1.6 + 1e-9, 0.001)
+    emg = tmp_path / "emg.sto"
+    write_storage(emg, t, envelopes(t), in_degrees=False, name="envelopes")
+    cfg = {"opensim_ik": str(DATA / "gait2354_subject01_walk1_ik.mot"),
+           "opensim_id": str(DATA / "gait2354_inverse_dynamics.sto"), "opensim_emg": str(emg),
+           "map": write_map(tmp_path, GAIT2354_MAP), "window_s": [0.61, 1.07], "out": str(tmp_path / "walk.csv.gz")}
+    res = import_opensim(cfg, progress=None)
+    trial = load_trial(res.trial_path)
+    _, ml, md = read_storage(DATA / "gait2354_inverse_dynamics.sto")
+    rows = slice(13, 41)                      # 0.617-1.067 s: the stance part inside the model's knee range
+    assert trial.n_samples == 28 and trial.time[0] == pytest.approx(0.4 + 13 / 60)
+    for j in JOINTS:
+        col = GAIT2354_MAP["moments"][j]
+        # the ID rows are 2.4e-7 s before the IK's: the interpolation moves them by < 0.02 N m
+        np.testing.assert_allclose(trial.torque[JOINTS.index(j)], 2.0 * md[rows, ml.index(col)], atol=0.02)
+    np.testing.assert_array_equal(trial.angles_deg[JOINTS.index("knee")], ik[rows, il.index("knee_angle_r")])
+    assert res.warnings == []
+    report = Path(res.report_path).read_text()
+    assert "multiplied by 2" in report and "measured torques" in report and "Body-weight check: not made" in report
+
+
+def squat_files(tmp_path, model, legs_in_file):
+    """A slow squat: IK angles and ID moments equal to the model's gravity moments, per leg."""
+    t = np.arange(0, 4.0 + 1e-9, 0.01)
+    knee = -20 - 25 * (1 - np.cos(2 * np.pi * 0.25 * t))
+    q = np.array([5 - 0.3 * knee, knee, 15 - 0.6 * knee])
+    z = np.zeros_like(q)
+    G = model.evaluate("inverse_dynamics", q=np.radians(q), qdot=z, qddot=z, deck=np.zeros((9, t.size)))["tau"]
+    G = np.asarray(G) / (2.0 / legs_in_file)
+    ik, id_, emg = tmp_path / "squat_ik.mot", tmp_path / "squat_id.sto", tmp_path / "squat_emg.sto"
+    write_storage(ik, t, {"ankle_angle_r": q[0], "knee_angle_r": q[1], "hip_flexion_r": q[2]}, in_degrees=True,
+                  name="Coordinates")
+    write_storage(id_, t, {"ankle_angle_r_moment": G[0], "knee_angle_r_moment": G[1], "hip_flexion_r_moment": G[2]},
+                  in_degrees=False, name="Inverse Dynamics Generalized Forces")
+    write_storage(emg, t, envelopes(t), in_degrees=False)
+    return str(ik), str(id_), str(emg), G
+
+
+@pytest.fixture(scope="module")
+def subject(tmp_path_factory):
+    from nmsk_ocp.model.assembly import build_model
+    folder = tmp_path_factory.mktemp("subject")
+    path = folder / "S1.yaml"
+    path.write_text("name: S1\nsex: M\nheight: 1.75\nmass: 70.0\nmodel: consistent\n")
+    return str(path), build_model("consistent", height=1.75, mass=70.0)
+
+
+def test_one_leg_moments_against_two_legs_are_detected(tmp_path, subject):
+    path, model = subject
+    ik, id_, emg, G = squat_files(tmp_path, model, legs_in_file=1)
+    m = {**GAIT2354_MAP, "legs": 2}
+    cfg = {"opensim_ik": ik, "opensim_id": id_, "opensim_emg": emg, "map": write_map(tmp_path, m), "subject": path,
+           "out": str(tmp_path / "out" / "squat.csv.gz")}
+    res = import_opensim(cfg, progress=None)
+    assert len(res.warnings) == 1
+    w = res.warnings[0]
+    assert "squat_id.sto" in w and "0.50 x the model's gravity moments" in w and "Set legs: 1" in w
+    assert "look like one leg's moments" in Path(res.report_path).read_text()
+    # Told the truth (legs: 1), the moments are doubled onto the two-leg model: no warning.
+    cfg["map"] = write_map(tmp_path, GAIT2354_MAP)
+    res = import_opensim(cfg, progress=None)
+    assert res.warnings == []
+    np.testing.assert_allclose(res.trial.torque, 2.0 * G, rtol=1e-9, atol=1e-12)
+
+
+def test_two_legs_sum_declared_as_one_leg_is_detected(tmp_path, subject):
+    path, model = subject
+    ik, id_, emg, _ = squat_files(tmp_path, model, legs_in_file=2)
+    cfg = {"opensim_ik": ik, "opensim_id": id_, "opensim_emg": emg, "map": write_map(tmp_path, GAIT2354_MAP),
+           "subject": path, "out": str(tmp_path / "squat.csv.gz")}
+    res = import_opensim(cfg, progress=None)
+    assert len(res.warnings) == 1 and "2.00 x the model's gravity moments" in res.warnings[0]
+
+
+def test_walking_moments_are_not_judged_by_body_weight(tmp_path, subject):
+    path, _ = subject
+    t = np.arange(0.4, 1.6 + 1e-9, 0.001)
+    emg = tmp_path / "emg.sto"
+    write_storage(emg, t, envelopes(t), in_degrees=False)
+    cfg = {"opensim_ik": str(DATA / "gait2354_subject01_walk1_ik.mot"),
+           "opensim_id": str(DATA / "gait2354_inverse_dynamics.sto"), "opensim_emg": str(emg),
+           "map": write_map(tmp_path, GAIT2354_MAP), "window_s": [0.61, 1.07], "subject": path,
+           "out": str(tmp_path / "walk.csv.gz")}
+    res = import_opensim(cfg, progress=None)
+    assert res.warnings == []
+    assert "not conclusive" in Path(res.report_path).read_text()
+
+
+def test_map_errors_name_the_fix():
+    base = {"coordinates": {"ankle": "ankle_angle_r", "knee": "knee_angle_r", "hip": "hip_flexion_r"},
+            "emg": {m: m for m in MUSCLES}}
+    with pytest.raises(DataError, match="'legs' is missing"):
+        opensim_map_from_dict({**base, "moments": {j: f"{j}_m" for j in JOINTS}})
+    with pytest.raises(DataError, match="opposite signs"):
+        opensim_map_from_dict({**base, "legs": 1, "moments": {"ankle": "ankle_angle_r_moment",
+                                                             "knee": "-knee_angle_r_moment",
+                                                             "hip": "hip_flexion_r_moment"}})
+    with pytest.raises(DataError, match="legs must be 1 or 2"):
+        opensim_map_from_dict({**base, "legs": 3})
+    with pytest.raises(DataError, match="emg_scale.TA must be a positive number"):
+        opensim_map_from_dict({**base, "emg_scale": {"TA": 0}})
+    with pytest.raises(DataError, match="did you mean 'coordinates'"):
+        opensim_map_from_dict({**base, "coordinate": {}})
+    m = opensim_map_from_dict({**base, "legs": 2, "moments": {"ankle": ["ankle_angle_r_moment", "ankle_angle_l_moment"],
+                                                             "knee": "knee_angle_r_moment",
+                                                             "hip": "hip_flexion_r_moment"}, "emg_scale": 0.01})
+    assert m.moments["ankle"] == (("ankle_angle_r_moment", 1.0), ("ankle_angle_l_moment", 1.0))
+    assert m.emg_scale["SOL"] == 0.01
+    assert m.describe("ankle", "moments") == "ankle_angle_r_moment + ankle_angle_l_moment"
+
+
+def test_missing_column_is_named_with_the_nearest(tmp_path):
+    cfg = {"opensim_ik": str(DATA / "gait2354_subject01_walk1_ik.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
+           "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "knee_angle", "hip": "hip_flexion_r"},
+                   "emg": MOCO_EMG}, "out": str(tmp_path / "x.csv.gz")}
+    with pytest.raises(DataError) as e:
+        import_opensim(cfg, progress=None)
+    msg = str(e.value)
+    assert "gait2354_subject01_walk1_ik.mot: no column 'knee_angle' (coordinates.knee in map)" in msg
+    assert "nearest match 'knee_angle_r'" in msg
+
+
+def test_files_that_do_not_overlap(tmp_path):
+    t = np.arange(5.0, 6.0, 0.001)
+    emg = tmp_path / "late.sto"
+    write_storage(emg, t, envelopes(t), in_degrees=False)
+    cfg = {"opensim_ik": str(DATA / "gait2354_subject01_walk1_ik.mot"), "opensim_emg": str(emg),
+           "map": {**GAIT2354_MAP, "moments": None}, "out": str(tmp_path / "x.csv.gz")}
+    cfg["map"].pop("moments")
+    with pytest.raises(DataError, match="do not overlap in time: IK 0.400-1.600 s; EMG 5.000-5.999 s"):
+        import_opensim(cfg, progress=None)
+
+
+def test_cli_flags_form(tmp_path, capsys):
+    from nmsk_ocp.cli import main
+    m = write_map(tmp_path, {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r",
+                                             "hip": "hip_flexion_r"}, "emg": MOCO_EMG})
+    out = tmp_path / "walk.csv.gz"
+    rc = main(["import", "--opensim-ik", str(DATA / "moco_coordinates.mot"), "--opensim-emg",
+               str(DATA / "moco_emg.sto"), "--map", m, "--window", "1.0", "1.5", "--out", str(out), "--quiet"])
+    text = capsys.readouterr().out
+    assert rc == 0 and out.exists() and "2 warning(s) about the input" in text
+    assert load_trial(str(out)).n_samples == 51
+    rc = main(["import", "--opensim-ik", str(DATA / "moco_coordinates.mot"), "--c3d", "x.c3d", "--map", m,
+               "--out", str(out)])
+    assert rc == 2 and "--c3d belong to the lab-recording form" in capsys.readouterr().err
+
+
+def test_lab_import_refuses_an_opensim_config(tmp_path):
+    with pytest.raises(DataError, match="imported by nmsk_ocp.recording.import_opensim"):
+        import_recording({"opensim_ik": "ik.mot", "opensim_emg": "e.sto", "map": {}, "out": "x.csv.gz"})
