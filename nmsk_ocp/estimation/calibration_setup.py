@@ -58,6 +58,27 @@ class CalibrationTrial:
     def n(self):
         return self.time.size
 
+    def to_trajectory(self):
+        """The prepared trial as a :class:`~nmsk_ocp.trials.trajectory.Trajectory`: the kinematics
+        ``knee`` [rad], ``knee_vel`` [rad/s], ``knee_acc`` [rad/s^2] (...), the nine deck columns,
+        ``emg_<M>``, ``joint_torque_<joint>`` (the measured torques, when given) and
+        ``metabolic_power`` [W] (when given); the names and units of every trajectory.
+
+        Example
+        -------
+        >>> prepare_trial(load_trial("S1_pitch.csv.gz")).to_trajectory()["knee_acc"]   # doctest: +SKIP
+        """
+        from nmsk_ocp.trials.trajectory import Trajectory
+        cols = {}
+        for rows, pattern in ((self.q, "{}"), (self.qdot, "{}_vel"), (self.qddot, "{}_acc")):
+            cols.update({pattern.format(j): rows[i] for i, j in enumerate(JOINTS)})
+        cols.update({f"emg_{m}": self.emg[i] for i, m in enumerate(MUSCLES)})
+        if self.measured_torque is not None:
+            cols.update({f"joint_torque_{j}": self.measured_torque[i] for i, j in enumerate(JOINTS)})
+        if self.metabolic_power is not None:
+            cols["metabolic_power"] = self.metabolic_power
+        return Trajectory(self.time, cols, deck=self.deck, name=self.name)
+
 
 def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None = None) -> CalibrationTrial:
     """Kinematics by the spline pipeline (docs/model.md section 7) and the fitting target of a Trial.

@@ -13,7 +13,7 @@ Example
 >>> from nmsk_ocp.model.forward_simulation import simulate, PostureController
 >>> model = nm.build_model("consistent", height=1.75, mass=75.0)
 >>> res = simulate(model, duration=0.5, rate=100, controller=PostureController(model))
->>> abs(res.q_deg[1, -1] - (-40.0)) < 0.5      # the knee holds its posture on a still deck
+>>> bool(abs(res.q_deg[1, -1] - (-40.0)) < 0.5)      # the knee holds its posture on a still deck
 True
 """
 
@@ -21,38 +21,40 @@ from __future__ import annotations
 
 import csv
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from nmsk_ocp.base.errors import DataError, SolverError
 from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.deck.motion import still_if_none
 from nmsk_ocp.physics.geometry import out_of_range
+from nmsk_ocp.trials.trajectory import Trajectory
 
 
-def deck_expression(deck, t, duration=None, rate=1000.0):
-    """The 9-vector of deck motion (names.DECK order) as a CasADi expression of time ``t``.
+def deck_expression(deck, t, duration=None):
+    """The 9-vector of deck motion (names.DECK order) as a CasADi expression of time ``t`` [s].
 
-    ``deck`` is None (a still deck), an object with ``symbolic(t)``, a
-    :class:`~nmsk_ocp.deck.DeckMotion` (sampled at ``rate`` [Hz] over
-    ``duration`` [s] and linearly interpolated: at 1 kHz the error on a
-    2 Hz acceleration is below 1e-5 of its amplitude), or a callable
-    returning the 9-vector.
+    ``deck`` is a :class:`~nmsk_ocp.deck.DeckMotion` (its own expression: chirps and multisines
+    exact, a sampled axis a cubic B-spline at 1 kHz; it must last ``duration`` [s] from its
+    start), an object with ``symbolic(t)``, or a callable returning the 9-vector. A still deck is
+    ``DeckMotion.still`` (:func:`~nmsk_ocp.deck.motion.still_if_none` turns ``None`` into one).
+
+    Example
+    -------
+    >>> import casadi as ca
+    >>> from nmsk_ocp.deck.motion import DeckMotion
+    >>> deck_expression(DeckMotion.still(1.0), ca.SX.sym("t")).shape
+    (9, 1)
     """
-    if deck is None:
-        return ca.SX.zeros(len(DECK))
     if hasattr(deck, "symbolic"):
         return deck.symbolic(t)
-    if hasattr(deck, "evaluate"):
-        end = getattr(deck, "start", 0.0) + (duration if duration is not None else deck.duration)
-        if duration is not None and end > deck.end + 1e-9:
+    if hasattr(deck, "expression"):
+        if duration is not None and deck.start + duration > deck.end + 1e-9:
             raise DataError(f"deck motion '{deck.name}' lasts {deck.duration:g} s; "
                             f"the simulation asks for {duration:g} s")
-        grid = np.linspace(deck.start, end, int(np.ceil((end - deck.start) * rate)) + 1)
-        values = deck.evaluate(grid)
-        interp = ca.interpolant("deck", "linear", [grid], values.ravel(order="F").tolist())
-        return interp(t)
+        return deck.expression(t)
     return deck(t)
 
 
@@ -76,34 +78,85 @@ class PostureController:
         return static + ca.DM(self.kp) * (q_ref - q) - ca.DM(self.kd) * qdot
 
 
-@dataclass
-class SimulationResult:
-    """Time series of a forward simulation (samples as columns).
+class SimulationResult(Trajectory):
+    """Time series of a forward simulation: a :class:`~nmsk_ocp.trials.trajectory.Trajectory`.
 
-    ``time`` (N,) s; ``q``, ``qdot`` (3, N) rad, rad/s; ``tau`` (3, N) N m (the
-    joint torques applied); ``a`` (7, N) or None; ``deck`` (9, N);
-    ``kinetic``, ``potential`` (N,) J; ``warnings`` (list of str).
+    ``time`` (N,) s; ``q``, ``qdot``, ``qddot`` (3, N) rad, rad/s, rad/s^2 (the columns ``knee``,
+    ``knee_vel``, ``knee_acc``, ...; ``qddot`` is the ODE's right-hand side at the samples);
+    ``tau`` (3, N) N m, the joint torques applied (``joint_torque_<joint>``); ``a`` (7, N) or None
+    (``activation_<M>``); ``LM`` (7, N) m or None (``fibre_length_<M>``); ``deck`` (9, N) (the
+    names.DECK columns); ``kinetic``, ``potential`` (N,) J (``kinetic_energy``,
+    ``potential_energy``); ``warnings`` (list of str).
+
+    Example
+    -------
+    >>> res.write_sto("simulation.sto")                                     # doctest: +SKIP
+    >>> res["knee"] is res.q[1]                                             # doctest: +SKIP
+    False
     """
 
-    time: np.ndarray
-    q: np.ndarray
-    qdot: np.ndarray
-    tau: np.ndarray
-    deck: np.ndarray
-    kinetic: np.ndarray
-    potential: np.ndarray
-    a: np.ndarray | None = None
-    LM: np.ndarray | None = None
-    warnings: list = field(default_factory=list)
+    def __init__(self, time, q, qdot, tau, deck, kinetic, potential, a=None, LM=None, warnings=None, qddot=None,
+                 name: str = "simulation"):
+        cols = {}
+        for i, j in enumerate(JOINTS):
+            cols[j], cols[f"{j}_vel"] = q[i], qdot[i]
+        if qddot is not None:
+            cols.update({f"{j}_acc": qddot[i] for i, j in enumerate(JOINTS)})
+        cols.update({f"joint_torque_{j}": tau[i] for i, j in enumerate(JOINTS)})
+        if a is not None:
+            cols.update({f"activation_{m}": a[i] for i, m in enumerate(MUSCLES)})
+        if LM is not None:
+            cols.update({f"fibre_length_{m}": LM[i] for i, m in enumerate(MUSCLES)})
+        cols["kinetic_energy"], cols["potential_energy"] = kinetic, potential
+        super().__init__(time, cols, deck=np.asarray(deck, float), name=name)
+        self.warnings = list(warnings or [])
+
+    @property
+    def qddot(self):
+        """Joint angular accelerations (3, N) [rad/s^2], or None when not recorded."""
+        keys = [f"{j}_acc" for j in JOINTS]
+        return self.rows(keys) if self.has(keys) else None
+
+    @property
+    def tau(self):
+        """Applied joint torques (3, N) [N m]."""
+        return self.rows([f"joint_torque_{j}" for j in JOINTS])
+
+    @property
+    def a(self):
+        """Muscle activations (7, N), or None for a torque-driven run."""
+        return self.muscle_rows("activation")
+
+    @property
+    def LM(self):
+        """Fibre lengths (7, N) [m], or None for rigid tendons."""
+        return self.muscle_rows("fibre_length")
+
+    @property
+    def kinetic(self):
+        """Kinetic energy (N,) [J] of the skeleton."""
+        return self["kinetic_energy"]
+
+    @property
+    def potential(self):
+        """Potential energy (N,) [J] of the skeleton."""
+        return self["potential_energy"]
 
     @property
     def q_deg(self):
+        """Joint angles (3, N) [deg]."""
         return np.degrees(self.q)
 
     @property
     def energy(self):
         """Total mechanical energy [J] of the skeleton."""
         return self.kinetic + self.potential
+
+    def plot(self, path, title="forward simulation"):
+        """Deck, joint angles and torques, activations and energy; a PNG (drawn by
+        :func:`nmsk_ocp.plots.simulation.simulation`)."""
+        from nmsk_ocp.plots.simulation import simulation
+        return simulation(self, path, title)
 
     def to_csv(self, path):
         """Write a trial-format CSV (angles in degrees, SI otherwise) plus torques and activations."""
@@ -148,7 +201,7 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     controller : PostureController, optional
         A torque law of the state, added to ``torques``.
     deck : DeckMotion or callable, optional
-        Prescribed deck motion (default: still).
+        Prescribed deck motion; ``None`` (default) is ``DeckMotion.still(duration)``.
 
     Returns
     -------
@@ -163,7 +216,7 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     qd0 = np.zeros(3) if qdot0 is None else np.asarray(qdot0, float)
     p = model.p0 if p is None else np.asarray(p, float)
     t = ca.SX.sym("t")
-    dk = deck_expression(deck, t, duration)
+    dk = deck_expression(still_if_none(deck, duration), t, duration)
     muscle_drive = activations is not None
     kind = "ode_activation" if muscle_drive else "ode_torque"
     L = model.layout(kind)
@@ -202,6 +255,9 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
         raise SolverError(f"simulation: the state is not finite from t = {time[k]:g} s")
     dfun = ca.Function("deck", [t], [dk])
     D = np.array(dfun.map(n)(time.reshape(1, -1)))
+    # the accelerations the integrator saw at the samples: the ODE's right-hand side there
+    xdot = ca.Function("xdot", [t, x, u], [rhs]).map(n)(time.reshape(1, -1), X, np.array(U, float))
+    qddot = np.array(xdot)[L.qdot]
     q, qdot = X[L.q], X[L.qdot]
     LM = X[L.fibre_lengths] if L.fibre_lengths is not None else None
     if muscle_drive:
@@ -219,4 +275,4 @@ def simulate(model, duration: float, rate: float = 100.0, q0_deg=None, qdot0=Non
     warnings = out_of_range(np.degrees(q)) if muscle_drive else []
     return SimulationResult(time, q, qdot, TAU, D, en["kinetic"].ravel(), en["potential"].ravel(),
                             np.array(U, float) if muscle_drive else None,
-                            LM, warnings)
+                            LM, warnings, qddot=qddot)

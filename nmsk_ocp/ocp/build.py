@@ -127,10 +127,16 @@ def build_model_from_config(cfg: OCPConfig):
 
 
 def build_deck(cfg: OCPConfig):
-    """The DeckMotion of a config (None for a still deck)."""
+    """The DeckMotion of a config: its ``deck`` section, or ``DeckMotion.still`` over the horizon.
+
+    Example
+    -------
+    >>> build_deck(load_config("configs/ocp_hold_posture.yaml")).name     # doctest: +SKIP
+    'still'
+    """
+    from nmsk_ocp.deck.motion import DeckMotion, still_if_none
     if cfg.deck is None:
-        return None
-    from nmsk_ocp.deck.motion import DeckMotion
+        return still_if_none(None, cfg.duration, cfg.start or 0.0)
     return DeckMotion.from_config(cfg.deck, base_dir=cfg.base_dir)
 
 

@@ -67,8 +67,9 @@ import numpy as np
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.layout import Layout
-from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
 from nmsk_ocp.base.registry import TENDON_DYNAMICS
+from nmsk_ocp.deck.motion import still_if_none
 from nmsk_ocp.physics.contraction import MIN_ACTIVATION
 
 from ..config.keys import nearest_hint
@@ -131,7 +132,7 @@ class OptimalControlProblem:
     model : Model
         From :func:`nmsk_ocp.build_model`.
     deck : DeckMotion, optional
-        Prescribed deck motion (default: a still deck).
+        Prescribed deck motion; ``None`` (default) is ``DeckMotion.still`` over the horizon.
     duration : float
         Horizon length [s].
     start : float, optional
@@ -191,9 +192,9 @@ class OptimalControlProblem:
             raise DataError(f"tendon_dynamics must be one of {', '.join(TENDON_DYNAMICS)}, got "
                             f"{tendon_dynamics!r}{nearest_hint(str(tendon_dynamics), TENDON_DYNAMICS)}")
         self.model = model
-        self.deck = deck
+        self._deck = deck
         self.duration = float(duration)
-        self.start = float(start if start is not None else (getattr(deck, "start", 0.0) if deck else 0.0))
+        self.start = float(start if start is not None else (deck.start if deck is not None else 0.0))
         self.goals = list(goals)
         self._transcription = transcription if transcription is not None else DirectCollocation()
         self.actuation = actuation
@@ -267,6 +268,10 @@ class OptimalControlProblem:
         """Final time [s]."""
         return self.start + self.duration
 
+    #: The deck motion: the one given, or ``DeckMotion.still`` over the horizon when it was None.
+    deck = property(lambda self: still_if_none(self._deck, self.duration, self.start),
+                    lambda self, value: setattr(self, "_deck", value))
+
     @property
     def implicit_tendon(self) -> bool:
         """Whether the compliant tendon is transcribed in the implicit form (algebraic fibre velocities)."""
@@ -289,8 +294,6 @@ class OptimalControlProblem:
             raise DataError(f"problem '{self.name}' has no implicit compliant tendon")
         if self._implicit_fn is None:
             import casadi as ca
-
-            from nmsk_ocp.base.names import DECK
             m = self.model
             X, V = self.layout("x"), self.layout("v")
             x, u, v = ca.SX.sym("x", X.size), ca.SX.sym("u", self.layout("u").size), ca.SX.sym("v", V.size)
@@ -539,13 +542,12 @@ class OptimalControlProblem:
             self.model.check_excitation_chain(self.parameters)
         if not np.isfinite(self.duration) or self.duration <= 0:
             raise DataError(f"problem '{self.name}': the horizon must be > 0 s, got {self.duration}")
-        if self.deck is not None:
-            d0, d1 = self.deck.start, self.deck.end
-            tol = 1e-9 * max(1.0, self.duration)
-            if self.start < d0 - tol or self.end > d1 + tol:
-                raise DataError(f"problem '{self.name}': the horizon [{self.start:g}, {self.end:g}] s is not "
-                                f"inside the deck motion '{self.deck.name}' [{d0:g}, {d1:g}] s; shorten the "
-                                f"horizon or lengthen the deck motion")
+        d0, d1 = self.deck.start, self.deck.end
+        tol = 1e-9 * max(1.0, self.duration)
+        if self.start < d0 - tol or self.end > d1 + tol:
+            raise DataError(f"problem '{self.name}': the horizon [{self.start:g}, {self.end:g}] s is not "
+                            f"inside the deck motion '{self.deck.name}' [{d0:g}, {d1:g}] s; shorten the "
+                            f"horizon or lengthen the deck motion")
         if not self.goals:
             raise DataError(f"problem '{self.name}' has no goals; add at least one (e.g. goals.Effort())")
         for n in self.state_names + self.control_names + self.algebraic_names:

@@ -36,7 +36,8 @@ import numpy as np
 
 from nmsk_ocp.base.errors import DataError, SolverError
 from nmsk_ocp.base.layout import Layout
-from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.base.names import JOINTS, MUSCLES, REFERENCE_POSTURE_DEG
+from nmsk_ocp.deck.motion import still_if_none
 from nmsk_ocp.ocp.config import IpoptOptions
 
 from . import chain
@@ -56,7 +57,8 @@ def deck_expression(deck, t):
     The deck motion's own expression (:meth:`~nmsk_ocp.deck.DeckMotion.expression`):
     chirp, multisine and still axes are their exact formulas (written once,
     in :mod:`nmsk_ocp.deck.profiles`); a sampled axis (a trial's deck) is a
-    cubic B-spline through its values at 1 kHz. ``None`` is a still deck.
+    cubic B-spline through its values at 1 kHz; a still deck is ``DeckMotion.still`` (``None`` is
+    turned into one by :func:`~nmsk_ocp.deck.motion.still_if_none`, the problem's ``deck`` already is one).
 
     Example
     -------
@@ -67,9 +69,7 @@ def deck_expression(deck, t):
     >>> round(float(f(0.25)[0]), 6)
     0.01
     """
-    if deck is None:
-        return ca.SX.zeros(len(DECK)) if isinstance(t, ca.SX) else ca.MX.zeros(len(DECK))
-    return deck.expression(t)
+    return still_if_none(deck, 1.0).expression(t)
 
 
 # ---------------------------------------------------------------------- initial guess
@@ -159,7 +159,7 @@ def _static_values(problem) -> dict:
     q = np.array(q)
     if problem.actuation == "torque":
         z = np.zeros(3)
-        deck0 = problem.deck.evaluate([problem.start])[:, 0] if problem.deck is not None else np.zeros(len(DECK))
+        deck0 = problem.deck.evaluate([problem.start])[:, 0]
         tau = np.array(model.function("inverse_dynamics")(q, z, z, deck0, problem.parameters)).ravel()
         for j, v in zip(JOINTS, tau):
             vals[f"torque_{j}"] = float(v)
@@ -398,7 +398,7 @@ def dynamics_error(problem, w) -> dict:
 def _implicit_errors(problem, tr, X, U, V) -> dict:
     """The implicit tendon at the grid points: equilibrium residual, algebraic vs explicit fibre velocity."""
     model, p = problem.model, problem.parameters
-    D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
+    D = problem.deck.evaluate(tr.time)
     F = problem.implicit_dynamics.map(tr.n_points)
     res = np.array(F(X, U, V, D, p)[1])
     x = problem.layout("x").split(X)

@@ -65,13 +65,14 @@ def trial_from_result(result, deck=None, rate: float = 100.0, noise=None, seed: 
     Angles: a cubic spline through the grid points [deg]; EMG: the excitations (linear between the
     grid points, as the transcription has them) on the EMG's clock, ``e(t) = u(t + delay)`` per muscle
     (``delay`` [s], :func:`excitation_delay`; held after the horizon's end); the deck: ``deck``
-    evaluated exactly (with its velocity and acceleration columns), else the Result's deck
-    trajectories. ``noise`` (a
+    evaluated exactly (with its velocity and acceleration columns), else the deck motion of the
+    Result's deck columns (:meth:`~nmsk_ocp.deck.DeckMotion.from_trajectory`). ``noise`` (a
     :class:`~nmsk_ocp.synth.NoiseSpec`, default none) adds white angle noise [deg] and relative
     EMG noise low-passed at 6 Hz, seeded by ``seed``.
     """
     from scipy.interpolate import make_interp_spline
 
+    from nmsk_ocp.deck.motion import DeckMotion
     from nmsk_ocp.signals.processing import butter_lowpass
     from nmsk_ocp.trials.trial import Trial
     n = int(np.floor((result.time[-1] - result.time[0]) * rate + 1e-9)) + 1
@@ -80,10 +81,8 @@ def trial_from_result(result, deck=None, rate: float = 100.0, noise=None, seed: 
     d = np.zeros(len(MUSCLES)) if delay is None else np.broadcast_to(np.asarray(delay, float), (len(MUSCLES),))
     emg = np.array([np.interp(t + d[i], result.time, result.trajectory(f"excitation_{m}"))
                     for i, m in enumerate(MUSCLES)])
-    if deck is not None:
-        D = deck.evaluate(np.clip(t, deck.start, deck.end))
-    else:
-        D = np.array([np.interp(t, result.time, result.trajectory(c)) for c in DECK])
+    deck = deck if deck is not None else DeckMotion.from_trajectory(result, name=f"{name} deck")
+    D = deck.evaluate(np.clip(t, deck.start, deck.end))
     derivatives = {c: D[DECK.index(c)] for c in DECK[3:]}
     if noise is not None:
         rng = np.random.default_rng(seed)
