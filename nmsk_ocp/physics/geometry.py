@@ -75,8 +75,9 @@ class Geometry:
         xs = [q_deg[i] for i in idx]
         return xs[0], (xs[1] if len(xs) > 1 else None)
 
-    def length(self, q_deg):
-        """LMT [m] (7x1) at relative joint angles ``q_deg`` [deg] (3x1)."""
+    def fitted_length(self, q_deg):
+        """LMT [m] (7x1) of Table 2.2's polynomials themselves at ``q_deg`` [deg] (3x1), with no
+        extension: valid inside :data:`~nmsk_ocp.base.names.JOINT_RANGES_DEG` only."""
         out = []
         for m in MUSCLES:
             e = self.table["muscles"][m]["length"]
@@ -84,13 +85,44 @@ class Geometry:
             out.append(_poly(e["form"], e["coef"], x, y))
         return ca.vertcat(*out)
 
+    @cached_property
+    def _fitted_length_jacobian(self):
+        q = self.q_deg_sym
+        return ca.Function("dLMT_ddeg", [q], [ca.jacobian(self.fitted_length(q), q)])
+
+    def length(self, q_deg):
+        """LMT [m] (7x1) at relative joint angles ``q_deg`` [deg] (3x1).
+
+        Inside the polynomials' fitted range (``JOINT_RANGES_DEG``) this is Table 2.2's
+        polynomial. Outside it the path is extended to first order from the nearest posture
+        in range, ``LMT(q) = LMT(q_c) + dLMT/dq(q_c) (q - q_c)`` with ``q_c`` the posture clamped
+        to the range, so the length and its gradient are continuous at the edge and each moment
+        arm keeps its value at the edge (a muscle wrapping over a joint keeps its lever arm).
+        Trusted up to :data:`EXTENSION_TRUSTED_DEG` beyond the range (:func:`range_report`).
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> geo = Geometry()
+        >>> f = geo.functions["LMT"]
+        >>> edge, out = np.array([10.0, -40.0, 95.0]), np.array([10.0, -40.0, 98.0])   # hip 3 deg past 95
+        >>> d = np.array(geo.functions["dLMT"](edge))[:, 2] * np.pi / 180        # dLMT/dhip, per degree
+        >>> bool(np.allclose(np.array(f(out)).ravel(), np.array(f(edge)).ravel() + 3 * d))
+        True
+        """
+        qc = clamp_to_range(q_deg)
+        return self.fitted_length(qc) + ca.mtimes(self._fitted_length_jacobian(qc), q_deg - qc)
+
     def moment_arm(self, q_deg):
         """Moment arms r [m] (7x3, MUSCLES x JOINTS) at ``q_deg`` [deg].
 
         Sign (docs/model.md section 0): positive turns the joint toward its positive angle.
+        Outside the fitted range each arm keeps its value at the nearest posture in range, as
+        the extended length's gradient does (:meth:`length`).
         """
         if self.moment_arms == "length_gradient":
             return -self.length_gradient(q_deg)
+        q_deg = clamp_to_range(q_deg)
         R = ca.SX.zeros(len(MUSCLES), len(JOINTS)) if isinstance(q_deg, ca.SX) else ca.MX.zeros(7, 3)
         for i, m in enumerate(MUSCLES):
             x, y = self._coords(m, q_deg)
@@ -122,6 +154,51 @@ class Geometry:
         Q = np.array(np.meshgrid(*grids, indexing="ij")).reshape(3, -1)
         L = np.array(self.functions["LMT"].map(Q.shape[1])(Q))
         return L.min(axis=1), L.max(axis=1)
+
+
+#: How far beyond the fitted range [deg] the extended paths are trusted: over the last 10 deg
+#: inside the range each moment arm changes by at most a fifth of its largest value over the
+#: range (0.14 for the fitted arms, 0.20 for ``-dLMT/dtheta``; ``tests/test_geometry.py``
+#: measures it), so holding the edge's arm as far out errs by about as much as the fit's own
+#: curvature over that span.
+EXTENSION_TRUSTED_DEG = 10.0
+
+_LO = np.array([JOINT_RANGES_DEG[j][0] for j in JOINTS], float)
+_HI = np.array([JOINT_RANGES_DEG[j][1] for j in JOINTS], float)
+
+
+def clamp_to_range(q_deg):
+    """``q_deg`` [deg] (3x1, CasADi or numeric) clamped joint by joint to ``JOINT_RANGES_DEG``.
+
+    Example
+    -------
+    >>> np.array(clamp_to_range(ca.DM([-35.0, -40.0, 100.0]))).ravel().tolist()
+    [-30.0, -40.0, 95.0]
+    """
+    return ca.fmin(ca.fmax(q_deg, ca.DM(_LO)), ca.DM(_HI))
+
+
+def range_report(q_deg) -> dict:
+    """Per joint, how much of a motion lies outside the geometry's fitted range.
+
+    ``q_deg`` (3, N) [deg]. Returns ``{joint: {"outside": fraction of samples outside the range,
+    "beyond_trusted": fraction more than EXTENSION_TRUSTED_DEG beyond it, "worst_deg": the largest
+    excursion beyond the range [deg] (0 inside), "range_deg": [lo, hi]}}``.
+
+    Example
+    -------
+    >>> r = range_report(np.array([[-32.0, 0.0], [-40.0, -40.0], [30.0, 30.0]]))
+    >>> r["ankle"]["outside"], r["ankle"]["worst_deg"], r["knee"]["outside"]
+    (0.5, 2.0, 0.0)
+    """
+    q = np.atleast_2d(np.asarray(q_deg, dtype=float))
+    out = {}
+    for i, j in enumerate(JOINTS):
+        over = np.maximum(np.maximum(_LO[i] - q[i], q[i] - _HI[i]), 0.0)
+        out[j] = {"outside": float(np.mean(over > 1e-9)),
+                  "beyond_trusted": float(np.mean(over > EXTENSION_TRUSTED_DEG)),
+                  "worst_deg": float(over.max(initial=0.0)), "range_deg": [float(_LO[i]), float(_HI[i])]}
+    return out
 
 
 def out_of_range(q_deg) -> list[str]:
