@@ -49,6 +49,7 @@ from nmsk_ocp.base.layout import DECK_LAYOUT
 from nmsk_ocp.base.layout import GROUPS as VARIABLE_GROUPS
 from nmsk_ocp.base.names import DECK, JOINTS, MUSCLES
 from nmsk_ocp.base.result import Summary
+from nmsk_ocp.trials.trajectory import Trajectory
 
 from .goals import ANTAGONIST_PAIRS
 
@@ -69,8 +70,9 @@ def _is_angular(name):
     return name in JOINTS or (name.endswith("_vel") and name[:-4] in JOINTS)
 
 
-class Result:
-    """Trajectories by name, the solver's report and the study metrics of one solve.
+class Result(Trajectory):
+    """Trajectories by name, the solver's report and the study metrics of one solve: a
+    :class:`~nmsk_ocp.trials.trajectory.Trajectory` on the transcription's grid.
 
     Parameters
     ----------
@@ -94,8 +96,7 @@ class Result:
     """
 
     def __init__(self, time, trajectories, summary, weights=None, is_node=None):
-        self.time = np.asarray(time, float)
-        self.trajectories = {k: np.asarray(v, float) for k, v in trajectories.items()}
+        super().__init__(time, trajectories, name="result")
         self.summary = summary
         if weights is None:
             dt = np.diff(self.time)
@@ -252,7 +253,7 @@ class Result:
         traj.update({n: V[i] for i, n in enumerate(problem.algebraic_names)})
         Xl = problem.layout("x")
         q, qd = X[Xl.q], X[Xl.qdot]
-        D = problem.deck.evaluate(tr.time) if problem.deck is not None else np.zeros((len(DECK), tr.n_points))
+        D = problem.deck.evaluate(tr.time)
         if problem.actuation == "muscle":
             from .chain import outputs
             A, Un = (np.array(v) for v in outputs(problem, X, U, p, tr.n_points))
