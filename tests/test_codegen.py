@@ -19,6 +19,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # Not allowed_skip: under CI a machine without a C compiler (or make, for the export) fails the run.
 needs_cc = pytest.mark.skipif(codegen.find_compiler() is None, reason="no C compiler on this machine")
 FAST = {"flags": ["-O1"]}          # small, quick compiles in tests
+CHECK_FLAGS = ("-O0",)             # the check's exports: the whole model compiles in seconds
 #: a model with every state of the EMG-to-activation chain (twitch lags, activation dynamics, fatigue),
 #: the delay as a parameter and the fibre lengths as states
 CHAIN_SECTION = {"parameters": "consistent", "height": 1.75, "mass": 75.0,
@@ -387,3 +388,32 @@ def test_check_inputs_cover_the_chain_states(rng):
     xdot = lay.split(np.array(f(*ref.values())).ravel())
     for group in ("twitch1", "twitch2", "activation_dynamics"):
         np.testing.assert_allclose(xdot[group], 0.0, atol=1e-12, err_msg=group)
+
+
+@needs_cc
+@pytest.mark.parametrize("section, functions", [
+    ({"parameters": "consistent", "height": 1.75, "mass": 75.0}, codegen.MODEL_FUNCTIONS),     # the CLI's default
+    (CHAIN_SECTION, ("ode_excitation", "ode_activation", "muscle_torques")),
+], ids=["default", "chain"])
+def test_check_passes(section, functions):
+    from nmsk_ocp.model.config import model_config
+    check = codegen.check_model(model_config(section).build(), functions, n_samples=20, flags=CHECK_FLAGS)
+    assert [r["function"] for r in check.rows] == list(functions) + [f"jac_{n}" for n in functions]
+    assert check.ok and check.max_rel < check.rtol == codegen.CHECK_RTOL, check.text()
+    assert check.text().endswith(f"all {len(check.rows)} functions agree")
+
+
+@needs_cc
+def test_check_fails_when_the_compiled_code_disagrees(tmp_path):
+    from nmsk_ocp.model.config import model_config
+    model = model_config(CHAIN_SECTION).build()
+    f = model.function("ode_excitation")
+    s = f.sx_in()
+    planted = ca.Function("ode_excitation", s, [f.call(s)[0] * (1 + 1e-9)], f.name_in(), f.name_out())
+    out = codegen.export_c({"ode_excitation": planted, "muscle_torques": model.function("muscle_torques")},
+                           directory=tmp_path / "planted", prefix="planted", flags=CHECK_FLAGS)
+    check = codegen.check_export(out, model, n_samples=10)
+    assert check.failed == ("ode_excitation",) and not check.ok
+    assert 1e-10 < check.max_rel < 1e-8
+    assert re.search(r"^ode_excitation\s+\S+\s+\S+\s+NO$", check.text(), re.M)
+    assert check.text().endswith("FAILED: ode_excitation")

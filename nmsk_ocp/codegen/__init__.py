@@ -34,8 +34,8 @@ first of ``cc``, ``gcc``, ``clang`` on the PATH; the command is
 
 Modules: :mod:`.toolchain` (the compiler, the compile recipe, the cache),
 :mod:`.fastcore` (compiled Functions and NLPs), :mod:`.export` (the C export),
-:mod:`.verify` (comparison with the virtual machine), :mod:`.config` (the
-``nmsk codegen`` YAML). Every public name is importable from here.
+:mod:`.verify` (comparison with the virtual machine), :mod:`.check` (``nmsk
+codegen --check``), :mod:`.config` (the ``nmsk codegen`` YAML). Every public name is importable from here.
 
 Example
 -------
@@ -59,6 +59,7 @@ _MODULE_NAMES = {
     "export": ("C_IDENTIFIER", "DEFAULT_FUNCTIONS", "MODEL_FUNCTIONS", "ExportedCode", "export_c", "load_external"),
     "verify": ("CHAIN_RANGES", "CHECK_RTOL", "compare_functions", "format_check_table", "random_inputs",
                "reference_inputs", "verify_exported"),
+    "check": ("CodegenCheck", "check_export", "check_model"),
     "config": ("CONFIG_KEYS", "MODEL_KEYS", "CodegenConfig", "load_codegen_config"),
     "toolchain": ("CACHE_ENV", "CACHE_FORMAT", "CASADI_VERSION", "COMPILE_RECIPE", "DEFAULT_CACHE_DIR",
                   "DEFAULT_FLAGS", "NO_COMPILER_ENV", "CompileError", "cache_dir", "cached_build", "compile_options",
