@@ -221,7 +221,7 @@ def test_unexplained_names_the_regressor_the_rest_follows():
 
 def test_diagnose_flags_set_the_candidates_and_workers(tmp_path, monkeypatch):
     from nmsk_ocp.cli import build_parser
-    from nmsk_ocp.diagnosis import diagnose as diagnosis
+    from nmsk_ocp.diagnosis import ranking as diagnosis
     t = tmp_path / "t.csv"
     t.write_text("x")
     seen = {}

@@ -16,8 +16,8 @@ def run(args) -> int:
         format_ranking,
         load_config,
         normalize_config,
-        run_diagnosis,
     )
+    from nmsk_ocp.jobs.run import run_job
 
     def from_flags():
         if not (args.calibration and args.validation):
@@ -48,9 +48,9 @@ def run(args) -> int:
         for key, section in (("noise_floor", NOISE_FLOOR), ("held_out", HELD_OUT)):
             if key in flags:
                 cfg[key] = section.check({**(cfg.get(key) or {}), **flags[key]}, "command line", f"{key}.")
-    d = run_diagnosis(cfg)
+    d = run_job("diagnose", cfg)
     print(format_ranking(d))
-    print(f"wrote {cfg['out']}/diagnosis.json and report.md ({d['seconds']:.1f} s)")
+    print(f"wrote {cfg['out']}/diagnosis.json, report.md and config.yaml ({d['seconds']:.1f} s)")
     return 0
 
 

@@ -15,9 +15,8 @@ def run(args) -> int:
     cfg = load_identify_config(args.config)          # checked before CasADi is imported
     if args.refine:
         cfg = dataclasses.replace(cfg, refine=True)
-    from nmsk_ocp.ocp.inverse.identify import identify_strategy
-    found = identify_strategy(cfg, out_dir=args.out, plots=not args.no_plots,
-                              progress=None if args.quiet else print)
+    from nmsk_ocp.jobs.run import run_job
+    found = run_job("identify-strategy", cfg, progress=not args.quiet, out_dir=args.out, plots=not args.no_plots)
     print("weights: " + ", ".join(f"{k} {v:.3f}" for k, v in found.weights.items())
           + f"; KKT residual {found.kkt.residual:.3g}")
     return 0

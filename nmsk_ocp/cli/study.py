@@ -8,11 +8,12 @@ import sys
 
 def run(args) -> int:
     """``nmsk study CONFIG.yaml``: exit code 0 when every case is done, 1 when some failed, 130 on Ctrl-C."""
-    from ..study import case_record, load_study, run_study
+    from ..jobs.run import run_job
+    from ..study import case_record, load_study
     study = load_study(args.config)
     try:
-        run = run_study(study, workers=args.workers, scheduler=args.scheduler, sequential=args.sequential,
-                        retry_failed=args.retry_failed, local_cluster=args.local_cluster)
+        run = run_job("study", study, workers=args.workers, scheduler=args.scheduler, sequential=args.sequential,
+                      retry_failed=args.retry_failed, local_cluster=args.local_cluster)
     except KeyboardInterrupt:
         done = sum(1 for c in study.cases if (case_record(study, c) or {}).get("outcome") == "done")
         print(f"\ninterrupted: {done} of {len(study.cases)} cases are done (the table in {study.out} says which); "

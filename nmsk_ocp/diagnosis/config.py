@@ -11,15 +11,16 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.registry import DEFAULT_PARAMETERS, MEASUREMENT_NAMES, PARAMETER_PREFIX, check_effect_name
 from nmsk_ocp.config.files import looks_like_path, read_yaml, resolve_path, resolve_paths
 from nmsk_ocp.config.keys import check_keys, nearest_hint
-from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, Field, Section, plain
+from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, ConfigRecord, Field, Section
 from nmsk_ocp.estimation.config import TRACKING_RESIDUAL_SIGMA as RESIDUAL_SIGMA
-from nmsk_ocp.model.config import flat_model_config
+from nmsk_ocp.model.config import ModelConfig, flat_model_config
 
 CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
                "kinematics", "solver", "muscle_model", "out", "candidates", "workers", "measurement", "detect",
@@ -43,14 +44,74 @@ def schemas():
     return criterion, solver
 
 
-def load_config(path) -> dict:
-    """Read and validate a diagnosis config (paths relative to its folder)."""
+@dataclasses.dataclass
+class DiagnosisConfig(ConfigRecord):
+    """A checked diagnosis config: the YAML keys (:data:`CONFIG_KEYS`) with defaults filled and
+    every path absolute, read as a mapping too (``cfg["calibration"]``).
+
+    Attributes
+    ----------
+    calibration, validation : list of str
+        Trial files (absolute): fitted, and never fitted.
+    out : str
+        The output folder (absolute).
+    criterion : dict
+        ``min_improvement`` (fraction) and ``bic_margin`` (BIC units).
+    kinematics, solver, noise_floor, held_out : dict
+        As the module's sections say (``solver.max_wall_time`` [s], ``noise_floor.angle_drift_deg``
+        [deg], ``held_out.residual_sigma`` [N m]).
+    candidates : dict
+        ``effects`` (all, none or names) and ``parameters`` (names).
+    greedy : bool
+    workers : int or None
+    measurement, detect : None, str or list
+    subject, model, effects, muscle_model, calibrate : optional
+        The flat model keys (files absolute), the effects' candidates and the free parameters.
+    model_config : ModelConfig
+        The base model (derived, not a YAML key).
+
+    Example
+    -------
+    >>> cfg = load_config("configs/diagnose_demo.yaml")        # doctest: +SKIP
+    >>> cfg.criterion["min_improvement"]                       # doctest: +SKIP
+    0.03
+    """
+
+    calibration: list
+    validation: list
+    out: str
+    subject: str | None = None
+    model: str | None = None
+    effects: object = None
+    muscle_model: str | None = None
+    calibrate: list | None = None
+    criterion: dict = dataclasses.field(default_factory=dict)
+    greedy: bool = False
+    kinematics: dict = dataclasses.field(default_factory=dict)
+    solver: dict = dataclasses.field(default_factory=dict)
+    candidates: dict = dataclasses.field(default_factory=dict)
+    workers: int | None = None
+    measurement: object = None
+    detect: object = None
+    noise_floor: dict = dataclasses.field(default_factory=dict)
+    held_out: dict = dataclasses.field(default_factory=dict)
+    model_config: ModelConfig = dataclasses.field(default_factory=ModelConfig, metadata={"yaml": False})
+
+
+def load_config(path) -> DiagnosisConfig:
+    """Read and validate a diagnosis config (paths relative to its folder).
+
+    Example
+    -------
+    >>> load_config("configs/diagnose_demo.yaml").greedy       # doctest: +SKIP
+    False
+    """
     cfg = read_yaml(path, "diagnosis config")
     return normalize_config(cfg, os.path.dirname(os.path.abspath(path)), path)
 
 
-def normalize_config(cfg, folder=".", where="diagnosis config"):
-    """Validate keys, resolve paths, fill defaults; returns a new dict (``model_config`` added)."""
+def normalize_config(cfg, folder=".", where="diagnosis config") -> DiagnosisConfig:
+    """Validate keys, resolve paths, fill defaults; returns a new :class:`DiagnosisConfig`."""
     check_keys(cfg, CONFIG_KEYS, where)
     out = dict(cfg)
     for key in ("calibration", "validation"):
@@ -78,10 +139,10 @@ def normalize_config(cfg, folder=".", where="diagnosis config"):
     out["noise_floor"] = NOISE_FLOOR.check(out.get("noise_floor"), where, "noise_floor.")
     out["held_out"] = HELD_OUT.check(out.get("held_out"), where, "held_out.")
     out["out"] = resolve_path(out.get("out", "results/diagnose"), folder, "out", where)
-    return out
+    return DiagnosisConfig(**out)
 
 
-def resolved_config(cfg, **options):
+def resolved_config(cfg: DiagnosisConfig, **options):
     """``(output folder, YAML mapping)`` of a checked diagnosis config: its YAML keys, defaults
     filled and paths absolute (``model_config`` and the run's records left out).
 
@@ -90,7 +151,7 @@ def resolved_config(cfg, **options):
     >>> resolved_config(load_config("configs/diagnose_demo.yaml"))[1]["greedy"]      # doctest: +SKIP
     False
     """
-    return cfg["out"], {k: plain(cfg[k]) for k in CONFIG_KEYS if k in cfg}
+    return cfg.out, cfg.to_yaml()
 
 
 #: The residual torque [N m] a tracking comparison expects the model to leave, by default

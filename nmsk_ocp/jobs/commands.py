@@ -154,9 +154,14 @@ def write_resolved_config(name: str, config, **options) -> str | None:
     stem = os.path.basename(target).split(".")[0]
     folder = os.path.dirname(target) if cmd.resolved_name.startswith("{stem}") else target
     path = os.path.join(folder, cmd.resolved_name.format(stem=stem))
+    try:
+        text = yaml.safe_dump(mapping, sort_keys=False, default_flow_style=None, width=110)
+    except yaml.YAMLError as e:      # a value given from Python (an Effect class ...) has no YAML form
+        import warnings
+        warnings.warn(f"nmsk {name}: the resolved config is not written ({e})", stacklevel=2)
+        return None
     os.makedirs(folder or ".", exist_ok=True)
     with open(path, "w") as f:
         f.write(f"# nmsk {name}: the resolved config of these results (every default filled, every path "
-                f"absolute);\n# nmsk {name} {os.path.basename(path)} runs it again\n")
-        yaml.safe_dump(mapping, f, sort_keys=False, default_flow_style=None, width=110)
+                f"absolute);\n# nmsk {name} {os.path.basename(path)} runs it again\n" + text)
     return path
