@@ -13,6 +13,7 @@ import yaml
 
 from nmsk_ocp import codegen
 from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.result import follows_protocol
 from nmsk_ocp.cli import main
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -417,3 +418,37 @@ def test_check_fails_when_the_compiled_code_disagrees(tmp_path):
     assert 1e-10 < check.max_rel < 1e-8
     assert re.search(r"^ode_excitation\s+\S+\s+\S+\s+NO$", check.text(), re.M)
     assert check.text().endswith("FAILED: ode_excitation")
+
+
+# ---------------------------------------------------------------------------- the result protocol
+@needs_cc
+def test_exported_code_follows_the_result_protocol(model, tmp_path):
+    out = codegen.export_c(model, ("muscle_torques",), tmp_path / "exp", "nmsk_r", jacobians=True, flags=CHECK_FLAGS)
+    assert follows_protocol(out) == [] and out.success and out.status == "compiled"
+    assert out.summary["functions"] == ["muscle_torques", "jac_muscle_torques"] and out.summary["compiled"]
+    assert out.summary().startswith("C export nmsk_r (compiled): 2 functions")
+    rows = out.table("functions")
+    assert rows[0]["inputs"] == f"q 3x1, qdot 3x1, a 7x1, p {model.p0.size}x1" and rows[1]["jacobian_of"] == \
+        "muscle_torques"
+    assert [r["name"] for r in out.table("parameters")] == model.names
+    with pytest.raises(DataError, match="did you mean 'functions'"):
+        out.table("function")
+    assert out.save(tmp_path / "copy") == str(tmp_path / "copy" / "manifest.json")
+    copy = codegen.ExportedCode.load(tmp_path / "copy")
+    assert copy.summary == out.summary and copy.summary() == out.summary()
+    assert copy.directory != out.directory and copy.table("functions") == rows
+    args = list(codegen.reference_inputs(model.function("muscle_torques"), model).values())
+    assert np.array_equal(np.array(copy.function("muscle_torques")(*args)),
+                          np.array(model.function("muscle_torques")(*args)))
+    os.remove(copy.header)
+    assert not copy.success and copy.status == "incomplete: nmsk_r.h missing"
+    with pytest.raises(DataError, match="no export manifest"):
+        codegen.ExportedCode.load(tmp_path)
+
+
+def test_an_export_without_compiling_follows_the_protocol(model, tmp_path):
+    out = codegen.export_c(model, ("inverse_dynamics",), tmp_path / "src", "nmsk_s", compile=False)
+    assert follows_protocol(out) == [] and out.success and out.status == "not compiled"
+    out.save(tmp_path / "copy")
+    again = codegen.ExportedCode.load(tmp_path / "copy")
+    assert again.library is None and again.summary == out.summary and not again.summary["compiled"]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.result import Summary, unknown_table
 
 from ..config import nearest_hint
 from .config import C_IDENTIFIER, DEFAULT_FUNCTIONS, MODEL_FUNCTIONS
@@ -44,6 +46,8 @@ from .verify import reference_inputs, verify_exported
 
 __all__ = ["C_IDENTIFIER", "DEFAULT_FUNCTIONS", "MODEL_FUNCTIONS", "ExportedCode", "export_c", "load_external"]
 
+#: The files of an export folder, by manifest key (``manifest.json`` itself besides).
+EXPORT_FILES = ("source", "header", "library", "example", "makefile")
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,22 @@ class ExportedCode:
     (.so, or None when not compiled), ``example`` (example.c), ``makefile``,
     ``manifest_path``, ``manifest`` (the parsed manifest.json), ``reused``
     (True when an identical export was already there and nothing was rewritten).
+
+    It follows the result protocol (:mod:`nmsk_ocp.base.result`): ``success``
+    (the folder holds every file of the export), ``status`` (``compiled``,
+    ``not compiled``, or what is missing), ``summary`` (the export's figures;
+    ``summary()`` their text), ``table("functions")`` and
+    ``table("parameters")``, ``save(folder)`` (a copy of the export's files)
+    and ``ExportedCode.load(folder)``.
+
+    Example
+    -------
+    >>> out = export_c(model, ("muscle_torques",), "build/c/t", "t")     # doctest: +SKIP
+    >>> out.status, out.summary["functions"]                            # doctest: +SKIP
+    ('compiled', ['muscle_torques'])
+    >>> path = out.save("elsewhere")                                     # doctest: +SKIP
+    >>> ExportedCode.load("elsewhere").summary == out.summary           # doctest: +SKIP
+    True
     """
 
     directory: str
@@ -106,6 +126,96 @@ class ExportedCode:
         model, funcs = _resolve_functions(reference, [e["name"] for e in self.manifest["functions"]
                                                       if not e.get("jacobian_of")])
         return verify_exported(self, funcs, model, n_samples, seed)
+
+    # ------------------------------------------------------------------ the result protocol
+    @property
+    def missing_files(self) -> list[str]:
+        """The export's files that are not on disk (the library only when it was compiled)."""
+        paths = [self.source, self.header, self.example, self.makefile, self.manifest_path]
+        return [os.path.basename(p) for p in paths + ([self.library] if self.library else [])
+                if not os.path.isfile(p)]
+
+    @property
+    def success(self) -> bool:
+        """True when the folder holds every file of the export (a build without a compiler has no library)."""
+        return not self.missing_files
+
+    @property
+    def status(self) -> str:
+        """``compiled``, ``not compiled`` (sources, header, example and Makefile: ``make`` builds them),
+        or ``incomplete`` with the missing files."""
+        if self.missing_files:
+            return f"incomplete: {', '.join(self.missing_files)} missing"
+        return "compiled" if self.library else "not compiled"
+
+    @property
+    def summary(self) -> Summary:
+        """The export's figures (no paths: a copy has the same summary); called, their text."""
+        m = self.manifest
+        figures = {"status": self.status, "success": self.success, "prefix": self.prefix,
+                   "functions": self.functions, "jacobians": bool(m.get("jacobians")),
+                   "compiled": self.library is not None, "n_parameters": len(m.get("parameters") or ()),
+                   "model": m.get("model"), "hash": m.get("hash"), "casadi_version": m.get("casadi_version")}
+        return Summary(figures, _summary_text)
+
+    @property
+    def tables(self) -> tuple:
+        return ("functions", "parameters")
+
+    def table(self, name: str) -> list:
+        """``functions`` (name, symbol, jacobian_of, inputs, outputs as ``name rows x cols``) or
+        ``parameters`` (name, value, unit, in ``p`` order; none for Functions given directly)."""
+        if name == "functions":
+            def shapes(io):
+                return ", ".join(f"{x['name']} {x['shape'][0]}x{x['shape'][1]}" for x in io)
+            return [{"name": e["name"], "symbol": e["symbol"], "jacobian_of": e.get("jacobian_of"),
+                     "inputs": shapes(e["inputs"]), "outputs": shapes(e["outputs"])}
+                    for e in self.manifest["functions"]]
+        if name == "parameters":
+            return [dict(r) for r in self.manifest.get("parameters") or ()]
+        raise unknown_table(name, self.tables)
+
+    def save(self, folder) -> str:
+        """Copy the export's files (the library too, when compiled) into ``folder``; returns its
+        ``manifest.json``. Saving into the export's own folder writes nothing."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        target = folder / "manifest.json"
+        if folder.resolve() == Path(self.directory).resolve():
+            return str(target)
+        for key in EXPORT_FILES:
+            path = getattr(self, key)
+            if path:
+                shutil.copy2(path, folder / os.path.basename(path))
+        shutil.copy2(self.manifest_path, target)
+        return str(target)
+
+    @classmethod
+    def load(cls, folder) -> "ExportedCode":
+        """The export in ``folder`` (written by :func:`export_c` or :meth:`save`); its library
+        counts only when its checksum is the manifest's."""
+        folder = Path(folder)
+        manifest = read_manifest(folder)
+        if manifest is None or "functions" not in manifest or "files" not in manifest:
+            raise DataError(f"{folder}: no export manifest.json here; give the folder nmsk codegen wrote")
+        paths = {k: folder / manifest["files"][k] for k in EXPORT_FILES if k in manifest["files"]}
+        paths["manifest"] = folder / "manifest.json"
+        lib = paths.get("library")
+        has_library = bool(lib and lib.is_file() and manifest.get("library_sha256")
+                           and sha256_file(lib) == manifest["library_sha256"])
+        return _exported(folder, manifest["prefix"], paths, manifest, has_library, reused=True)
+
+
+def _summary_text(figures) -> str:
+    """The text of an export's summary: what, how many, which model."""
+    lines = [f"C export {figures['prefix']} ({figures['status']}): {len(figures['functions'])} functions "
+             f"({', '.join(figures['functions'])})"]
+    model = figures.get("model")
+    if model:
+        lines.append(f"model: {model['parameters']}, effects: {', '.join(model['effects']) or 'none'}, "
+                     f"height {model['height']:g} m, mass {model['mass']:g} kg, {figures['n_parameters']} parameters")
+    lines.append(f"hash {figures['hash']} (CasADi {figures['casadi_version']})")
+    return "\n".join(lines)
 
 
 def load_external(exported: ExportedCode, name: str) -> ca.Function:
@@ -271,6 +381,7 @@ def _model_summary(model) -> dict | None:
         return None
     P = model.parameters
     return {"parameters": P.source or P.name, "effects": [e.name for e in model.effects],
+            "muscle_model": model.muscle_model,
             "height": float(model.p0[model.index["subject.height"]]),
             "mass": float(model.p0[model.index["subject.mass"]])}
 
