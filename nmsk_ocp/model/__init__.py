@@ -8,7 +8,9 @@ from nmsk_ocp.base.lazy import lazy_exports
 #: public name -> the submodule that defines it (the submodules themselves too)
 PUBLIC = {
     "activation_series": "activation_series", "assembly": "assembly", "check": "check", "config": "config",
-    "effects": "effects", "excitation_chain": "excitation_chain", "measurement_effects": "measurement_effects",
+    "effects": "effects", "excitation_chain": "excitation_chain", "interface": "interface",
+    "measurement_effects": "measurement_effects", "muscle_functions": "muscle_functions",
+    "ode_functions": "ode_functions",
     "parameters": "parameters", "series": "series", "forward_simulation": "forward_simulation",
     "simulate": "forward_simulation",
     "skeleton_functions": "skeleton_functions", "subject": "subject", "tendon_functions": "tendon_functions",

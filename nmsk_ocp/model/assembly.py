@@ -40,6 +40,13 @@ arrays. :meth:`Model.activation_series` runs the EMG-to-activation chain over
 a sampled trial (:mod:`nmsk_ocp.model.activation_series`). :meth:`Model.layout` names
 the rows of the ODE states, controls and algebraic variables.
 
+The Functions are built by the part modules (:data:`PARTS`: muscles,
+skeleton, ODEs, the EMG-to-activation chain, the compliant tendon, the
+sampled chain), plain functions ``build(model)`` collected in :data:`FUNCTIONS`;
+a part uses the model only through the members declared in
+:class:`~nmsk_ocp.model.interface.ModelInterface`. A new model Function is a
+``build_<name>(model)`` in its part and an entry of that part's ``FUNCTIONS``.
+
 Example
 -------
 >>> import numpy as np
@@ -53,19 +60,24 @@ Example
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import casadi as ca
 import numpy as np
 
 from nmsk_ocp.base.errors import DataError
-from nmsk_ocp.base.layout import DECK_LAYOUT, GROUPS, Layout
+from nmsk_ocp.base.layout import DECK_LAYOUT, Layout
 from nmsk_ocp.base.names import DECK, MUSCLES, N_JOINTS, N_MUSCLES
-from nmsk_ocp.model.activation_series import MAX_DELAY, ActivationSeries
-from nmsk_ocp.model.excitation_chain import ExcitationChain
+from nmsk_ocp.model import activation_series as _series
+from nmsk_ocp.model import excitation_chain as _chain
+from nmsk_ocp.model import muscle_functions as _muscles
+from nmsk_ocp.model import ode_functions as _odes
+from nmsk_ocp.model import skeleton_functions as _skeleton
+from nmsk_ocp.model import tendon_functions as _tendon
+from nmsk_ocp.model.activation_series import MAX_DELAY
+from nmsk_ocp.model.ode_functions import ODE_CONTROLS
 from nmsk_ocp.model.parameters import ModelParameters, ParameterSpec, base_specs, load_parameters
-from nmsk_ocp.model.skeleton_functions import SkeletonFunctions
-from nmsk_ocp.model.tendon_functions import DEG, TendonFunctions
-from nmsk_ocp.physics import contraction as con
-from nmsk_ocp.physics import energetics as en
+from nmsk_ocp.model.tendon_functions import DEG
 from nmsk_ocp.physics.geometry import Geometry
 
 __all__ = ["Model", "build_model", "DEG", "MAX_DELAY", "MIN_COMPLIANT_LS", "MUSCLE_MODELS"]
@@ -74,18 +86,47 @@ __all__ = ["Model", "build_model", "DEG", "MAX_DELAY", "MIN_COMPLIANT_LS", "MUSC
 MIN_COMPLIANT_LS = 0.01
 #: Selectable muscle-curve families (see ``Model.muscle_model``).
 MUSCLE_MODELS = ("thesis", "degroote2016")
-#: The ODE Functions whose state vectors :meth:`Model.layout` names, and their controls.
-ODE_CONTROLS = {"ode_torque": "torques", "ode_activation": "activations", "ode_excitation": "excitations",
-                "excitation_chain": "excitations"}
+#: The part modules the Model is assembled from, each a set of plain functions ``f(model, ...)`` with a
+#: ``FUNCTIONS`` table (Function name -> ``build(model)``).
+PARTS = (_muscles, _skeleton, _odes, _chain, _tendon, _series)
 
 
-class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChain):
+def builder_table(parts) -> dict:
+    """The union of the parts' ``FUNCTIONS`` tables: Function name -> ``build(model)``.
+
+    A name offered by two parts is a ValueError naming both, never a silent override.
+
+    Example
+    -------
+    >>> from nmsk_ocp.model import muscle_functions, skeleton_functions
+    >>> sorted(builder_table([muscle_functions, skeleton_functions]))[:3]
+    ['centre_of_mass', 'energetics', 'energy']
+    """
+    table, owner = {}, {}
+    for part in parts:
+        for name, build in part.FUNCTIONS.items():
+            if name in table:
+                raise ValueError(f"model function '{name}' is offered by both {owner[name]} and {part.__name__}")
+            table[name], owner[name] = build, part.__name__
+    return table
+
+
+#: The Model's builder table: every per-sample Function by name -> ``build(model)`` (the union of
+#: :data:`PARTS`' tables); ``Model.function`` looks names up here.
+FUNCTIONS = builder_table(PARTS)
+
+
+class Model:
     """The neuromusculoskeletal model: parameters + structure + cached Functions.
 
     Build it with :func:`build_model`. Attributes: ``names`` (the parameter
     names, in ``p`` order), ``p0`` (their values), ``specs`` (bounds and units),
     ``effects`` (the effect objects switched on), ``compliant`` (tendon model),
     ``activation_dynamics``.
+
+    Its Functions come from the builder table :data:`FUNCTIONS`; the
+    expressions and numbers the parts offer are members here, each the part's
+    function with the model as its first argument.
     """
 
     def __init__(self, parameters: ModelParameters, effects=(), fibre_velocity="inverse",
@@ -209,98 +250,28 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChai
                                self.parameters.source, structure)
 
     @property
-    def curves(self):
+    def curves(self) -> dict:
+        """The symbolic curve parameters by name (``kPE``, ``e0``, ``gammaL``, ``Sf``, ``Flen``, ``vmax``,
+        ``e0T``; docs/model.md section 2), effects' overrides applied."""
         return {k: self.P(f"curves.{k}") for k in ("kPE", "e0", "gammaL", "Sf", "Flen", "vmax", "e0T")}
 
     @property
     def legs(self):
+        """How many legs the seven muscles and the segments stand for (symbolic, the parameter ``legs``)."""
         return self.P("legs")
 
-    # ------------------------------------------------------------------ muscles
-    def musculotendon_expressions(self, q, qdot, a, LM=None) -> dict:
-        """Symbolic musculotendon quantities at one sample: a dict of 7x1 SX by name.
+    # ------------------------------------------------------------------ symbols, layouts, Functions
+    def symbols(self) -> dict:
+        """Fresh SX symbols of one sample by name: ``q``, ``qdot``, ``qddot`` (3,) [rad, rad/s, rad/s^2],
+        ``tau`` (3,) [N m], ``a``, ``u``, ``LM`` [m], the chain's ``twitch1``, ``twitch2``, ``ad``,
+        ``MF`` (7,) and ``deck`` (9,). Each call makes new symbols (the parts build Functions of them).
 
-        The outputs of ``musculotendon`` (LMT, VMT, LM, VM, alpha, lM, vM, fL,
-        fV, fPE, FM, FT) plus the moment arms ``R`` (7x3), ``Fiso`` and ``a``, the
-        activation each fibre uses (``max(a, 0.01)`` for a compliant muscle, as
-        its fibre velocity, force and work rate all take it), as expressions of
-        the given symbols (``LM`` with the compliant tendon).
+        Example
+        -------
+        >>> s = build_model("consistent").symbols()
+        >>> s["q"].shape, s["deck"].shape
+        ((3, 1), (9, 1))
         """
-        return self._muscles(q, qdot, a, LM)
-
-    def joint_torque_expression(self, mus, q, qdot, a):
-        """Joint torques [N m] (3x1 SX): the muscles' (from ``musculotendon_expressions``) plus joint effects'."""
-        return self._muscle_torque_expr(mus) + self._joint_effect_torque(q, qdot, a)
-
-    def _muscles(self, q, qdot, a, LM=None):
-        """Symbolic musculotendon quantities (dict of 7x1 SX) at one sample."""
-        from nmsk_ocp.physics import degroote as dg  # the muscle_model 'degroote2016' curves
-        q_deg = q * DEG
-        LMT = self.geometry.length(q_deg)
-        dLMT = self.geometry.length_gradient(q_deg)           # m/rad
-        VMT = ca.mtimes(dLMT, qdot)
-        R = self.geometry.moment_arm(q_deg)
-        L0, Ls, alpha0 = self.muscle_vector("L0"), self.muscle_vector("Ls"), self.muscle_vector("alpha0")
-        Fiso = self.fiso_vector()
-        c = self.curves
-        out = {"LMT": LMT, "VMT": VMT}
-        # the activation each fibre uses: a, floored at MIN_ACTIVATION for the compliant muscles, whose
-        # fibre velocity divides by it; velocity, force and work rate all use the same one, so that
-        # FM cos(alpha) = FT holds at every activation
-        a_used = [a[i] for i in range(N_MUSCLES)]
-        if LM is None:
-            LMv, alpha, VM = [], [], []
-            for i in range(N_MUSCLES):
-                lm, al, vm = con.rigid_tendon_kinematics(LMT[i], VMT[i], L0[i], Ls[i], alpha0[i])
-                LMv.append(lm), alpha.append(al), VM.append(vm)
-            LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
-        else:
-            if self.muscle_model == "degroote2016":
-                # the compliant fibre velocity and equilibrium use the thesis's curves (docs/model.md section 3)
-                raise DataError("muscle_model 'degroote2016' is available with the rigid tendon only; "
-                                "remove the tendon_compliance effect or use muscle_model 'thesis'")
-            LMv, alpha, VM, FTc = [], [], [], []
-            for i, m in enumerate(MUSCLES):
-                if m not in self.compliant_muscles:
-                    lm, al, vm = con.rigid_tendon_kinematics(LMT[i], VMT[i], L0[i], Ls[i], alpha0[i])
-                    LMv.append(lm), alpha.append(al), VM.append(vm), FTc.append(None)
-                    continue
-                lm = ca.fmax(LM[i], L0[i] * ca.sin(alpha0[i]))
-                _, _, al, ft = con.compliant_tendon_state(lm, LMT[i], L0[i], Ls[i], alpha0[i], Fiso[i], c["e0T"])
-                a_used[i] = ca.fmax(a[i], con.MIN_ACTIVATION)
-                vm = con.compliant_fibre_velocity(lm, LMT[i], a_used[i], L0[i], Ls[i], alpha0[i], Fiso[i], c,
-                                                  self.fibre_velocity_form)
-                LMv.append(lm), alpha.append(al), VM.append(vm), FTc.append(ft)
-            LM_, alpha, VM = ca.vertcat(*LMv), ca.vertcat(*alpha), ca.vertcat(*VM)
-        lM = LM_ / L0
-        vM = VM / (c["vmax"] * L0)
-        FM, fL, fV, fPE = [], [], [], []
-        for i in range(N_MUSCLES):
-            if self.muscle_model == "degroote2016":
-                fm, fl, fv, fpe = dg.muscle_force(a_used[i], lM[i], vM[i], Fiso[i], c["kPE"], c["e0"])
-            else:
-                fm, fl, fv, fpe = con.muscle_force(a_used[i], lM[i], vM[i], Fiso[i], c)
-            FM.append(fm), fL.append(fl), fV.append(fv), fPE.append(fpe)
-        FM = ca.vertcat(*FM)
-        FT = FM * ca.cos(alpha)
-        if LM is not None:
-            FT = ca.vertcat(*[FT[i] if FTc[i] is None else FTc[i] for i in range(N_MUSCLES)])
-        out.update(LM=LM_, VM=VM, alpha=alpha, lM=lM, vM=vM, fL=ca.vertcat(*fL), fV=ca.vertcat(*fV),
-                   fPE=ca.vertcat(*fPE), FM=FM, FT=FT, R=R, Fiso=Fiso, a=ca.vertcat(*a_used))
-        return out
-
-    def _muscle_torque_expr(self, mus):
-        return self.legs * ca.mtimes(mus["R"].T, mus["FT"])
-
-    def _joint_effect_torque(self, q, qdot, a):
-        tau = ca.SX.zeros(N_JOINTS)
-        for eff in self.effects:
-            if hasattr(eff, "joint_torque"):
-                tau += eff.joint_torque(self, q, qdot, a)
-        return tau
-
-    # ------------------------------------------------------------------ Functions
-    def _sym(self):
         return {"q": ca.SX.sym("q", N_JOINTS), "qdot": ca.SX.sym("qdot", N_JOINTS),
                 "qddot": ca.SX.sym("qddot", N_JOINTS), "a": ca.SX.sym("a", N_MUSCLES),
                 "u": ca.SX.sym("u", N_MUSCLES), "LM": ca.SX.sym("LM", N_MUSCLES),
@@ -373,17 +344,28 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChai
         return self._fcache[key]
 
     def function(self, name: str) -> ca.Function:
-        """The per-sample CasADi Function ``name`` (see the module docstring); built once."""
+        """The per-sample CasADi Function ``name`` (see the module docstring); built once.
+
+        ``name`` is looked up in the builder table :data:`FUNCTIONS`; an unknown
+        one is a KeyError listing the known names.
+
+        Example
+        -------
+        >>> m = build_model("consistent")
+        >>> m.function("inverse_dynamics").name_in()
+        ['q', 'qdot', 'qddot', 'deck', 'p']
+        """
         if name not in self._fcache:
-            builder = getattr(self, f"_build_{name}", None)
-            if builder is None:
+            build = FUNCTIONS.get(name)
+            if build is None:
                 raise KeyError(f"no model function '{name}'; available: {', '.join(self.function_names)}")
-            self._fcache[name] = builder()
+            self._fcache[name] = build(self)
         return self._fcache[name]
 
     @property
-    def function_names(self):
-        return [n[len("_build_"):] for n in dir(type(self)) if n.startswith("_build_")]
+    def function_names(self) -> list:
+        """The names of the per-sample Functions :meth:`function` builds (the keys of :data:`FUNCTIONS`), sorted."""
+        return sorted(FUNCTIONS)
 
     def mapped(self, name: str, n: int) -> ca.Function:
         """``function(name)`` vectorized over ``n`` samples (columns); ``p`` is broadcast."""
@@ -408,85 +390,29 @@ class Model(SkeletonFunctions, TendonFunctions, ActivationSeries, ExcitationChai
         res = F(**args)
         return {k: np.array(v) for k, v in res.items()}
 
-    def _muscle_args(self, s):
-        return [s[k] for k in self.muscle_inputs]
-
-    def _build_musculotendon(self):
-        s = self._sym()
-        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        keys = ["LMT", "VMT", "LM", "VM", "alpha", "lM", "vM", "fL", "fV", "fPE", "FM", "FT"]
-        # the compliant model's state input and its (floored) output are both LM: inputs and
-        # outputs are separate namespaces in named calls
-        return ca.Function("musculotendon", self._muscle_args(s) + [self.p], [mus[k] for k in keys],
-                           self.muscle_inputs + ["p"], keys, {"allow_duplicate_io_names": True})
-
-    def _build_muscle_torques(self):
-        s = self._sym()
-        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        return ca.Function("muscle_torques", self._muscle_args(s) + [self.p], [self._muscle_torque_expr(mus)],
-                           self.muscle_inputs + ["p"], ["tau"])
-
-    def _build_joint_torques(self):
-        s = self._sym()
-        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], s["a"])
-        return ca.Function("joint_torques", self._muscle_args(s) + [self.p], [tau],
-                           self.muscle_inputs + ["p"], ["tau"])
-
-    def _ode_function(self, kind, s, rates):
-        """The ODE Function ``kind``: x stacked in :meth:`layout` order, ``rates`` its derivatives by group."""
-        lay = self.layout(kind)
-        x = ca.vertcat(*[s[GROUPS[g].symbol] for g in lay.group_names])
-        xdot = ca.vertcat(*[rates[g] for g in lay.group_names])
-        u = GROUPS[ODE_CONTROLS[kind]].symbol
-        return ca.Function(kind, [x, s[u], s["deck"], self.p], [xdot], ["x", u, "deck", "p"], ["xdot"])
-
-    def _build_ode_torque(self):
-        s = self._sym()
-        qdd = self.forward_dynamics_expression(s["q"], s["qdot"], s["tau"], s["deck"])
-        return self._ode_function("ode_torque", s, {"q": s["qdot"], "qdot": qdd})
-
-    def _muscle_ode_parts(self, s, a):
-        """qddot and (compliant) LMdot driven by activations ``a``."""
-        mus = self._muscles(s["q"], s["qdot"], a, s["LM"] if self.compliant else None)
-        tau = self._muscle_torque_expr(mus) + self._joint_effect_torque(s["q"], s["qdot"], a)
-        qdd = self.forward_dynamics_expression(s["q"], s["qdot"], tau, s["deck"])
-        return qdd, (mus["VM"] if self.compliant else None)
-
-    def _build_ode_activation(self):
-        s = self._sym()
-        qdd, LMdot = self._muscle_ode_parts(s, s["a"])
-        return self._ode_function("ode_activation", s, {"q": s["qdot"], "qdot": qdd, "fibre_lengths": LMdot})
-
-    def _build_ode_excitation(self):
-        """The excitation-driven ODE: the EMG-to-activation chain (:mod:`nmsk_ocp.model.excitation_chain`) driving
-        the muscles and the skeleton; De Groote's muscle keeps its own activation dynamics."""
-        s = self._sym()
-        rates, a, _ = self.chain_expressions({g: s[GROUPS[g].symbol] for g in self.chain_groups}, s["u"])
-        qdd, LMdot = self._muscle_ode_parts(s, a)
-        return self._ode_function("ode_excitation", s, {"q": s["qdot"], "qdot": qdd, "fibre_lengths": LMdot,
-                                                        **rates})
-
-    def _build_energetics(self):
-        s = self._sym()
-        mus = self._muscles(s["q"], s["qdot"], s["a"], s["LM"] if self.compliant else None)
-        L0, fFT = self.muscle_vector("L0"), self.muscle_vector("fFT")
-        zeta = self.P("energetics.zeta")
-        # the activation the fibre uses (floored with the compliant tendon, as its velocity and force)
-        rows = [en.umberger_rates(s["u"][i], mus["a"][i], mus["lM"][i], mus["VM"][i], mus["fL"][i], mus["fV"][i],
-                                  L0[i], mus["Fiso"][i], fFT[i], zeta) for i in range(N_MUSCLES)]
-        hAM, hSL, Wdot, Edot = (ca.vertcat(*[r[k] for r in rows]) for k in range(4))
-        total = self.legs * ca.sum1(Edot)
-        ins = [s["q"], s["qdot"], s["a"], s["u"]] + ([s["LM"]] if self.compliant else []) + [self.p]
-        names = ["q", "qdot", "a", "u"] + (["LM"] if self.compliant else []) + ["p"]
-        return ca.Function("energetics", ins, [hAM, hSL, Wdot, Edot, total], names,
-                           ["hAM", "hSL", "Wdot", "Edot", "total"])
-
-    def _build_joint_power(self):
-        """``(tau, qdot, p) -> power``: rectified joint power [W], eq (4.3) (docs/model.md section 4)."""
-        tau, qdot = ca.SX.sym("tau", N_JOINTS), ca.SX.sym("qdot", N_JOINTS)
-        return ca.Function("joint_power", [tau, qdot, self.p], [en.joint_power_rectified(tau, qdot)],
-                           ["tau", "qdot", "p"], ["power"])
+    # ------------------------------------------------------------------ what the parts offer
+    # each member is the part's function, the model its first argument (docstrings there)
+    musculotendon_expressions = _muscles.musculotendon_expressions
+    muscle_torque_expression = _muscles.muscle_torque_expression
+    joint_effect_torque = _muscles.joint_effect_torque
+    joint_torque_expression = _muscles.joint_torque_expression
+    skeleton = cached_property(_skeleton.skeleton_of)
+    inverse_dynamics_expression = _skeleton.inverse_dynamics_expression
+    forward_dynamics_expression = _skeleton.forward_dynamics_expression
+    equilibrium_fibre_length = _tendon.equilibrium_fibre_length
+    emg_rate = property(_chain.emg_rate)
+    chain_groups = property(_chain.chain_groups)
+    check_excitation_chain = _chain.check_excitation_chain
+    twitch_rates = _chain.twitch_rates
+    chain_lead = _chain.chain_lead
+    chain_expressions = _chain.chain_expressions
+    excitation_delay = _chain.excitation_delay
+    chain_at_rest = _chain.chain_at_rest
+    chain_response = _chain.chain_response
+    activation_parameter_names = cached_property(_series.activation_parameter_names)
+    activation_series = _series.activation_series_of
+    activations = _series.activations
+    activation_series_inverse = _series.activation_series_inverse_of
 
 
 def build_model(parameters="consistent", subject=None, effects=(), *, height=None, mass=None,

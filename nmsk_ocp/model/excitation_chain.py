@@ -11,8 +11,8 @@ a calibrated model reads from an EMG envelope) and the dynamics are the calibrat
   ``z_i = -g_i`` maps to ``s_i = fs ln(z_i) = -lambda_i`` (``fs = Model.emg_rate``), as two first-order
   lags in series with DC gain 1, ``d twitch1/dt = lambda_1 (e - twitch1)``, ``d twitch2/dt = lambda_2
   (twitch1 - twitch2)``; ``twitch2`` is the neural excitation ``u``. A pole with ``g_i >= 0`` (``z_i <= 0``)
-  has no continuous counterpart: :meth:`ExcitationChain.check_excitation_chain` refuses it, naming the
-  parameter;
+  has no continuous counterpart: :func:`check_excitation_chain` (``Model.check_excitation_chain``)
+  refuses it, naming the parameter;
 * **activation dynamics** (2.3-2.4), with the ``activation_dynamics`` effect: ``d ad/dt = (u - ad) / tau``;
 * **Lloyd's nonlinearity** (2.5) on ``twitch2`` (or ``ad``) gives the activation;
 * **fatigue**, with the ``fatigue`` effect: ``dMF/dt = F a - R MF``, the force-producing activation
@@ -46,6 +46,7 @@ import numpy as np
 from nmsk_ocp.base.errors import DataError, SolverError
 from nmsk_ocp.base.layout import GROUPS
 from nmsk_ocp.base.names import MUSCLES, N_MUSCLES
+from nmsk_ocp.model.interface import ModelInterface
 from nmsk_ocp.physics import activation as act
 
 #: The EMG rate [Hz] the twitch filter's coefficients belong to when a model file does not say
@@ -58,177 +59,188 @@ CONTINUOUS_EFFECTS = {"fatigue": "fatigue"}
 CHAIN_KEYS = ("delay", "g1", "g2", "G")
 
 
-class ExcitationChain:
-    """The continuous EMG-to-activation chain of a :class:`~nmsk_ocp.model.Model` (a mixin)."""
+def emg_rate(model: ModelInterface) -> float:
+    """The EMG sampling rate [Hz] of the twitch filter's coefficients (``structure.emg_rate_hz``, else
+    :data:`DEFAULT_EMG_RATE_HZ`); ``Model.emg_rate``."""
+    return float(model.emg_rate_hz or DEFAULT_EMG_RATE_HZ)
 
-    @property
-    def emg_rate(self) -> float:
-        """The EMG sampling rate [Hz] of the twitch filter's coefficients (``structure.emg_rate_hz``)."""
-        return float(self.emg_rate_hz or DEFAULT_EMG_RATE_HZ)
 
-    @property
-    def chain_groups(self) -> list:
-        """The state groups of the chain (``Model.layout``): ``twitch1``, ``twitch2`` (and
-        ``activation_dynamics``, ``fatigue`` with those effects); ``activations`` for De Groote's muscle."""
-        if self.muscle_model == "degroote2016":
-            return ["activations"]
-        return ["twitch1", "twitch2"] + (["activation_dynamics"] if self.activation_dynamics else []) \
-            + [CONTINUOUS_EFFECTS[e.name] for e in self.effects if e.name in CONTINUOUS_EFFECTS]
+def chain_groups(model: ModelInterface) -> list:
+    """The state groups of the chain (``Model.layout``): ``twitch1``, ``twitch2`` (and
+    ``activation_dynamics``, ``fatigue`` with those effects); ``activations`` for De Groote's muscle."""
+    if model.muscle_model == "degroote2016":
+        return ["activations"]
+    return ["twitch1", "twitch2"] + (["activation_dynamics"] if model.activation_dynamics else []) \
+        + [CONTINUOUS_EFFECTS[e.name] for e in model.effects if e.name in CONTINUOUS_EFFECTS]
 
-    def _check_chain_effects(self):
-        """Every effect on the chain is carried, or a DataError names it (never a silent drop)."""
-        for eff in self.effects:
-            overridden = set(eff.overrides(self)) if hasattr(eff, "overrides") else set()
-            on_chain = {n for n in overridden if n.split(".", 1)[-1] in CHAIN_KEYS}
-            if self.muscle_model == "degroote2016" and (on_chain or hasattr(eff, "activation_series")):
-                raise DataError(f"effect '{eff.name}' acts on the EMG-to-activation chain (delay, twitch filter, "
-                                f"Lloyd's nonlinearity or activations over a trial), which muscle_model "
-                                f"'degroote2016' does not have in optimal control (it keeps De Groote's own "
-                                f"activation dynamics); use muscle_model 'thesis' or remove the effect")
-            if hasattr(eff, "activation_series") and eff.name not in CONTINUOUS_EFFECTS:
-                raise DataError(f"effect '{eff.name}' changes activations over a trial and has no "
-                                f"continuous-time form for optimal control (known: "
-                                f"{', '.join(CONTINUOUS_EFFECTS)}); remove it from the model")
 
-    def check_excitation_chain(self, p=None):
-        """Refuse a model optimal control cannot carry: an effect without a continuous form, or a
-        twitch-filter pole ``z = -g >= 0`` missing (``g >= 0``: no continuous counterpart). DataError naming it."""
-        self._check_chain_effects()
-        if self.muscle_model == "degroote2016":
-            return
-        v = self.effective_values(p)
-        for m in MUSCLES:
-            for k in ("g1", "g2"):
-                g = v[f"{m}.{k}"]
-                if not g < 0:
-                    raise DataError(f"{m}.{k} = {g:g}: the twitch filter's pole z = -{k} = {-g:g} has no "
-                                    f"continuous-time counterpart (s = fs ln z needs 0 < z < 1, i.e. "
-                                    f"-1 < {k} < 0), so optimal control refuses this model; recalibrate "
-                                    f"{m}.{k} within (-0.999, 0)")
+def _check_chain_effects(model: ModelInterface):
+    """Every effect on the chain is carried, or a DataError names it (never a silent drop)."""
+    for eff in model.effects:
+        overridden = set(eff.overrides(model)) if hasattr(eff, "overrides") else set()
+        on_chain = {n for n in overridden if n.split(".", 1)[-1] in CHAIN_KEYS}
+        if model.muscle_model == "degroote2016" and (on_chain or hasattr(eff, "activation_series")):
+            raise DataError(f"effect '{eff.name}' acts on the EMG-to-activation chain (delay, twitch filter, "
+                            f"Lloyd's nonlinearity or activations over a trial), which muscle_model "
+                            f"'degroote2016' does not have in optimal control (it keeps De Groote's own "
+                            f"activation dynamics); use muscle_model 'thesis' or remove the effect")
+        if hasattr(eff, "activation_series") and eff.name not in CONTINUOUS_EFFECTS:
+            raise DataError(f"effect '{eff.name}' changes activations over a trial and has no "
+                            f"continuous-time form for optimal control (known: "
+                            f"{', '.join(CONTINUOUS_EFFECTS)}); remove it from the model")
 
-    # ------------------------------------------------------------------ expressions
-    def twitch_rates(self):
-        """``(lambda_1, lambda_2)`` [1/s], SX columns (7,): ``lambda_i = -fs ln(-g_i)``, the poles
-        ``s_i = -lambda_i`` of the continuous twitch filter."""
-        fs = self.emg_rate
-        return tuple(-fs * ca.log(-self.muscle_vector(k)) for k in ("g1", "g2"))
 
-    def chain_lead(self):
-        """How much earlier [s] the sampled chain answers than the continuous one (SX column (7,)).
-
-        Per pole ``z = -g``: the discrete lag's first moment is ``z / (1 - z)`` samples, the continuous
-        one's ``-1 / ln z`` samples; with activation dynamics half a sample more (its exact step holds
-        the new input over the step before it). 8.85 ms at 100 Hz with the default ``g1 = g2 = -0.5``.
-        """
-        dt = 1.0 / self.emg_rate
-        lead = ca.SX.zeros(N_MUSCLES)
+def check_excitation_chain(model: ModelInterface, p=None):
+    """Refuse a model optimal control cannot carry: an effect without a continuous form, or a
+    twitch-filter pole ``z = -g >= 0`` missing (``g >= 0``: no continuous counterpart). DataError naming it."""
+    _check_chain_effects(model)
+    if model.muscle_model == "degroote2016":
+        return
+    v = model.effective_values(p)
+    for m in MUSCLES:
         for k in ("g1", "g2"):
-            z = -self.muscle_vector(k)
-            lead += dt * (-1 / ca.log(z) - z / (1 - z))
-        if self.activation_dynamics:
-            lead += dt / 2
-        return lead
+            g = v[f"{m}.{k}"]
+            if not g < 0:
+                raise DataError(f"{m}.{k} = {g:g}: the twitch filter's pole z = -{k} = {-g:g} has no "
+                                f"continuous-time counterpart (s = fs ln z needs 0 < z < 1, i.e. "
+                                f"-1 < {k} < 0), so optimal control refuses this model; recalibrate "
+                                f"{m}.{k} within (-0.999, 0)")
 
-    def chain_expressions(self, xs: dict, e):
-        """The chain at one time: ``(rates by group, a, u)`` from its states ``xs`` (by group) and the
-        control ``e`` (the delayed excitation, 7x1): ``a`` the muscles' activation, ``u`` the neural
-        excitation (the energetics' excitation)."""
-        if self.muscle_model == "degroote2016":
-            from nmsk_ocp.physics import degroote as dg
-            # De Groote 2016 blends the rates with tanh(b (u - a)); a given smoothing width w is b = 1/w
-            b = dg.SMOOTHING if self.activation_smoothing is None else 1.0 / self.activation_smoothing
-            a = xs["activations"]
-            return {"activations": dg.activation_derivative(a, e, self.P("activation.tau_act"),
-                                                            self.P("activation.tau_deact"), b)}, a, e
-        self._check_chain_effects()
-        lam1, lam2 = self.twitch_rates()
-        rates = {"twitch1": lam1 * (e - xs["twitch1"]), "twitch2": lam2 * (xs["twitch1"] - xs["twitch2"])}
-        u = drive = xs["twitch2"]
-        if self.activation_dynamics:
-            drive = xs["activation_dynamics"]
-            rates["activation_dynamics"] = act.activation_derivative(
-                drive, u, self.P("activation.tau_act"), self.P("activation.tau_deact"), self.activation_smoothing)
-        a = act.lloyd_nonlinearity(drive, self.muscle_vector("G"))
-        if "fatigue" in self.chain_groups:
-            MF = xs["fatigue"]
-            rates["fatigue"] = self.P("fatigue.F") * a - self.P("fatigue.R") * MF
-            a = a * (1 - MF)
-        return rates, a, u
 
-    def _build_excitation_chain(self):
-        """``(x, u, p) -> (xdot, a, u_neural)``: the chain alone (``layout("excitation_chain")``)."""
-        s = self._sym()
-        rates, a, u = self.chain_expressions({g: s[GROUPS[g].symbol] for g in self.chain_groups}, s["u"])
-        x = ca.vertcat(*[s[GROUPS[g].symbol] for g in self.chain_groups])
-        xdot = ca.vertcat(*[rates[g] for g in self.chain_groups])
-        return ca.Function("excitation_chain", [x, s["u"], self.p], [xdot, a, u], ["x", "u", "p"],
-                           ["xdot", "a", "u_neural"])
+# ------------------------------------------------------------------ expressions
+def twitch_rates(model: ModelInterface):
+    """``(lambda_1, lambda_2)`` [1/s], SX columns (7,): ``lambda_i = -fs ln(-g_i)``, the poles
+    ``s_i = -lambda_i`` of the continuous twitch filter."""
+    fs = model.emg_rate
+    return tuple(-fs * ca.log(-model.muscle_vector(k)) for k in ("g1", "g2"))
 
-    # ------------------------------------------------------------------ numbers
-    def excitation_delay(self, p=None) -> np.ndarray:
-        """The control's clock shift [s] per muscle (7,): ``delay - chain_lead`` (0 for De Groote's muscle).
 
-        The control at time ``t`` is the excitation (the EMG envelope) of time ``t - excitation_delay``.
-        """
-        if self.muscle_model == "degroote2016":
-            return np.zeros(N_MUSCLES)
-        f = self.cached(("excitation_delay",), lambda: ca.Function(
-            "excitation_delay", [self.p], [self.muscle_vector("delay") - self.chain_lead()]))
-        return np.array(f(self.p0 if p is None else np.asarray(p, float))).ravel()
+def chain_lead(model: ModelInterface):
+    """How much earlier [s] the sampled chain answers than the continuous one (SX column (7,)).
 
-    def chain_at_rest(self, a, p=None) -> dict:
-        """The chain's states at rest with activations ``a`` (7,) [1], by group, and the excitation
-        holding them (``"excitation"``): Lloyd's nonlinearity inverted, no fatigue."""
-        a = np.broadcast_to(np.asarray(a, float), (N_MUSCLES,))
-        if self.muscle_model == "degroote2016":
-            return {"activations": a.copy(), "excitation": a.copy()}
-        f = self.cached(("lloyd_inverse",), self._lloyd_inverse_fn)
-        drive = np.array(f(a, self.p0 if p is None else np.asarray(p, float))).ravel()
-        out = {g: drive.copy() for g in self.chain_groups}
-        if "fatigue" in out:
-            out["fatigue"] = np.zeros(N_MUSCLES)
-        out["excitation"] = drive.copy()
-        return out
+    Per pole ``z = -g``: the discrete lag's first moment is ``z / (1 - z)`` samples, the continuous
+    one's ``-1 / ln z`` samples; with activation dynamics half a sample more (its exact step holds
+    the new input over the step before it). 8.85 ms at 100 Hz with the default ``g1 = g2 = -0.5``.
+    """
+    dt = 1.0 / model.emg_rate
+    lead = ca.SX.zeros(N_MUSCLES)
+    for k in ("g1", "g2"):
+        z = -model.muscle_vector(k)
+        lead += dt * (-1 / ca.log(z) - z / (1 - z))
+    if model.activation_dynamics:
+        lead += dt / 2
+    return lead
 
-    def _lloyd_inverse_fn(self):
-        a = ca.SX.sym("a", N_MUSCLES)
-        return ca.Function("lloyd_inverse", [a, self.p], [act.lloyd_inverse(a, self.muscle_vector("G"))])
 
-    def chain_response(self, time, emg, p=None, rtol: float = 1e-8, atol: float = 1e-10) -> dict:
-        """The continuous chain driven by envelopes ``emg`` (7, N) sampled at ``time`` (N,) [s].
+def chain_expressions(model: ModelInterface, xs: dict, e):
+    """The chain at one time: ``(rates by group, a, u)`` from its states ``xs`` (by group) and the
+    control ``e`` (the delayed excitation, 7x1): ``a`` the muscles' activation, ``u`` the neural
+    excitation (the energetics' excitation)."""
+    if model.muscle_model == "degroote2016":
+        from nmsk_ocp.physics import degroote as dg
+        # De Groote 2016 blends the rates with tanh(b (u - a)); a given smoothing width w is b = 1/w
+        b = dg.SMOOTHING if model.activation_smoothing is None else 1.0 / model.activation_smoothing
+        a = xs["activations"]
+        return {"activations": dg.activation_derivative(a, e, model.P("activation.tau_act"),
+                                                        model.P("activation.tau_deact"), b)}, a, e
+    _check_chain_effects(model)
+    lam1, lam2 = twitch_rates(model)
+    rates = {"twitch1": lam1 * (e - xs["twitch1"]), "twitch2": lam2 * (xs["twitch1"] - xs["twitch2"])}
+    u = drive = xs["twitch2"]
+    if model.activation_dynamics:
+        drive = xs["activation_dynamics"]
+        rates["activation_dynamics"] = act.activation_derivative(
+            drive, u, model.P("activation.tau_act"), model.P("activation.tau_deact"), model.activation_smoothing)
+    a = act.lloyd_nonlinearity(drive, model.muscle_vector("G"))
+    if "fatigue" in model.chain_groups:
+        MF = xs["fatigue"]
+        rates["fatigue"] = model.P("fatigue.F") * a - model.P("fatigue.R") * MF
+        a = a * (1 - MF)
+    return rates, a, u
 
-        The envelopes are linear between samples and held before the first and after the last (the
-        calibration's rule); the control is each envelope on the shifted clock, ``e(t -
-        excitation_delay)``, and the chain starts at rest under it. CVODES; a failed integration is a
-        :class:`~nmsk_ocp.base.errors.SolverError`. Returns ``{"time", "excitation" (the control, 7xN),
-        "x" (the states by group), "a" (activations, 7xN), "u" (neural excitations, 7xN)}``: the
-        ``a`` the calibration's ``activation_series`` gives on the same samples (docs/model.md section 1.5).
-        """
-        self.check_excitation_chain(p)
-        p = self.p0 if p is None else np.asarray(p, float)
-        time, emg = np.asarray(time, float).ravel(), np.asarray(emg, float)
-        d = self.excitation_delay(p)
-        T = ca.MX.sym("t")
-        lut = [ca.interpolant(f"emg_{m}", "linear", [time], emg[i]) for i, m in enumerate(MUSCLES)]
-        e = ca.vertcat(*[lut[i](ca.fmin(ca.fmax(T - d[i], time[0]), time[-1])) for i in range(N_MUSCLES)])
-        F = self.function("excitation_chain")
-        nx = self.layout("excitation_chain").size
-        x = ca.MX.sym("x", nx)
-        dae = {"x": x, "t": T, "ode": F(x, e, p)[0]}
-        integ = ca.integrator("chain_response", "cvodes", dae, float(time[0]), time[1:],
-                              {"reltol": rtol, "abstol": atol, "max_num_steps": 10 ** 6})
-        e_ctrl = np.array([np.interp(time - d[i], time, emg[i]) for i in range(N_MUSCLES)])
-        rest = {g: e_ctrl[:, 0] for g in self.chain_groups}
-        if "fatigue" in rest:
-            rest["fatigue"] = np.zeros(N_MUSCLES)
-        x0 = np.concatenate([rest[g] for g in self.chain_groups])
-        try:
-            X = np.hstack([x0[:, None], np.array(integ(x0=x0)["xf"])])
-        except RuntimeError as err:
-            raise SolverError(f"the EMG-to-activation chain could not be integrated over [{time[0]:g}, "
-                              f"{time[-1]:g}] s: {str(err).strip().splitlines()[-1][:200]}") from None
-        if not np.all(np.isfinite(X)):
-            k = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
-            raise SolverError(f"the EMG-to-activation chain left finite values at t = {time[k]:g} s")
-        _, A, U = (np.array(v) for v in F.map(time.size)(X, e_ctrl, p))
-        return {"time": time, "excitation": e_ctrl, "x": self.layout("excitation_chain").split(X), "a": A, "u": U}
+
+def build_excitation_chain(model: ModelInterface):
+    """``(x, u, p) -> (xdot, a, u_neural)``: the chain alone (``layout("excitation_chain")``)."""
+    s = model.symbols()
+    rates, a, u = chain_expressions(model, {g: s[GROUPS[g].symbol] for g in model.chain_groups}, s["u"])
+    x = ca.vertcat(*[s[GROUPS[g].symbol] for g in model.chain_groups])
+    xdot = ca.vertcat(*[rates[g] for g in model.chain_groups])
+    return ca.Function("excitation_chain", [x, s["u"], model.p], [xdot, a, u], ["x", "u", "p"],
+                       ["xdot", "a", "u_neural"])
+
+
+# ------------------------------------------------------------------ numbers
+def excitation_delay(model: ModelInterface, p=None) -> np.ndarray:
+    """The control's clock shift [s] per muscle (7,): ``delay - chain_lead`` (0 for De Groote's muscle).
+
+    The control at time ``t`` is the excitation (the EMG envelope) of time ``t - excitation_delay``.
+    """
+    if model.muscle_model == "degroote2016":
+        return np.zeros(N_MUSCLES)
+    f = model.cached(("excitation_delay",), lambda: ca.Function(
+        "excitation_delay", [model.p], [model.muscle_vector("delay") - chain_lead(model)]))
+    return np.array(f(model.p0 if p is None else np.asarray(p, float))).ravel()
+
+
+def chain_at_rest(model: ModelInterface, a, p=None) -> dict:
+    """The chain's states at rest with activations ``a`` (7,) [1], by group, and the excitation
+    holding them (``"excitation"``): Lloyd's nonlinearity inverted, no fatigue."""
+    a = np.broadcast_to(np.asarray(a, float), (N_MUSCLES,))
+    if model.muscle_model == "degroote2016":
+        return {"activations": a.copy(), "excitation": a.copy()}
+    f = model.cached(("lloyd_inverse",), lambda: _lloyd_inverse_fn(model))
+    drive = np.array(f(a, model.p0 if p is None else np.asarray(p, float))).ravel()
+    out = {g: drive.copy() for g in model.chain_groups}
+    if "fatigue" in out:
+        out["fatigue"] = np.zeros(N_MUSCLES)
+    out["excitation"] = drive.copy()
+    return out
+
+
+def _lloyd_inverse_fn(model: ModelInterface):
+    a = ca.SX.sym("a", N_MUSCLES)
+    return ca.Function("lloyd_inverse", [a, model.p], [act.lloyd_inverse(a, model.muscle_vector("G"))])
+
+
+def chain_response(model: ModelInterface, time, emg, p=None, rtol: float = 1e-8, atol: float = 1e-10) -> dict:
+    """The continuous chain driven by envelopes ``emg`` (7, N) sampled at ``time`` (N,) [s].
+
+    The envelopes are linear between samples and held before the first and after the last (the
+    calibration's rule); the control is each envelope on the shifted clock, ``e(t -
+    excitation_delay)``, and the chain starts at rest under it. CVODES; a failed integration is a
+    :class:`~nmsk_ocp.base.errors.SolverError`. Returns ``{"time", "excitation" (the control, 7xN),
+    "x" (the states by group), "a" (activations, 7xN), "u" (neural excitations, 7xN)}``: the
+    ``a`` the calibration's ``activation_series`` gives on the same samples (docs/model.md section 1.5).
+    """
+    check_excitation_chain(model, p)
+    p = model.p0 if p is None else np.asarray(p, float)
+    time, emg = np.asarray(time, float).ravel(), np.asarray(emg, float)
+    d = excitation_delay(model, p)
+    T = ca.MX.sym("t")
+    lut = [ca.interpolant(f"emg_{m}", "linear", [time], emg[i]) for i, m in enumerate(MUSCLES)]
+    e = ca.vertcat(*[lut[i](ca.fmin(ca.fmax(T - d[i], time[0]), time[-1])) for i in range(N_MUSCLES)])
+    F = model.function("excitation_chain")
+    nx = model.layout("excitation_chain").size
+    x = ca.MX.sym("x", nx)
+    dae = {"x": x, "t": T, "ode": F(x, e, p)[0]}
+    integ = ca.integrator("chain_response", "cvodes", dae, float(time[0]), time[1:],
+                          {"reltol": rtol, "abstol": atol, "max_num_steps": 10 ** 6})
+    e_ctrl = np.array([np.interp(time - d[i], time, emg[i]) for i in range(N_MUSCLES)])
+    rest = {g: e_ctrl[:, 0] for g in model.chain_groups}
+    if "fatigue" in rest:
+        rest["fatigue"] = np.zeros(N_MUSCLES)
+    x0 = np.concatenate([rest[g] for g in model.chain_groups])
+    try:
+        X = np.hstack([x0[:, None], np.array(integ(x0=x0)["xf"])])
+    except RuntimeError as err:
+        raise SolverError(f"the EMG-to-activation chain could not be integrated over [{time[0]:g}, "
+                          f"{time[-1]:g}] s: {str(err).strip().splitlines()[-1][:200]}") from None
+    if not np.all(np.isfinite(X)):
+        k = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
+        raise SolverError(f"the EMG-to-activation chain left finite values at t = {time[k]:g} s")
+    _, A, U = (np.array(v) for v in F.map(time.size)(X, e_ctrl, p))
+    return {"time": time, "excitation": e_ctrl, "x": model.layout("excitation_chain").split(X), "a": A, "u": U}
+
+
+#: This part's per-sample Functions: name -> ``build(model)``.
+FUNCTIONS = {"excitation_chain": build_excitation_chain}
