@@ -15,6 +15,6 @@ calibrate:
   - {parameter: Fiso, bounds: [0.5, 1.5]}
   # a Gaussian prior on any entry makes the fit a posterior mode (MAP), e.g.
   # - {parameter: Fiso, muscles: [RF], bounds: [0.5, 1.5], prior: {mean: 1.0, sd: 0.2}}
-kinematics: {cutoff_hz: auto}       # per trial: 6 Hz when the deck moves, 3 Hz otherwise
+kinematics: {cutoff_hz: auto}       # per trial: Winter's residual analysis (summary.json: cutoff_reason)
 solver: {hessian: gauss-newton, max_iter: 100, tol: 1.0e-8}
 out: ../results/calibrate_demo

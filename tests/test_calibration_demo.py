@@ -34,8 +34,9 @@ def test_the_quick_start_calibration_recovers_every_determined_muscle(tmp_path):
     for t in summary["validation"]:
         for j in JOINTS:
             assert summary["rmse"][t][j] <= summary["rmse_nominal"][t][j], (t, j)
-    # the per-trial cut-off rule: the squat on a still deck at 3 Hz, the deck-driven trials at 6 Hz
-    assert summary["cutoff_hz"] == {"S1_squat": 3.0, "S1_surge_chirp": 6.0, "S1_combined": 6.0}
+    # auto: Winter's residual analysis per trial, recorded with its reason
+    assert summary["cutoff_hz"] == {"S1_squat": 6.09, "S1_surge_chirp": 2.89, "S1_combined": 2.35}
+    assert summary["cutoff_reason"]["S1_squat"].startswith("6.09 Hz by Winter's residual analysis")
 
 
 def test_a_gaussian_prior_gives_the_conjugate_posterior(tmp_path):

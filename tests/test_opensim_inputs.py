@@ -238,3 +238,42 @@ def test_cli_flags_form(tmp_path, capsys):
 def test_lab_import_refuses_an_opensim_config(tmp_path):
     with pytest.raises(DataError, match="imported by nmsk_ocp.recording.import_opensim"):
         import_recording({"opensim_ik": "ik.mot", "opensim_emg": "e.sto", "map": {}, "out": "x.csv.gz"})
+
+
+# ------------------------------------------------------------------ the kinematics cut-off
+
+
+def test_auto_cutoff_by_residual_analysis_on_a_real_walk(tmp_path):
+    from nmsk_ocp.signals.processing import cutoff_rule
+    from nmsk_ocp.signals.residual_analysis import auto_cutoff, cutoff_reason
+    cfg = {"opensim_ik": str(DATA / "moco_coordinates.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
+           "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r", "hip": "hip_flexion_r"},
+                   "emg": MOCO_EMG}, "window_s": [0.97, 1.85], "out": str(tmp_path / "walk.csv.gz")}
+    trial = import_opensim(cfg, progress=None).trial
+    a = auto_cutoff(trial)
+    # OpenSim's IK of a walk at 100 Hz: Winter's analysis asks for about 12 Hz (the thesis's rule: 3 Hz)
+    assert a["method"] == "residual analysis" and 10.0 < a["cutoff_hz"] < 14.0
+    assert a["cutoff_hz"] == round(max(v["suggested_hz"] for v in a["per_joint"].values()), 2)
+    assert cutoff_rule(trial) == a["cutoff_hz"]
+    assert a["reason"].startswith(f"{a['cutoff_hz']:g} Hz by Winter's residual analysis")
+    assert cutoff_reason(trial, 3.0).startswith("3 Hz as given") and "suggests" in cutoff_reason(trial, 3.0)
+
+
+def test_auto_cutoff_falls_back_on_the_deck_rule_when_every_derivative_is_given():
+    from nmsk_ocp.signals.residual_analysis import auto_cutoff
+    from nmsk_ocp.trials.trial import Trial
+    t = np.arange(500) / 100.0
+    q = np.array([10 + np.sin(t), -40 + 2 * np.sin(t), 30 + np.sin(t)])
+    deriv = {f"{j}_{k}": np.cos(t) * (180 / np.pi) for j in JOINTS for k in ("vel", "acc")}
+    trial = Trial.from_arrays(t, np.zeros((3, t.size)), q, np.zeros((7, t.size)), derivatives=deriv)
+    a = auto_cutoff(trial)
+    assert a["method"] == "derivatives given" and a["cutoff_hz"] == 3.0 and "not used on the angles" in a["reason"]
+
+
+def test_calibrate_cutoff_flag_is_checked(capsys):
+    from nmsk_ocp.cli import main
+    trial = str(DATA.parent.parent.parent / "nmsk_ocp" / "data" / "demo" / "S1" / "S1_squat.csv.gz")
+    rc = main(["calibrate", "--trial", trial, "--cutoff", "six", "--out", "x"])
+    assert rc == 2 and "kinematics.cutoff_hz = 'six' is not a number" in capsys.readouterr().err
+    from nmsk_ocp.cli.calibrate import checked_cutoff
+    assert checked_cutoff("14") == {"cutoff_hz": 14.0} and checked_cutoff("auto") == {"cutoff_hz": "auto"}

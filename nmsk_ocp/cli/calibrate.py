@@ -22,12 +22,46 @@ def run(args) -> int:
                                 {"subject": "subject", "model": "model"})
         if args.effects:
             cfg["effects"] = split_list(args.effects)
+        if args.cutoff:
+            cfg["kinematics"] = {"cutoff_hz": cutoff_value(args.cutoff)}
         return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
+    if args.config and args.cutoff:
+        cfg["kinematics"] = checked_cutoff(args.cutoff)
     run_job("calibrate", cfg, progress=not args.quiet)
     print(f"wrote {cfg['out']}/summary.json, report.md, config.yaml, tables, figures and .sto files")
     return 0
+
+
+def cutoff_value(text: str):
+    """A ``--cutoff`` flag's value: ``'auto'`` as it is, a number of Hz as a float (anything else is
+    left for the config check to name).
+
+    Example
+    -------
+    >>> cutoff_value("auto"), cutoff_value("14")
+    ('auto', 14.0)
+    """
+    text = str(text).strip()
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def checked_cutoff(text: str) -> dict:
+    """The ``kinematics`` section of a ``--cutoff`` flag, checked as a config's is.
+
+    Example
+    -------
+    >>> checked_cutoff("6")
+    {'cutoff_hz': 6.0}
+    """
+    from nmsk_ocp.config.schema import KINEMATICS
+    return dict(KINEMATICS.check({"cutoff_hz": cutoff_value(text)}, "command line", "--cutoff: kinematics."))
 
 
 def register(sub) -> None:
@@ -37,5 +71,7 @@ def register(sub) -> None:
     s.add_argument("--trial", action="append", help="training trial CSV (repeat for a joint fit)")
     s.add_argument("--validation", action="append", help="validation trial CSV (repeatable)")
     s.add_argument("--effects", default="", help="comma-separated effects to add and calibrate")
+    s.add_argument("--cutoff", metavar="HZ|auto",
+                   help="kinematics low-pass cut-off [Hz], or auto (default): Winter's residual analysis per trial")
     s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     s.set_defaults(func=run)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.diagnosis.config import HELD_OUT_TARGETS
 
+from .calibrate import checked_cutoff, cutoff_value
 from .common import add_config_command, command_config, config_from_flags
 
 
@@ -29,6 +30,8 @@ def run(args) -> int:
         if args.effects or args.parameters:
             cfg["candidates"] = _candidates(args)
         cfg.update(_noise_flags(args))
+        if args.cutoff:
+            cfg["kinematics"] = {"cutoff_hz": cutoff_value(args.cutoff)}
         return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
@@ -40,6 +43,8 @@ def run(args) -> int:
                                                   "command line")
         if args.workers:
             cfg["workers"] = args.workers
+        if args.cutoff:
+            cfg["kinematics"] = checked_cutoff(args.cutoff)
         flags = _noise_flags(args)
         if "measurement" in flags:
             cfg["measurement"] = check_measurement(flags["measurement"], "command line")
@@ -83,6 +88,8 @@ def register(sub) -> None:
     s.add_argument("--calibration", nargs="+", help="calibration trial CSV(s)")
     s.add_argument("--validation", nargs="+", help="validation trial CSV(s), never fitted")
     s.add_argument("--greedy", action="store_true", help="also run greedy forward selection")
+    s.add_argument("--cutoff", metavar="HZ|auto",
+                   help="kinematics low-pass cut-off [Hz], or auto (default): Winter's residual analysis per trial")
     s.add_argument("--effects", help="candidate effects: all (default), none, or name,name")
     s.add_argument("--parameters", help="parameter hypotheses: none, or name,name (e.g. curves.vmax,L0); "
                                         "default the built-in list")

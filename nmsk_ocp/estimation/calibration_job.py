@@ -23,8 +23,8 @@ from nmsk_ocp.estimation.config import CONFIG_KEYS, FREE_ENTRY, load_config, nor
 
 
 def prepare_config_trial(path, model, cfg, target=None):
-    """Load and prepare one trial with the config's cut-off (``auto``: the per-trial rule of
-    :func:`nmsk_ocp.signals.processing.cutoff_rule`); the cut-off used is recorded in ``cfg["cutoff_hz"]``."""
+    """Load and prepare one trial with the config's cut-off (``auto``: Winter's residual analysis per
+    trial, :func:`nmsk_ocp.signals.processing.cutoff_rule`); the cut-off used is recorded in ``cfg["cutoff_hz"]``."""
     from nmsk_ocp.estimation.calibration import prepare_trial
     from nmsk_ocp.signals.processing import cutoff_rule
     from nmsk_ocp.trials.trial import load_trial
@@ -66,6 +66,10 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
+    from nmsk_ocp.signals.residual_analysis import cutoff_reason  # ... and why
+    from nmsk_ocp.trials.trial import load_trial
+    summary["cutoff_reason"] = {t.name: cutoff_reason(t, cfg["kinematics"]["cutoff_hz"]) for t in
+                                (load_trial(p) for p in list(cfg["trials"]) + list(cfg.get("validation") or []))}
     # Gaussian priors (MAP): each prior, and its weight against the data (residual variance over the
     # independent samples of the fit without priors); standard_error is then the posterior's
     summary["priors"] = {f.name: {"mean": f.prior[0], "sd": f.prior[1], "posterior": result.x[f.name],

@@ -423,17 +423,33 @@ def _signal_kinematics(t, x, vel, acc, fs, cutoff):
     return x, v, acc, "given (value, acc); vel = spline derivative of value"
 
 
-#: The kinematics cut-off rule of docs/model.md section 7: 6 Hz when the deck drives the body, 3 Hz otherwise.
+#: The thesis's kinematics cut-off rule (3.4.1): 6 Hz when the deck drives the body, 3 Hz otherwise.
 DECK_DRIVEN_CUTOFF_HZ = 6.0
 STILL_DECK_CUTOFF_HZ = 3.0
 #: A deck that moves less than this (m, and deg for pitch) over the trial counts as still.
 STILL_DECK_SPAN = 1e-4
 
 
+def deck_cutoff_rule(trial) -> float:
+    """The thesis's cut-off [Hz] of a trial's kinematics (3.4.1): 6 Hz when the deck moves
+    during the trial (the body follows its excitation), 3 Hz when it is still (squats and
+    other voluntary motion).
+
+    Example
+    -------
+    >>> from nmsk_ocp.trials.trial import load_trial
+    >>> deck_cutoff_rule(load_trial("nmsk_ocp/data/demo/S1/S1_squat.csv.gz"))      # doctest: +SKIP
+    3.0
+    """
+    span = np.ptp(np.asarray(trial.platform, float), axis=1)
+    return DECK_DRIVEN_CUTOFF_HZ if np.any(span > STILL_DECK_SPAN) else STILL_DECK_CUTOFF_HZ
+
+
 def cutoff_rule(trial) -> float:
-    """The default low-pass cut-off [Hz] of a trial's kinematics (docs/model.md section 7):
-    6 Hz when the deck moves during the trial (the body follows its excitation), 3 Hz when it
-    is still (squats and other voluntary motion).
+    """The cut-off [Hz] ``auto`` gives a trial's kinematics (docs/model.md section 7): Winter's
+    residual analysis of its raw angles (:func:`nmsk_ocp.signals.residual_analysis.auto_cutoff`,
+    which also says why); the deck rule (:func:`deck_cutoff_rule`) when the trial gives every
+    joint's derivatives or is too short for the analysis.
 
     Example
     -------
@@ -441,8 +457,8 @@ def cutoff_rule(trial) -> float:
     >>> cutoff_rule(load_trial("nmsk_ocp/data/demo/S1/S1_squat.csv.gz"))      # doctest: +SKIP
     3.0
     """
-    span = np.ptp(np.asarray(trial.platform, float), axis=1)
-    return DECK_DRIVEN_CUTOFF_HZ if np.any(span > STILL_DECK_SPAN) else STILL_DECK_CUTOFF_HZ
+    from nmsk_ocp.signals.residual_analysis import auto_cutoff
+    return auto_cutoff(trial)["cutoff_hz"]
 
 
 def kinematics(trial, cutoff_hz: float = 6.0, deck_cutoff_hz: float | None = None) -> Kinematics:

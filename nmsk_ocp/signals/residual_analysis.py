@@ -136,3 +136,78 @@ def cutoff_check(angles_deg, fs: float, used_hz: float, joints=None) -> dict:
                    + ("noise passes the filter into the torques" if ratio > 1 else "the filter removes signal"))
     return {"used_hz": float(used_hz), "winter_hz": float(winter), "per_joint": per, "ratio": float(ratio),
             "warning": warning}
+
+
+def auto_cutoff(trial) -> dict:
+    """The kinematics cut-off ``auto`` gives a trial, and why (docs/model.md section 7).
+
+    Winter's residual analysis (:func:`cutoff_check`) of the trial's raw joint angles: the
+    highest of its joints' suggestions, so that no joint's signal is cut. Joints whose
+    derivative columns the trial gives are not filtered, and are left out. Two cases fall back
+    on the deck rule (:func:`nmsk_ocp.signals.processing.deck_cutoff_rule`: 6 Hz when the deck
+    moves, 3 Hz when it is still): every joint gives its derivatives (the cut-off is then not
+    used on the angles), or the trial is too short for the analysis.
+
+    Parameters
+    ----------
+    trial : Trial
+        Its angles [deg] and rate [Hz].
+
+    Returns
+    -------
+    dict
+        ``cutoff_hz`` [Hz]; ``method``: ``'residual analysis'``, ``'derivatives given'`` or
+        ``'deck rule'``; ``reason``: one sentence for reports; ``per_joint``: each analysed
+        joint's ``suggested_hz`` [Hz] and ``noise_deg`` (the white noise's RMS [deg]).
+
+    Example
+    -------
+    >>> from nmsk_ocp.trials.trial import Trial
+    >>> rng = np.random.default_rng(3)
+    >>> t = np.arange(3000) / 100.0
+    >>> q = np.array([10 + 5 * np.sin(2 * np.pi * 0.4 * t), -40 + 8 * np.sin(2 * np.pi * 0.4 * t),
+    ...               30 + 6 * np.sin(2 * np.pi * 0.4 * t)]) + 0.05 * rng.standard_normal((3, t.size))
+    >>> a = auto_cutoff(Trial.from_arrays(t, np.zeros((3, t.size)), q, np.zeros((7, t.size))))
+    >>> a["method"], 1.0 < a["cutoff_hz"] < 10.0
+    ('residual analysis', True)
+    """
+    from nmsk_ocp.base.errors import DataError
+    from nmsk_ocp.base.names import JOINTS
+    from nmsk_ocp.signals.processing import deck_cutoff_rule
+    fallback = deck_cutoff_rule(trial)
+    given = trial.derivatives or {}
+    free = [k for k, j in enumerate(JOINTS) if f"{j}_vel" not in given and f"{j}_acc" not in given]
+    if not free:
+        return {"cutoff_hz": fallback, "method": "derivatives given", "per_joint": {},
+                "reason": f"{fallback:g} Hz by the deck rule, not used on the angles: the trial gives every "
+                          "joint's derivatives, which are taken as clean (not filtered)"}
+    try:
+        chk = cutoff_check(np.asarray(trial.angles_deg, float)[free], trial.rate, fallback,
+                           [JOINTS[k] for k in free])
+    except (ValueError, DataError) as e:
+        return {"cutoff_hz": fallback, "method": "deck rule", "per_joint": {},
+                "reason": f"{fallback:g} Hz by the deck rule: the residual analysis could not be made ({e})"}
+    cut = round(float(chk["winter_hz"]), 2)
+    worst = max(chk["per_joint"], key=lambda j: chk["per_joint"][j]["suggested_hz"])
+    return {"cutoff_hz": cut, "method": "residual analysis", "per_joint": chk["per_joint"],
+            "reason": f"{cut:g} Hz by Winter's residual analysis: the highest joint suggestion ({worst}; "
+                      + ", ".join(f"{j} {v['suggested_hz']:.1f} Hz" for j, v in chk["per_joint"].items())
+                      + "), above which the filter removes only noise (RMS "
+                      + ", ".join(f"{j} {v['noise_deg']:.2g} deg" for j, v in chk["per_joint"].items()) + ")"}
+
+
+def cutoff_reason(trial, setting) -> str:
+    """Why a trial's kinematics got its cut-off: :func:`auto_cutoff`'s reason when ``setting`` is
+    ``'auto'`` (or None), else the number given [Hz] and Winter's suggestion beside it.
+
+    Example
+    -------
+    >>> cutoff_reason(trial, 6.0)[:30]                         # doctest: +SKIP
+    '6 Hz as given (kinematics.cuto'
+    """
+    if setting in (None, "auto"):
+        return auto_cutoff(trial)["reason"]
+    a = auto_cutoff(trial)
+    tail = (f"; Winter's residual analysis suggests {a['cutoff_hz']:g} Hz" if a["method"] == "residual analysis"
+            else f"; {a['reason']}")
+    return f"{float(setting):g} Hz as given (kinematics.cutoff_hz or --cutoff){tail}"
