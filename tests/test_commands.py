@@ -152,6 +152,20 @@ def test_the_resolved_import_config_is_written_beside_the_trial(tmp_path):
     assert normalize_import_config(d, "/elsewhere") == cfg
 
 
+def test_the_shipped_import_config_and_an_opensim_one_load_back_to_themselves(tmp_path):
+    from nmsk_ocp.recording.config import normalize_import_config, resolved_config
+    cfg = load_config("import", os.path.join(CONFIGS, "import_demo.yaml"))
+    cfg["out"] = str(tmp_path / "S3_lab.csv.gz")
+    again = load_config("import", write_resolved_config("import", cfg))
+    assert again == cfg and again.form == "recording" and again.to_yaml() == resolved_config(cfg)[1]
+    osim = normalize_import_config({"opensim_ik": "ik.mot", "opensim_emg": "emg.sto", "map": "map.yaml",
+                                    "out": str(tmp_path / "walk.csv.gz"), "window_s": [0, 1]}, "/lab")
+    assert osim.form == "opensim" and "c3d" not in osim and osim.get("c3d") is None
+    d = yaml.safe_load(open(write_resolved_config("import", osim)))
+    assert set(d) == set(osim) and d["opensim_ik"] == "/lab/ik.mot" and d["window_s"] == [0.0, 1.0]
+    assert normalize_import_config(d, "/elsewhere") == osim
+
+
 def test_run_job_refuses_a_command_without_a_runner():
     from nmsk_ocp.jobs.run import JOBS, run_job
     assert "calibrate" in JOBS and "animate" not in JOBS

@@ -86,10 +86,8 @@ def _opensim_config(args) -> dict:
 
 def run(args) -> int:
     """Import as the config (or the flags) say; prints a line per stage."""
-    from ..recording import import_opensim, import_recording
-    cfg = config_from_args(args)
-    run_import = import_opensim if cfg.get("opensim_ik") else import_recording
-    res = run_import(cfg, progress=None if args.quiet else print)
+    from ..jobs.run import run_job
+    res = run_job("import", config_from_args(args), progress=not args.quiet)
     for w in res.warnings:
         if args.quiet:
             print("warning:", w)

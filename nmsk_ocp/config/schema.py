@@ -167,7 +167,8 @@ class ConfigRecord(Mapping):
     filled and paths resolved), read as a mapping too: ``cfg["out"]``, ``cfg.get(...)``,
     ``dict(cfg)``. A field whose metadata says ``yaml=False`` is derived (``model_config``) or a
     record of the run, not a YAML key. Setting an item sets a field; an unknown key is a
-    :class:`DataError` naming the nearest (a typo must not add a setting that nothing reads).
+    :class:`DataError` naming the nearest (a typo must not add a setting that nothing reads);
+    ``update`` and ``setdefault`` (a key whose value is None) go through it.
 
     Example
     -------
@@ -189,10 +190,18 @@ class ConfigRecord(Mapping):
     def __len__(self):
         return len(self.__dataclass_fields__)
 
+    def __contains__(self, key):
+        return key in tuple(self)
+
     def __setitem__(self, key, value):
         if key not in self.__dataclass_fields__:
             raise DataError(f"{type(self).__name__}: unknown key '{key}'{nearest_hint(key, self.__dataclass_fields__)}")
         setattr(self, key, value)
+
+    def update(self, other=(), **values) -> None:
+        """Set several keys (a mapping, pairs or keywords), each as ``cfg[key] = value``."""
+        for key, value in dict(other, **values).items():
+            self[key] = value
 
     def setdefault(self, key, default=None):
         """The value of ``key``, set to ``default`` first when it is None."""
@@ -202,7 +211,8 @@ class ConfigRecord(Mapping):
 
     def to_yaml(self) -> dict:
         """The YAML form: every YAML key with its resolved value, in plain YAML types."""
-        return {f.name: plain(getattr(self, f.name)) for f in dataclasses.fields(self) if f.metadata.get("yaml", True)}
+        derived = {f.name for f in dataclasses.fields(self) if not f.metadata.get("yaml", True)}
+        return {k: plain(self[k]) for k in self if k not in derived}
 
 
 def check_number(value, key: str, where: str, unit: str = "", lo: float | None = None, hi: float | None = None,

@@ -72,7 +72,7 @@ _CMDS = (
             "the synth_summary.json dict", True, "nmsk_ocp.synth.config:resolved_config"),
     Command("import", "import_recording", "nmsk_ocp.recording.config:load_import_config",
             "nmsk_ocp.jobs.runners:run_import", "the ImportResult (trial, report, subject template)", True,
-            "nmsk_ocp.jobs.resolved:import_config", "{stem}.import.yaml"),
+            "nmsk_ocp.recording.config:resolved_config", "{stem}.import.yaml"),
     Command("calibrate", "calibrate", "nmsk_ocp.estimation.config:load_config",
             "nmsk_ocp.estimation.calibration_job:run_calibration", "(CalibrationResult, summary dict)", True,
             "nmsk_ocp.estimation.config:resolved_config"),

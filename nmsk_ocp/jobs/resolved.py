@@ -1,4 +1,4 @@
-"""The resolved configs of ``nmsk import``, ``ocp``, ``identify-strategy`` and ``codegen``: a checked
+"""The resolved configs of ``nmsk ocp``, ``nmsk identify-strategy`` and ``nmsk codegen``: a checked
 config back in its YAML form, every default filled and every path absolute, with the folder its
 results go to (the ``resolver`` of :data:`nmsk_ocp.jobs.commands.COMMANDS`).
 
@@ -18,7 +18,6 @@ import dataclasses
 import os
 
 from nmsk_ocp.config.files import looks_like_path, resolve_path
-from nmsk_ocp.config.schema import plain
 
 
 def model_paths(section, base_dir) -> dict:
@@ -89,12 +88,6 @@ def identify_config(cfg, out_dir=None, **options):
          "kkt": dict(cfg.kkt), "refine": cfg.refine, "refinement": dict(cfg.refinement), "solver": dict(cfg.solver),
          "output": {**cfg.output, "directory": folder}}
     return folder, d
-
-
-def import_config(cfg, **options):
-    """``(trial file, YAML mapping)`` of a normalized ``nmsk import`` config (every key of it is a
-    YAML key, defaults filled and paths absolute); written beside the trial."""
-    return cfg["out"], plain(cfg)
 
 
 def codegen_config(cfg, **options):

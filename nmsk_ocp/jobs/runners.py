@@ -25,9 +25,11 @@ def run_synth(config, progress: bool = True):
 
 
 def run_import(config, progress: bool = True):
-    """Import a recording as an :class:`~nmsk_ocp.recording.config.ImportConfig` says; returns the ImportResult."""
-    from nmsk_ocp.recording import import_recording
-    return import_recording(config, progress=print if progress else None)
+    """Import a lab recording, or OpenSim's outputs (``opensim_ik``), as an
+    :class:`~nmsk_ocp.recording.config.ImportConfig` says; returns the ImportResult."""
+    from nmsk_ocp.recording import import_opensim, import_recording
+    run = import_opensim if config.get("opensim_ik") else import_recording
+    return run(config, progress=print if progress else None)
 
 
 def run_diagnose(config, progress: bool = True):

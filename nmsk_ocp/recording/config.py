@@ -27,11 +27,14 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import os
+from collections.abc import Mapping
 
 from nmsk_ocp.base.errors import DataError
 
 from ..config import check_keys, read_yaml, resolve_path
+from ..config.schema import ConfigRecord
 
 IMPORT_KEYS = ("c3d", "kinematics", "mvc", "map", "markerset", "subject", "out", "name", "csv_units",
                "emg", "markers", "deck", "sync", "figures")
@@ -167,7 +170,53 @@ def _section(out: dict, name: str, keys, defaults: dict, where: str, choice: tup
     return section
 
 
-def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import config") -> dict:
+@dataclasses.dataclass
+class ImportConfig(ConfigRecord):
+    """A checked ``nmsk import`` config, in one of its two forms: a lab recording (``c3d``; the keys
+    :data:`IMPORT_KEYS`) or OpenSim's outputs (``opensim_ik``; :data:`OPENSIM_IMPORT_KEYS`). Every
+    default is filled and every path absolute; it reads as a mapping of its form's keys
+    (``cfg["emg"]["notch_hz"]``), and a key of the other form reads as None.
+
+    Example
+    -------
+    >>> cfg = normalize_import_config({"c3d": "t.c3d", "map": "m.yaml", "out": "t.csv.gz",
+    ...                                "emg": {"normalize": "peak"}}, "/data")
+    >>> cfg.form, sorted(cfg)[:3]
+    ('recording', ['c3d', 'csv_units', 'deck'])
+    """
+
+    out: str
+    map: object
+    subject: str | None = None
+    name: str | None = None
+    c3d: str | None = None
+    kinematics: str | None = None
+    mvc: list = dataclasses.field(default_factory=list)
+    markerset: str | None = None
+    csv_units: dict | None = None
+    emg: dict | None = None
+    markers: dict | None = None
+    deck: dict | None = None
+    sync: dict | None = None
+    figures: bool = True
+    opensim_ik: str | None = None
+    opensim_id: str | None = None
+    opensim_emg: str | None = None
+    window_s: list | None = None
+
+    @property
+    def form(self) -> str:
+        """``recording`` (a lab recording, c3d) or ``opensim`` (OpenSim's IK, ID and EMG files)."""
+        return "opensim" if self.opensim_ik is not None else "recording"
+
+    def __iter__(self):
+        return iter(OPENSIM_IMPORT_KEYS if self.form == "opensim" else IMPORT_KEYS)
+
+    def __len__(self):
+        return len(OPENSIM_IMPORT_KEYS if self.form == "opensim" else IMPORT_KEYS)
+
+
+def normalize_import_config(cfg, folder: str = ".", where: str = "import config") -> ImportConfig:
     """Check the keys, resolve the paths against ``folder``, fill the defaults; a new dict.
 
     Raises
@@ -182,7 +231,7 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
     ...                         "/lab")["mvc"]
     ['/lab/mvc.c3d']
     """
-    if isinstance(cfg, dict) and any(k in cfg for k in ("opensim_ik", "opensim_id", "opensim_emg")):
+    if isinstance(cfg, Mapping) and any(cfg.get(k) is not None for k in ("opensim_ik", "opensim_id", "opensim_emg")):
         return normalize_opensim_config(cfg, folder, where)
     check_keys(cfg, IMPORT_KEYS, where)
     out = {"kinematics": None, "subject": None, "name": None, **cfg}
@@ -241,10 +290,10 @@ def normalize_import_config(cfg: dict, folder: str = ".", where: str = "import c
 
     out["sync"] = _section(out, "sync", SYNC_KEYS, SYNC_DEFAULTS, where, ("method", METHODS))
     out["figures"] = bool(out.get("figures", True))
-    return out
+    return ImportConfig(**out)
 
 
-def normalize_opensim_config(cfg: dict, folder: str = ".", where: str = "import config") -> dict:
+def normalize_opensim_config(cfg, folder: str = ".", where: str = "import config") -> ImportConfig:
     """The OpenSim-outputs form of an import config, checked, its paths resolved against ``folder``.
 
     Keys: ``opensim_ik`` (the IK ``.mot``/``.sto``, required), ``opensim_emg`` (the EMG
@@ -286,10 +335,10 @@ def normalize_opensim_config(cfg: dict, folder: str = ".", where: str = "import 
                 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w) and w[0] < w[1]):
             raise DataError(f"{where}: window_s must be [t0, t1] in s with t0 < t1, got {w!r}")
         out["window_s"] = [float(w[0]), float(w[1])]
-    return out
+    return ImportConfig(**out)
 
 
-def load_import_config(path) -> dict:
+def load_import_config(path) -> ImportConfig:
     """Read and normalize an import config YAML (paths relative to its folder).
 
     Examples
@@ -300,3 +349,17 @@ def load_import_config(path) -> dict:
     """
     path = os.fspath(path)
     return normalize_import_config(read_yaml(path, "import config"), os.path.dirname(os.path.abspath(path)), path)
+
+
+def resolved_config(cfg: ImportConfig, **options):
+    """``(trial file, YAML mapping)`` of a checked import config: its form's keys, defaults filled
+    and paths absolute (``nmsk import`` writes it beside the trial as ``<trial>.import.yaml``).
+
+    Examples
+    --------
+    >>> cfg = normalize_import_config({"c3d": "t.c3d", "map": "m.yaml", "out": "t.csv.gz",
+    ...                                "emg": {"normalize": "peak"}}, "/data")
+    >>> resolved_config(cfg)[1]["sync"]["method"]
+    'none'
+    """
+    return cfg["out"], cfg.to_yaml()
