@@ -28,7 +28,7 @@ def run(args) -> int:
     """Export the config's functions as C, or (``--check``) compare compiled code with the virtual machine."""
     from nmsk_ocp.model.config import model_config
 
-    from ..codegen import check_model, export_c, find_compiler, load_codegen_config
+    from ..codegen import check_model, find_compiler, load_codegen_config
     if args.config is None and not args.check:
         raise DataError("give a codegen CONFIG.yaml (or --check to test the code generator)")
     if args.check and find_compiler() is None:
@@ -38,11 +38,11 @@ def run(args) -> int:
         model = model_config({"parameters": "consistent", "height": 1.75, "mass": 75.0}).build()
         return report_check(check_model(model, n_samples=args.samples, seed=args.seed))
     cfg = load_codegen_config(args.config)
-    model = cfg.build_model()
     if args.check:
-        return report_check(check_model(model, cfg.functions, cfg.directory, cfg.prefix, cfg.jacobians,
+        return report_check(check_model(cfg.build_model(), cfg.functions, cfg.directory, cfg.prefix, cfg.jacobians,
                                         n_samples=args.samples, seed=args.seed))
-    out = export_c(model, cfg.functions, cfg.directory, cfg.prefix, jacobians=cfg.jacobians)
+    from ..jobs.run import run_job
+    out = run_job("codegen", cfg)
     state = "unchanged (same hash), not rewritten" if out.reused else "written"
     print(f"{out.directory}: {state}; {len(out.functions)} functions ({', '.join(out.functions)})")
     for key in ("source", "header", "library", "example", "makefile", "manifest_path"):
