@@ -19,12 +19,13 @@ DEMO = os.path.join(ROOT, "nmsk_ocp", "data", "demo", "S1")
 def _run(tmp_path, changes=None):
     cfg = load_config(os.path.join(ROOT, "configs", "calibrate_demo.yaml"))
     cfg["out"] = str(tmp_path)
-    cfg.update(changes or {})
+    for key, value in (changes or {}).items():
+        cfg[key] = value
     return run_calibration(cfg, progress=False, show_summary=False)
 
 
 def test_the_quick_start_calibration_recovers_every_determined_muscle(tmp_path):
-    _, summary = _run(tmp_path)
+    summary = _run(tmp_path).summary
     truth = json.load(open(os.path.join(DEMO, "S1_squat.truth.json")))["fiso_scale"]
     determined = [m for m in MUSCLES if f"{m}.Fiso" not in summary["not_identifiable"]
                   and f"{m}.Fiso" not in summary["at_bounds"]]
@@ -43,9 +44,9 @@ def test_a_gaussian_prior_gives_the_conjugate_posterior(tmp_path):
     others = [m for m in MUSCLES if m != "RF"]
     free = [{"parameter": "Fiso", "muscles": others, "bounds": [0.5, 1.5]},
             {"parameter": "Fiso", "muscles": ["RF"], "bounds": [0.5, 1.5]}]
-    _, plain = _run(tmp_path / "plain", {"calibrate": free})
+    plain = _run(tmp_path / "plain", {"calibrate": free}).summary
     prior = {"mean": 1.0, "sd": 0.1}
-    _, post = _run(tmp_path / "map", {"calibrate": [free[0], {**free[1], "prior": prior}]})
+    post = _run(tmp_path / "map", {"calibrate": [free[0], {**free[1], "prior": prior}]}).summary
     x, se = plain["scale"]["RF"], plain["standard_error"]["RF.Fiso"]
     # the Gaussian conjugate: precisions add, the mean is precision-weighted (the other scales
     # move a little with RF, so allow a few percent of the shift)

@@ -50,11 +50,25 @@ def build_from_config(cfg):
 
 
 def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary: bool = True):
-    """Calibrate as a normalized config says and write every output; returns ``(result, summary)``.
+    """Calibrate as a normalized config says and write every output in ``cfg["out"]``; returns the
+    :class:`~nmsk_ocp.estimation.calibration_report.CalibrationResult`, whose ``summary`` is the
+    ``summary.json`` written (scales, Fiso [N], torque RMSE [N m] per trial and joint, ...).
 
     ``progress`` prints one line per Ipopt iteration, ``show_summary`` the final tables.
+
+    Raises
+    ------
+    SolverError
+        After writing every output, when Ipopt did not converge (its ``result``: the result).
+
+    Example
+    -------
+    >>> result = run_calibration(load_config("configs/calibrate_demo.yaml"), progress=False)  # doctest: +SKIP
+    >>> result.summary["rmse"]["S1_squat"]["knee"], result.table("parameters")[0]["name"]   # doctest: +SKIP
+    (2.1, 'GLU.Fiso')
     """
     from nmsk_ocp.estimation.calibration import Calibration, free_parameters
+    from nmsk_ocp.estimation.calibration_report import format_summary
     stream = stream or sys.stdout
     t0 = time.perf_counter()
     model, subject, train, val = build_from_config(cfg)
@@ -79,26 +93,27 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     summary["total_time_s"] = time.perf_counter() - t0
     with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
+    result.saved_document, result.folder = summary, cfg["out"]
     if show_summary:
         print(format_summary(summary), file=stream)
     if not result.success:
         from nmsk_ocp.base.errors import SolverError
-        raise SolverError(f"calibration did not converge: Ipopt status '{result.status}' after "
-                          f"{result.iterations} iterations; the partial results are in {cfg['out']} "
-                          f"(summary.json status). Raise solver.max_iter or check the bounds")
-    return result, summary
+        error = SolverError(f"calibration did not converge: Ipopt status '{result.status}' after "
+                            f"{result.iterations} iterations; the partial results are in {cfg['out']} "
+                            f"(summary.json status). Raise solver.max_iter or check the bounds")
+        error.result = result
+        raise error
+    return result
 
 
 def save_calibrated_model(result, train, path) -> str:
     """Write ``model_calibrated.yaml``: the calibrated parameters, effects and structure, with the
     training trials' EMG rate (``structure.emg_rate_hz``, the rate the twitch filter's coefficients
     belong to, docs/model.md section 1) when they share one. Returns the path."""
-    P = result.calibrated_parameters()
     rates = {round(1.0 / t.dt, 9) for t in train}
     if len(rates) == 1:
-        P.structure["emg_rate_hz"] = float(rates.pop())
-    P.save(path)
-    return path
+        result.emg_rate_hz = float(rates.pop())
+    return result.save_model(path)
 
 
 def write_outputs(result, train, val, cfg, subject=None) -> dict:
@@ -112,7 +127,7 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
     mass = model.values()["subject.mass"]
     model_path = save_calibrated_model(result, train, os.path.join(out, "model_calibrated.yaml"))
     nominal = {m: float(model.p0[model.index[f"{m}.Fiso"]]) for m in MUSCLES}
-    # Table 4.1
+    # Table 4.1 (every free parameter: table "parameters" of the result, "free_parameters" in summary.json)
     with open(os.path.join(out, "table_4_1_fiso.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["muscle", "Fiso_nominal_N", "scale", "Fiso_calibrated_N", "standard_error_scale", "note"])
@@ -145,7 +160,8 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
         role = "training" if tr in train else "validation"
         figures[tr.name] = [
             plots.torque_comparison(tr.time, s1["tau_target"], s0["tau_model"], s1["tau_model"],
-                                    os.path.join(out, f"torques_{tr.name}.png"), f"{tr.name} ({role})"),
+                                    os.path.join(out, f"torques_{tr.name}.png"), f"{tr.name} ({role})",
+                                    target_label=target_name(tr).replace("_", " ")),
             plots.muscle_states(tr.time, s1["activation"], s1["FT"], os.path.join(out, f"muscles_{tr.name}.png"),
                                 f"{tr.name}: activations and musculotendon forces (calibrated)"),
             plots.energetics(tr.time, s1["energy_rate"], s1["joint_power"],
@@ -158,7 +174,7 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
                       {m: s1["FT"][i] for i, m in enumerate(MUSCLES)}, in_degrees=False,
                       name=f"{tr.name} musculotendon forces (N, one leg)")
         write_storage(os.path.join(out, f"{tr.name}_torques.sto"), tr.time,
-                      {**{f"{j}_inverse_dynamics": s1["tau_target"][i] for i, j in enumerate(JOINTS)},
+                      {**{f"{j}_{target_name(tr)}": s1["tau_target"][i] for i, j in enumerate(JOINTS)},
                        **{f"{j}_muscles": s1["tau_model"][i] for i, j in enumerate(JOINTS)}}, in_degrees=False,
                       name=f"{tr.name} joint torques (N m)")
         write_storage(os.path.join(out, f"{tr.name}_energetics.sto"), tr.time,
@@ -166,45 +182,39 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
                        **{f"Edot_{m}": s1["Edot"][i] for i, m in enumerate(MUSCLES)}}, in_degrees=False,
                       name=f"{tr.name} energy rates (W)")
     rmse = {**result.rmse_after, **after_val}
+    own = result.to_document()
     summary = {
-        "status": result.status, "success": result.success, "iterations": result.iterations,
-        "solve_time_s": result.wall_time, "cost": result.cost,
-        "scale": {m: float(v) for m, v in result.scale.items()},
-        "fiso": {m: float(v) for m, v in result.fiso.items()}, "fiso_nominal": nominal,
-        "parameters": result.x,
+        **{k: own[k] for k in ("status", "success", "iterations", "solve_time_s", "cost", "scale", "fiso",
+                               "fiso_nominal", "parameters")},
         "rmse": rmse, "rmse_nominal": {**result.rmse_before, **before_val},
         "rmse_per_kg": {k: {j: v / mass for j, v in r.items()} for k, r in rmse.items()},
         "training": [t.name for t in train], "validation": [t.name for t in val],
         "at_bounds": result.at_bounds, "not_identifiable": result.not_identifiable,
         "standard_error": result.standard_error, "subject": getattr(subject, "name", None),
-        "body_mass_kg": mass, "model": model_path, "effects": [e.name for e in model.effects],
-        "history": result.history,
+        "body_mass_kg": mass, "model": model_path, "effects": own["effects"],
+        "history": result.history, "free_parameters": own["free_parameters"],
     }
+    # R^2 and NRMSE beside the RMSE, per trial and joint (calibration_report.fit_metrics)
+    from nmsk_ocp.estimation.calibration_report import fit_metrics_table
+    for key, p in (("", result.p), ("_nominal", None)):
+        fit = fit_metrics_table(model, train + val, p)
+        for metric in ("r2", "nrmse"):
+            summary[metric + key] = {t: {j: v[j][metric] for j in JOINTS} for t, v in fit.items()}
+    summary["torque_target"] = {tr.name: target_name(tr) for tr in train + val}
     _write_report(out, summary, figures)
     return summary
 
 
-def format_summary(s) -> str:
-    """The terminal summary: Table 4.1 and 4.2 in brief, and what the data cannot determine."""
-    lines = [f"status: {s['status']} ({s['iterations']} iterations, {s['solve_time_s']:.2f} s)",
-             "Table 4.1  muscle   Fiso nominal [N]   scale   Fiso calibrated [N]"]
-    for m in MUSCLES:
-        lines.append(f"           {m:6s} {s['fiso_nominal'][m]:12.0f} {s['scale'][m]:11.3f} {s['fiso'][m]:14.0f}")
-    lines.append("Table 4.2  trial                  role        RMSE ankle/knee/hip [N m]  nominal -> calibrated")
-    for t in s["training"] + s["validation"]:
-        role = "training" if t in s["training"] else "validation"
-        a, b = s["rmse_nominal"][t], s["rmse"][t]
-        lines.append(f"           {t:22s} {role:10s}  " + "  ".join(f"{a[j]:6.1f}->{b[j]:6.1f}" for j in JOINTS))
-    for k, v in s["at_bounds"].items():
-        lines.append(f"note: {k} is {v}")
-    for k, v in s["not_identifiable"].items():
-        lines.append(f"note: the data do not determine {k}: {v}")
-    for k, v in s.get("priors", {}).items():
-        lines.append(f"prior: {k} ~ N({v['mean']:g}, {v['sd']:g}^2) -> posterior {v['posterior']:.3f} "
-                     f"+- {v['posterior_standard_error']:.3f}")
-    if s.get("cutoff_hz"):
-        lines.append("kinematics cut-off [Hz]: " + ", ".join(f"{t} {c:g}" for t, c in s["cutoff_hz"].items()))
-    return "\n".join(lines)
+def target_name(trial) -> str:
+    """What a trial's target torques are: ``'measured'`` (a recording's, e.g. OpenSim's inverse
+    dynamics imported as measured moments) or ``'inverse_dynamics'`` (the model's own).
+
+    Example
+    -------
+    >>> target_name(load_calibration_trial("S1_squat.csv.gz"))     # doctest: +SKIP
+    'inverse_dynamics'
+    """
+    return "measured" if getattr(trial, "target", None) == "measured" else "inverse_dynamics"
 
 
 def _write_report(out, s, figures):
@@ -221,6 +231,14 @@ def _write_report(out, s, figures):
             role = "training" if t in s["training"] else "validation"
             a, b = s["rmse_nominal"][t], s["rmse"][t]
             f.write(f"| {t} | {role} | " + " | ".join(f"{a[j]:.1f} -> {b[j]:.1f}" for j in JOINTS) + " |\n")
+        if s.get("r2"):
+            f.write("\n## R^2 and NRMSE (nominal -> calibrated; NRMSE over the target's range)\n\n"
+                    "| trial | target | " + " | ".join(f"{j} R^2 | {j} NRMSE" for j in JOINTS) + " |\n"
+                    "|---|---|" + "---|---|" * len(JOINTS) + "\n")
+            for t in s["training"] + s["validation"]:
+                f.write(f"| {t} | {s['torque_target'][t].replace('_', ' ')} | " + " | ".join(
+                    f"{s['r2_nominal'][t][j]:.2f} -> {s['r2'][t][j]:.2f} | "
+                    f"{100 * s['nrmse_nominal'][t][j]:.0f} -> {100 * s['nrmse'][t][j]:.0f} %" for j in JOINTS) + " |\n")
         if s["at_bounds"] or s["not_identifiable"]:
             f.write("\n## What the data cannot determine\n\n")
             for k, v in {**s["at_bounds"], **s["not_identifiable"]}.items():

@@ -63,7 +63,7 @@ def run_calibrate_case(case_config: dict, out_dir: str, config_dir: str = ".") -
     cfg = dict(case_config)
     cfg["out"] = os.path.abspath(out_dir)
     cfg = normalize_config(cfg, config_dir, "study case (calibrate)")
-    _, s = run_calibration(cfg, progress=False, show_summary=False)
+    s = dict(run_calibration(cfg, progress=False, show_summary=False).summary)
     # summary.json names the calibrated model by its path in the temporary folder, which is
     # renamed when the case is installed: name it relative to the case folder instead
     s["model"] = os.path.basename(s["model"])
