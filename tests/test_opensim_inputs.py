@@ -277,3 +277,35 @@ def test_calibrate_cutoff_flag_is_checked(capsys):
     assert rc == 2 and "kinematics.cutoff_hz = 'six' is not a number" in capsys.readouterr().err
     from nmsk_ocp.cli.calibrate import checked_cutoff
     assert checked_cutoff("14") == {"cutoff_hz": 14.0} and checked_cutoff("auto") == {"cutoff_hz": "auto"}
+
+
+# ------------------------------------------------------------------ calibrating on measured moments
+
+
+def test_calibration_on_measured_moments_reports_r2_and_nrmse(tmp_path, subject):
+    """An imported trial with measured moments: the calibration calls them measured (.sto columns,
+    figure legend) and gives R^2 and NRMSE beside the RMSE per trial and joint."""
+    from nmsk_ocp.estimation.calibration_job import normalize_config, run_calibration
+    from nmsk_ocp.trials.storage import read_storage as read
+    path, model = subject
+    ik, id_, emg, _ = squat_files(tmp_path, model, legs_in_file=1)
+    trial = tmp_path / "squat.csv.gz"
+    import_opensim({"opensim_ik": ik, "opensim_id": id_, "opensim_emg": emg, "subject": path,
+                    "map": write_map(tmp_path, GAIT2354_MAP), "out": str(trial)}, progress=None)
+    out = tmp_path / "cal"
+    cfg = normalize_config({"subject": path, "trials": [str(trial)], "out": str(out),
+                            "calibrate": [{"parameter": "Fiso", "muscles": ["VAS", "SOL"], "bounds": [0.2, 3.0]}],
+                            "solver": {"max_iter": 30}}, str(tmp_path), "test")
+    s = run_calibration(cfg, progress=False, show_summary=False)
+    s = getattr(s, "summary", s[1] if isinstance(s, tuple) else s)
+    assert s["torque_target"] == {"squat": "measured"}
+    measured = load_trial(str(trial)).torque
+    for i, j in enumerate(JOINTS):
+        r2, nrmse, rmse = s["r2"]["squat"][j], s["nrmse"]["squat"][j], s["rmse"]["squat"][j]
+        # NRMSE is the RMSE over the measured moment's range; R^2 at most 1
+        assert nrmse * np.ptp(measured[i]) == pytest.approx(rmse, rel=1e-9)
+        assert r2 <= 1.0 and s["r2_nominal"]["squat"][j] <= 1.0
+    _, labels, _ = read(out / "squat_torques.sto")
+    assert "knee_measured" in labels and not any("inverse_dynamics" in lab for lab in labels)
+    report = (out / "report.md").read_text()
+    assert "## R^2 and NRMSE" in report and "| squat | measured |" in report

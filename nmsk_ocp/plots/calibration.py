@@ -9,13 +9,14 @@ from nmsk_ocp.base.names import JOINTS, MUSCLES
 from .backend import pyplot, save_figure
 
 
-def torque_comparison(time, target, uncalibrated, calibrated, path, title=""):
-    """Joint torques: inverse dynamics vs the muscle model before and after calibration
-    (thesis Figures 4.1, 4.4, 4.6). Arrays (3, N) [N m]."""
+def torque_comparison(time, target, uncalibrated, calibrated, path, title="", target_label="inverse dynamics"):
+    """Joint torques: the target (inverse dynamics, or ``target_label="measured"`` for a
+    recording's moments) vs the muscle model before and after calibration (thesis Figures 4.1,
+    4.4, 4.6). Arrays (3, N) [N m]."""
     plt = pyplot()
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, j in enumerate(JOINTS):
-        ax[i].plot(time, target[i], color="k", lw=1.4, label="inverse dynamics")
+        ax[i].plot(time, target[i], color="k", lw=1.4, label=target_label)
         ax[i].plot(time, uncalibrated[i], color="tab:orange", lw=1.0, label="muscle model, nominal")
         ax[i].plot(time, calibrated[i], color="tab:blue", lw=1.0, label="muscle model, calibrated")
         r0 = np.sqrt(np.mean((target[i] - uncalibrated[i]) ** 2))
