@@ -542,8 +542,7 @@ class OptimalControlProblem:
             self.model.check_excitation_chain(self.parameters)
         if not np.isfinite(self.duration) or self.duration <= 0:
             raise DataError(f"problem '{self.name}': the horizon must be > 0 s, got {self.duration}")
-        d0, d1 = self.deck.start, self.deck.end
-        tol = 1e-9 * max(1.0, self.duration)
+        d0, d1, tol = self.deck.start, self.deck.end, 1e-9 * max(1.0, self.duration)
         if self.start < d0 - tol or self.end > d1 + tol:
             raise DataError(f"problem '{self.name}': the horizon [{self.start:g}, {self.end:g}] s is not "
                             f"inside the deck motion '{self.deck.name}' [{d0:g}, {d1:g}] s; shorten the "
