@@ -7,6 +7,7 @@ from nmsk_ocp.base.lazy import lazy_exports
 #: public name -> the submodule that defines it (the submodules themselves too)
 PUBLIC = {
     "config": "config", "generator": "generator", "lab_demo": "lab_demo", "specs": "specs", "truths": "truths",
+    "result": "result", "SynthResult": "result",
     "TrialSpec": "generator", "NoiseSpec": "generator", "generate_trial": "generator",
     "static_optimization": "generator", "invert_activation_chain": "generator", "synthesize": "generator",
     "truth_model": "generator", "hidden_effect_truth": "generator", "hidden_truth": "generator",
@@ -16,6 +17,6 @@ PUBLIC = {
     "INVERSE_TOL": "generator", "SQUAT_COM_FORWARD": "generator", "subject_from": "generator",
 }
 
-__all__ = [n for n, m in PUBLIC.items() if m == "generator"]
+__all__ = [n for n, m in PUBLIC.items() if m == "generator"] + ["SynthResult"]
 
 __getattr__, __dir__ = lazy_exports(__name__, PUBLIC, globals())

@@ -413,12 +413,20 @@ TRIAL_KEYS = tuple(TrialSpec.__dataclass_fields__)
 NOISE_KEYS = tuple(NoiseSpec.__dataclass_fields__)
 
 
-def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
+def synthesize(config: dict, folder: str = ".", progress=print):
     """Generate a data set from a synth config (the ``nmsk synth`` YAML as a dict).
 
     Writes, per subject, ``<out>/<S>/<S>.yaml``, the trials ``<S>_<trial>.csv.gz``
     with their ``.truth.json`` records, and the truth model
-    ``<S>_truth_model.yaml``; returns (and writes) ``<out>/synth_summary.json``.
+    ``<S>_truth_model.yaml``; writes ``<out>/synth_summary.json`` and returns it as a
+    :class:`~nmsk_ocp.synth.result.SynthResult` (``result["subjects"]``, ``result.table("trials")``).
+
+    Example
+    -------
+    >>> res = synthesize({"out": "d", "subjects": ["S1"],
+    ...                   "trials": [{"name": "squat", "kind": "squat", "duration": 3.0}]})   # doctest: +SKIP
+    >>> res.status                                                                           # doctest: +SKIP
+    'wrote 1 trial for 1 subject'
     """
     from nmsk_ocp.config.keys import check_keys
     from nmsk_ocp.model.subject import save_subject
@@ -474,4 +482,5 @@ def synthesize(config: dict, folder: str = ".", progress=print) -> dict:
                                              "effects": {e.name: {} for e in truth.effects}}
     with open(os.path.join(out, "synth_summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    return summary
+    from nmsk_ocp.synth.result import SynthResult
+    return SynthResult(summary, out)
