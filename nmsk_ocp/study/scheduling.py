@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.jsonio import jsonable
+from nmsk_ocp.base.object_result import ObjectResult, read_document
 from nmsk_ocp.base.worker_pool import WorkerPool, usable_cores
 
 from .caseio import (
@@ -36,9 +37,21 @@ from .runners import RUNNERS
 from .table import table_rows, write_table
 
 
+def case_rows(document) -> list:
+    """The ``cases`` table of a study run: the study table's rows (one per case: ``case``,
+    ``outcome``, the variables, the result figures, ``error``, ``wall_time_s`` [s], ``worker``)."""
+    return document.get("rows", [])
+
+
 @dataclass
-class StudyRun:
+class StudyRun(ObjectResult):
     """What one :func:`run_study` call did.
+
+    The result protocol (:mod:`nmsk_ocp.base.result`): ``success`` when every case is done,
+    ``status`` the counts (``"21 of 21 cases done"``, ``"2 of 6 cases failed"``), ``summary`` the
+    figures below by name, table ``cases`` (:attr:`rows`). :meth:`save` writes ``study_run.json``;
+    :meth:`load` reads it, or else the study folder's ``study.json`` (the table: then ``ran``
+    and ``skipped`` are empty and ``wall_time_s`` and ``workers`` unknown).
 
     Attributes
     ----------
@@ -53,15 +66,28 @@ class StudyRun:
         Workers (threads) used: 1 when sequential.
     files : list of str
         The table and figure written.
+    out : str or None
+        The study folder.
+
+    Example
+    -------
+    >>> run = StudyRun([{"case": "a", "outcome": "done"}, {"case": "b", "outcome": "failed"}],
+    ...                ["a", "b"], [], ["b"], 3.5, 1)
+    >>> run.success, run.status, run.table("cases")[1]["outcome"]
+    (False, '1 of 2 cases failed', 'failed')
     """
 
     rows: list
     ran: list
     skipped: list
     failed: list
-    wall_time_s: float
-    workers: int
+    wall_time_s: float | None
+    workers: int | None
     files: list = field(default_factory=list)
+    out: str | None = None
+
+    FILENAME = "study_run.json"
+    TABLES = {"cases": case_rows}
 
     @property
     def counts(self) -> dict:
@@ -69,6 +95,45 @@ class StudyRun:
         for r in self.rows:
             out[r["outcome"]] = out.get(r["outcome"], 0) + 1
         return out
+
+    @property
+    def success(self) -> bool:
+        c = self.counts
+        return c["failed"] == 0 and c["pending"] == 0
+
+    @property
+    def status(self) -> str:
+        c, n = self.counts, len(self.rows)
+        if self.success:
+            return f"{c['done']} of {n} cases done"
+        return ", ".join(f"{c[k]} of {n} cases {k}" for k in ("failed", "pending") if c[k])
+
+    def to_document(self) -> dict:
+        return {"status": self.status, "success": self.success, "counts": self.counts, "out": self.out,
+                "ran": list(self.ran), "skipped": list(self.skipped), "failed": list(self.failed),
+                "wall_time_s": self.wall_time_s, "workers": self.workers, "files": list(self.files),
+                "rows": self.rows}
+
+    def summary_text(self, figures) -> str:
+        lines = [f"study {figures.get('out') or ''}: {figures['status']}; this run: {len(figures['ran'])} ran, "
+                 f"{len(figures['skipped'])} skipped"]
+        lines += [f"  failed: {r['case']}: {r.get('error')}" for r in figures["rows"] if r["outcome"] == "failed"]
+        return "\n".join(lines)
+
+    @classmethod
+    def from_document(cls, document, folder):
+        return cls(document["rows"], document.get("ran", []), document.get("skipped", []),
+                   document.get("failed", [r["case"] for r in document["rows"] if r["outcome"] == "failed"]),
+                   document.get("wall_time_s"), document.get("workers"), document.get("files", []),
+                   document.get("out", folder))
+
+    @classmethod
+    def load(cls, folder):
+        """Reopen a run saved by :meth:`save`, or a study folder's ``study.json`` (class docstring)."""
+        if not os.path.exists(os.path.join(folder, cls.FILENAME)) and \
+                os.path.exists(os.path.join(folder, "study.json")):
+            return cls.from_document(read_document(folder, "study.json"), os.fspath(folder))
+        return super().load(folder)
 
 
 def run_study(study: Study, *, workers: int | None = None, scheduler: str | None = None, client=None,
@@ -114,8 +179,8 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
     Example
     -------
     >>> run = run_study(load_study("configs/study_demo.yaml"), sequential=True)    # doctest: +SKIP
-    >>> run.counts                                                                  # doctest: +SKIP
-    {'done': 21, 'failed': 0, 'pending': 0}
+    >>> run.counts, run.status                                                      # doctest: +SKIP
+    ({'done': 21, 'failed': 0, 'pending': 0}, '21 of 21 cases done')
     """
     if sequential and (workers or scheduler or client is not None or local_cluster):
         raise DataError("--sequential runs in this process: it takes no --workers, --scheduler, "
@@ -182,7 +247,7 @@ def run_study(study: Study, *, workers: int | None = None, scheduler: str | None
             rows = table_rows(study)
             files = write_table(study, rows)
         wall = time.perf_counter() - t0
-        run = StudyRun(rows, ran, skipped, failed, wall, n_workers, files)
+        run = StudyRun(rows, ran, skipped, failed, wall, n_workers, files, study.out)
         c = run.counts
         echo(f"study finished in {_hms(wall)}: {c['done']} done, {c['failed']} failed, {c['pending']} pending; "
              f"wrote {', '.join(os.path.basename(f) for f in files)} in {study.out}")
