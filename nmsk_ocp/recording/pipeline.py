@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import os
 import time as _time
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import resample_poly
@@ -46,6 +45,7 @@ from . import markers as mk
 from .channel_map import channel_map_from_dict, check_emg_labels, load_channel_map, require_label
 from .config import normalize_import_config
 from .deck_logs import read_deck_log, read_imu_csv
+from .import_result import ImportResult
 from .readers import read_c3d, read_csv_analogs, read_csv_markers, read_joint_angles, read_trc
 from .report import draw_figures, write_report
 from .sync import SyncResult, stomp_lag, sync_from_trigger
@@ -53,50 +53,6 @@ from .sync import SyncResult, stomp_lag, sync_from_trigger
 N_STAGES = 7
 #: Table 2.3 length fractions of body height (docs/model.md section 6), for the marker checks.
 _LENGTH_FRACTION = {"shank": 0.246, "thigh": 0.245}
-
-
-@dataclass
-class ImportResult:
-    """What :func:`import_recording` made.
-
-    Attributes
-    ----------
-    trial : Trial
-        The trial as written (and as :func:`nmsk_ocp.trials.trial.load_trial` reads it back).
-    trial_path, report_path : str
-    subject_path : str or None
-        The subject template written beside the trial (None when a subject was given
-        or a template already existed).
-    figures : list of str
-    quality : dict[str, ChannelQuality]
-        Every analog channel's checks.
-    mvc_peaks : dict[str, dict]
-        Muscle -> ``{"value_v", "file", "time_s"}`` of the normalizing peak.
-    deck : DeckPose
-        On the trial's time base (residual in m for markers).
-    gaps : list of Gap
-        Of the body and the deck markers.
-    sync : SyncResult
-    warnings : list of str
-    report : str
-        The report's Markdown text.
-    seconds : dict[str, float]
-        Wall time per stage.
-    """
-
-    trial: object
-    trial_path: str
-    report_path: str
-    subject_path: str | None
-    figures: list
-    quality: dict
-    mvc_peaks: dict
-    deck: object
-    gaps: list
-    sync: SyncResult
-    warnings: list = field(default_factory=list)
-    report: str = ""
-    seconds: dict = field(default_factory=dict)
 
 
 def read_recording(path, csv_units=None):
