@@ -1,6 +1,7 @@
 """OpenSim's outputs in: IK, ID and EMG-envelope files through ``nmsk import``, with a map, and
 what is wrong with the input said (OpenSim's own example files, tests/data/opensim)."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -309,3 +310,60 @@ def test_calibration_on_measured_moments_reports_r2_and_nrmse(tmp_path, subject)
     assert "knee_measured" in labels and not any("inverse_dynamics" in lab for lab in labels)
     report = (out / "report.md").read_text()
     assert "## R^2 and NRMSE" in report and "| squat | measured |" in report
+
+
+# ------------------------------------------------------------------ docs/tutorial_opensim.md
+
+
+def tutorial_blocks(kind):
+    text = (DATA.parent.parent.parent / "docs" / "tutorial_opensim.md").read_text()
+    import re
+    return re.findall(rf"```{kind}\n(.*?)```", text, re.S)
+
+
+def test_tutorial_maps_and_config_are_valid():
+    from nmsk_ocp.recording.config import normalize_opensim_config
+    blocks = [yaml.safe_load(b) for b in tutorial_blocks("yaml")]
+    maps = [b for b in blocks if "coordinates" in b]
+    assert len(maps) == 2
+    moco, gait = (opensim_map_from_dict(m) for m in maps)
+    assert moco.coordinates["knee"] == ("knee_angle_r", -1.0) and gait.coordinates["knee"] == ("knee_angle_r", 1.0)
+    assert gait.legs == 1 and gait.moments["knee"] == (("knee_angle_r_moment", 1.0),)
+    # the worked gait2354 map's signs are those of the shipped gait2354 and gait10dof18musc files
+    for name in ("gait2354_subject01_walk1_ik.mot", "gait10dof18musc_subject01_walk_IK.mot"):
+        _, labels, data = read_storage(DATA / name)
+        assert data[:, labels.index("knee_angle_r")].min() < -60.0
+    (config,) = [b for b in blocks if "opensim_ik" in b]
+    assert normalize_opensim_config(config, "/lab")["window_s"] == [0.62, 1.06]
+
+
+def test_every_tutorial_command_runs_as_shown(tmp_path):
+    """Each ``$`` command of the tutorial runs, with its outputs in results/opensim_walk moved to a
+    temporary folder; a shown error is an error, and every shown output line (``...`` elides)
+    appears."""
+    import os
+    import subprocess
+    import sys
+    root = DATA.parent.parent.parent
+    here = str(tmp_path / "opensim_walk")
+    env = {**os.environ, "PATH": os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")}
+    steps = []
+    for block in tutorial_blocks("console"):
+        for line in block.splitlines():
+            if line.startswith("$ "):
+                steps.append([line[2:], []])
+            elif line.strip():
+                steps[-1][1].append(line)
+    assert len(steps) == 6
+    for cmd, shown in steps:
+        cmd = cmd.replace("results/opensim_walk", here)
+        run = subprocess.run(["bash", "-c", cmd], cwd=root, env=env, capture_output=True, text=True, timeout=900)
+        got = run.stdout + run.stderr
+        failing = any("error:" in s for s in shown)
+        assert (run.returncode != 0) == failing, (cmd, got)
+        for s in shown:
+            for piece in s.replace("results/opensim_walk", here).split("..."):
+                assert piece.strip() in got, (cmd, piece)
+    summary = json.loads((tmp_path / "opensim_walk" / "cal" / "summary.json").read_text())
+    assert summary["cutoff_hz"] == {"walk": 12.42} and "residual analysis" in summary["cutoff_reason"]["walk"]
+    assert set(summary["r2"]["walk"]) == set(JOINTS) and set(summary["nrmse"]["walk"]) == set(JOINTS)
