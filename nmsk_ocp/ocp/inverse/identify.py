@@ -31,13 +31,14 @@ from __future__ import annotations
 import dataclasses
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from nmsk_ocp.base.errors import DataError, SolverError
 from nmsk_ocp.base.names import JOINTS, MUSCLES
 from nmsk_ocp.ocp.inverse.data import excitation_delay
+from nmsk_ocp.ocp.inverse.identification import Identification
 
 #: Scales at or below this fraction of the goal's value on the measurement count as zero.
 ZERO_SCALE = 1e-9
@@ -347,42 +348,6 @@ def refine(setup, weights, scales, guess=None, progress=print) -> dict:
 
 
 # ---------------------------------------------------------------------- the whole identification
-
-
-@dataclass
-class Identification:
-    """What :func:`identify_strategy` found (``strategy.json`` is :meth:`to_json`).
-
-    Attributes: ``labels`` (the candidate goals), ``weights`` (label -> normalized weight, the
-    final answer: refined when ``refine``), ``kkt_weights``, ``scales`` (label -> the goal's value
-    at its pure optimum), ``kkt`` (:class:`~nmsk_ocp.ocp.inverse.kkt.KKTFit`), ``prediction`` (the
-    errors of the forward check at ``weights``), ``pure`` (label -> errors of the pure strategy),
-    ``results`` (name -> Result: ``reconstruction``, ``identified``, ``pure:<label>``),
-    ``refinement`` (or None), ``timing`` [s], ``config``, ``setup`` (the :class:`Setup`: measurement and
-    problems, for further forward solves), ``first_answer`` (step 1's weights with the
-    goals scaled by their values on the measurement, before the pure optima are known, expressed in
-    the pure-optimum normalization).
-    """
-
-    labels: list
-    weights: dict
-    kkt_weights: dict
-    scales: dict
-    scale_sources: dict
-    kkt: object
-    prediction: dict
-    pure: dict
-    results: dict = field(default_factory=dict)
-    refinement: dict | None = None
-    timing: dict = field(default_factory=dict)
-    config: object = None
-    first_answer: dict = field(default_factory=dict)
-    setup: object = None
-
-    def to_json(self) -> dict:
-        """The ``strategy.json`` content (see docs/inverse-optimal-control.md section 5)."""
-        from nmsk_ocp.ocp.inverse.report import strategy_json
-        return strategy_json(self)
 
 
 def identify_strategy(config, out_dir=None, progress=print, plots=None, model=None, pure=None) -> Identification:
