@@ -187,3 +187,21 @@ def test_the_table_imports_nothing_heavy():
             "print(','.join(m for m in ('casadi', 'scipy', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_run_job_writes_the_resolved_config_beside_the_results(tmp_path):
+    """The runner path itself: nmsk import's job leaves <trial>.import.yaml beside the trial, and
+    running that file again gives the same trial."""
+    import numpy as np
+
+    from nmsk_ocp.jobs.run import run_job
+    from nmsk_ocp.trials.trial import load_trial
+    cfg = load_config("import", os.path.join(CONFIGS, "import_demo.yaml"))
+    cfg.update(out=str(tmp_path / "S3_lab.csv.gz"), figures=False)
+    run_job("import", cfg, progress=False)
+    first = load_trial(tmp_path / "S3_lab.csv.gz")
+    again = load_config("import", tmp_path / "S3_lab.import.yaml")
+    assert again == cfg
+    run_job("import", again, progress=False)
+    second = load_trial(tmp_path / "S3_lab.csv.gz")
+    assert np.array_equal(first.angles_deg, second.angles_deg) and np.array_equal(first.emg, second.emg)
