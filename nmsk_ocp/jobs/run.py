@@ -5,11 +5,11 @@ the one command table, :data:`nmsk_ocp.jobs.commands.COMMANDS`, which also says 
 =====================  ===============================================  ===================================
 job                    config (YAML)                                    result
 =====================  ===============================================  ===================================
-``synth``              subjects, truth effects, trials, noise, out      the ``synth_summary.json`` dict
+``synth``              subjects, truth effects, trials, noise, out      the ``SynthResult``
 ``import``             c3d, kinematics, mvc, map, deck, sync, out       the ``ImportResult``
-``calibrate``          subject, model, trials, validation, calibrate    ``(CalibrationResult, summary dict)``
+``calibrate``          subject, model, trials, validation, calibrate    the ``CalibrationResult``
 ``diagnose``           subject, model, calibration, validation          the ``DiagnosisResult``
-``ocp``                model, deck, horizon, goals, bounds, strategies  ``{strategy: Result}``
+``ocp``                model, deck, horizon, goals, bounds, strategies  the ``StrategyRun``
 ``identify-strategy``  trial, model, horizon, candidate goals, kkt      the ``Identification``
 ``codegen``            model, functions, jacobians, directory, prefix   the ``CExport`` of :func:`export_c`
 ``study``              base config, sweep or cases, workers             the ``StudyRun``
@@ -19,14 +19,18 @@ Before a job runs, :func:`run_job` writes its resolved config (every default fil
 absolute) beside its results (``config.yaml``; ``<trial>.import.yaml`` for ``import``, whose
 result is one file); that file is a config of the same job.
 
+Every result but the ``CExport`` follows the one result protocol of :mod:`nmsk_ocp.base.result`:
+``success``, ``status``, ``summary`` (its figures by name; called, their text), ``table(name)``
+(one of ``tables``) and ``save(folder)`` / ``type(result).load(folder)``.
+
 These are what the ``nmsk`` commands call; use them to script a job from Python.
 
 Example
 -------
 >>> from nmsk_ocp.jobs import load_job_config, run_job
 >>> cfg = load_job_config("calibrate", "configs/calibrate_demo.yaml")      # doctest: +SKIP
->>> result, summary = run_job("calibrate", cfg, progress=False)            # doctest: +SKIP
->>> summary["rmse"]                                                        # doctest: +SKIP
+>>> result = run_job("calibrate", cfg, progress=False)                     # doctest: +SKIP
+>>> result.success, result.summary["rmse"], result.table("parameters")     # doctest: +SKIP
 """
 
 from __future__ import annotations
