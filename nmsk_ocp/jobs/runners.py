@@ -19,7 +19,7 @@ def _echo(progress):
 
 
 def run_synth(config, progress: bool = True):
-    """Generate the data set of a :class:`~nmsk_ocp.synth.config.SynthConfig`; returns the summary dict."""
+    """Generate the data set of a :class:`~nmsk_ocp.synth.config.SynthConfig`; returns the SynthResult."""
     from nmsk_ocp.synth.generator import synthesize
     return synthesize(config.to_yaml(), config.folder, progress=_echo(progress))
 
@@ -39,7 +39,8 @@ def run_diagnose(config, progress: bool = True):
 
 
 def run_ocp(config, progress: bool = True, out_dir=None, plots=None, only=None, workers=None):
-    """Solve an :class:`~nmsk_ocp.ocp.config.OCPConfig` (each strategy); returns ``{strategy: Result}``."""
+    """Solve an :class:`~nmsk_ocp.ocp.config.OCPConfig` (each strategy); returns the StrategyRun
+    (``{strategy: Result}`` with their comparison)."""
     from nmsk_ocp.ocp import run_config
     return run_config(config, out_dir=out_dir, plots=plots, echo=print if progress else None, only=only,
                       workers=workers)
