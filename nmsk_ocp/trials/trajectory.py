@@ -267,7 +267,7 @@ class Trajectory:
 
     def resample(self, time, kind: str = "cubic") -> "Trajectory":
         """The trajectory at the times ``time`` [s] inside its span, by a ``cubic`` spline through the
-        samples (not-a-knot) or ``linear`` interpolation; never extrapolated.
+        samples (not-a-knot; linear below four samples) or ``linear`` interpolation; never extrapolated.
 
         Example
         -------
