@@ -245,8 +245,7 @@ def test_lab_import_refuses_an_opensim_config(tmp_path):
 
 
 def test_auto_cutoff_by_residual_analysis_on_a_real_walk(tmp_path):
-    from nmsk_ocp.signals.processing import cutoff_rule
-    from nmsk_ocp.signals.residual_analysis import auto_cutoff, cutoff_reason
+    from nmsk_ocp.signals.residual_analysis import auto_cutoff, cutoff_reason, cutoff_rule
     cfg = {"opensim_ik": str(DATA / "moco_coordinates.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
            "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r", "hip": "hip_flexion_r"},
                    "emg": MOCO_EMG}, "window_s": [0.97, 1.85], "out": str(tmp_path / "walk.csv.gz")}

@@ -250,7 +250,7 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     def prepare(t):
         if isinstance(t, CalibrationTrial):
             return t
-        from nmsk_ocp.signals.processing import cutoff_rule
+        from nmsk_ocp.signals.residual_analysis import cutoff_rule
         from nmsk_ocp.trials.trial import load_trial
         trial = load_trial(t)
         cutoffs[trial.name] = cutoff_rule(trial) if cutoff_hz in (None, "auto") else float(cutoff_hz)

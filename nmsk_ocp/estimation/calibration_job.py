@@ -24,9 +24,10 @@ from nmsk_ocp.estimation.config import CONFIG_KEYS, FREE_ENTRY, load_config, nor
 
 def prepare_config_trial(path, model, cfg, target=None):
     """Load and prepare one trial with the config's cut-off (``auto``: Winter's residual analysis per
-    trial, :func:`nmsk_ocp.signals.processing.cutoff_rule`); the cut-off used is recorded in ``cfg["cutoff_hz"]``."""
+    trial, :func:`nmsk_ocp.signals.residual_analysis.cutoff_rule`); the cut-off used is recorded in
+    ``cfg["cutoff_hz"]``."""
     from nmsk_ocp.estimation.calibration import prepare_trial
-    from nmsk_ocp.signals.processing import cutoff_rule
+    from nmsk_ocp.signals.residual_analysis import cutoff_rule
     from nmsk_ocp.trials.trial import load_trial
     trial = load_trial(path)
     cut = cfg["kinematics"]["cutoff_hz"]

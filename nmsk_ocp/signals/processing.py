@@ -445,22 +445,6 @@ def deck_cutoff_rule(trial) -> float:
     return DECK_DRIVEN_CUTOFF_HZ if np.any(span > STILL_DECK_SPAN) else STILL_DECK_CUTOFF_HZ
 
 
-def cutoff_rule(trial) -> float:
-    """The cut-off [Hz] ``auto`` gives a trial's kinematics (docs/model.md section 7): Winter's
-    residual analysis of its raw angles (:func:`nmsk_ocp.signals.residual_analysis.auto_cutoff`,
-    which also says why); the deck rule (:func:`deck_cutoff_rule`) when the trial gives every
-    joint's derivatives or is too short for the analysis.
-
-    Example
-    -------
-    >>> from nmsk_ocp.trials.trial import load_trial
-    >>> cutoff_rule(load_trial("nmsk_ocp/data/demo/S1/S1_squat.csv.gz"))      # doctest: +SKIP
-    3.0
-    """
-    from nmsk_ocp.signals.residual_analysis import auto_cutoff
-    return auto_cutoff(trial)["cutoff_hz"]
-
-
 def kinematics(trial, cutoff_hz: float = 6.0, deck_cutoff_hz: float | None = None) -> Kinematics:
     """Filtered joint angles, deck motion, and their analytic derivatives.
 

@@ -100,7 +100,7 @@ def cutoff_check(angles_deg, fs: float, used_hz: float, joints=None) -> dict:
     fs : float
         Sampling rate [Hz].
     used_hz : float
-        The kinematics cut-off in use [Hz] (:func:`nmsk_ocp.signals.processing.cutoff_rule` or the config's).
+        The kinematics cut-off in use [Hz] (:func:`cutoff_rule` or the config's).
     joints : list of str, optional
         Row names (default :data:`nmsk_ocp.base.names.JOINTS`).
 
@@ -194,6 +194,19 @@ def auto_cutoff(trial) -> dict:
                       + ", ".join(f"{j} {v['suggested_hz']:.1f} Hz" for j, v in chk["per_joint"].items())
                       + "), above which the filter removes only noise (RMS "
                       + ", ".join(f"{j} {v['noise_deg']:.2g} deg" for j, v in chk["per_joint"].items()) + ")"}
+
+
+def cutoff_rule(trial) -> float:
+    """The cut-off [Hz] ``auto`` gives a trial's kinematics (docs/model.md section 7):
+    :func:`auto_cutoff`'s, which also says why.
+
+    Example
+    -------
+    >>> from nmsk_ocp.trials.trial import load_trial
+    >>> cutoff_rule(load_trial("nmsk_ocp/data/demo/S1/S1_squat.csv.gz"))      # doctest: +SKIP
+    6.09
+    """
+    return auto_cutoff(trial)["cutoff_hz"]
 
 
 def cutoff_reason(trial, setting) -> str:

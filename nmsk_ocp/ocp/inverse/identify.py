@@ -82,7 +82,8 @@ class Setup:
     def __init__(self, cfg, model=None):
         from nmsk_ocp.deck.motion import DeckMotion
         from nmsk_ocp.ocp.build import config_from_dict
-        from nmsk_ocp.signals.processing import cutoff_rule, kinematics, resample
+        from nmsk_ocp.signals.processing import kinematics, resample
+        from nmsk_ocp.signals.residual_analysis import cutoff_rule
         from nmsk_ocp.trials.trial import load_trial
         self.cfg = cfg
         where = cfg.source or "identification config"
