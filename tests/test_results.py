@@ -125,6 +125,13 @@ def test_calibration_result_is_driven_by_its_free_parameters(calibration, tmp_pa
     back = again.calibrated_model()
     assert back.values()["SOL.Fiso"] == pytest.approx(sol["calibrated_value"], rel=1e-9)
     assert back.values()["TA.delay"] == pytest.approx(delay["calibrated_value"], rel=1e-9)
+    # a summary.json written before free_parameters still gives each parameter's name, value and error
+    written.pop("free_parameters")
+    (tmp_path / "before").mkdir()
+    (tmp_path / "before" / "summary.json").write_text(json.dumps(written))
+    columns = ("name", "calibrated", "standard_error", "at_bound", "identifiable")
+    assert [tuple(r[c] for c in columns) for r in CalibrationResult.load(tmp_path / "before").table("parameters")] \
+        == [tuple(r[c] for c in columns) for r in res.table("parameters")]
 
 
 def test_a_calibration_stopped_early_is_not_a_success(synthetic, tmp_path):

@@ -155,8 +155,16 @@ PARAMETER_COLUMNS = ("name", "targets", "kind", "nominal", "calibrated", "lower"
 
 
 def parameter_rows(document) -> list:
-    """The ``parameters`` table of a calibration's summary: its ``free_parameters`` rows."""
-    return [{c: row.get(c) for c in PARAMETER_COLUMNS} for row in document.get("free_parameters", [])]
+    """The ``parameters`` table of a calibration's summary: its ``free_parameters`` rows (a
+    summary.json written without them gives what it holds: name, calibrated value, at_bound,
+    standard error, identifiable and notes; the rest None)."""
+    rows = document.get("free_parameters")
+    if rows is None:
+        at, flat, se = (document.get(k, {}) for k in ("at_bounds", "not_identifiable", "standard_error"))
+        rows = [{"name": n, "calibrated": v, "at_bound": n in at, "standard_error": se.get(n),
+                 "identifiable": n not in flat, "note": "; ".join(x for x in (at.get(n), flat.get(n)) if x)}
+                for n, v in document.get("parameters", {}).items()]
+    return [{c: row.get(c) for c in PARAMETER_COLUMNS} for row in rows]
 
 
 def rmse_rows(document) -> list:

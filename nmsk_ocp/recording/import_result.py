@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.jsonio import write_json
 from nmsk_ocp.base.object_result import ObjectResult, read_document
 
 from .sync import SyncResult
@@ -108,7 +109,7 @@ class ImportResult(ObjectResult):
     seconds: dict = field(default_factory=dict)
 
     TABLES = {"channels": channel_rows, "mvc_peaks": mvc_rows, "gaps": gap_rows, "stages": stage_rows}
-    #: the file :meth:`save` writes: ``<trial>.import_result.json``
+    #: the end of the file's name :meth:`save` writes: ``<trial>.import_result.json``
     SUFFIX = ".import_result.json"
 
     @property
@@ -153,8 +154,10 @@ class ImportResult(ObjectResult):
     def save(self, folder) -> str:
         """Write ``<trial>.import_result.json`` in ``folder``; returns its path."""
         os.makedirs(folder, exist_ok=True)
-        self.FILENAME = self.name + self.SUFFIX
-        return super().save(folder)
+        path = os.path.join(folder, self.name + self.SUFFIX)
+        write_json(path, self.document)
+        self.folder = os.fspath(folder)
+        return path
 
     @classmethod
     def from_document(cls, document, folder):
@@ -180,5 +183,5 @@ class ImportResult(ObjectResult):
         where, name = os.path.split(files[0])
         document = read_document(where, name)
         result = cls.from_document(document, where)
-        result.saved_document, result.folder, result.FILENAME = document, where, name
+        result.saved_document, result.folder = document, where
         return result
