@@ -366,3 +366,24 @@ def test_every_tutorial_command_runs_as_shown(tmp_path):
     summary = json.loads((tmp_path / "opensim_walk" / "cal" / "summary.json").read_text())
     assert summary["cutoff_hz"] == {"walk": 12.42} and "residual analysis" in summary["cutoff_reason"]["walk"]
     assert set(summary["r2"]["walk"]) == set(JOINTS) and set(summary["nrmse"]["walk"]) == set(JOINTS)
+
+
+def test_diagnosis_reports_r2_and_nrmse_per_held_out_trial(tmp_path):
+    from nmsk_ocp.diagnosis.ranking import diagnose
+    from nmsk_ocp.estimation.calibration import prepare_trial
+    from nmsk_ocp.synth.generator import MODERATE_NOISE, TrialSpec, generate_trial, hidden_truth
+    subject, truth, _ = hidden_truth([], [], 3)
+    specs = [TrialSpec("cal_squat", "squat", duration=4.0), TrialSpec("val_squat", "squat", duration=4.0, period=3.0)]
+    cal, val = (prepare_trial(generate_trial(truth, s, noise=MODERATE_NOISE, seed=30 + i)[0], truth)
+                for i, s in enumerate(specs))
+    d = diagnose("consistent", subject, [cal], [val], effects=["joint_damping"], candidate_parameters="none",
+                 measurement="none", progress=None, workers=1, out=str(tmp_path))
+    fit = d["baseline"]["fit"]["val_squat"]
+    for j in JOINTS:
+        # one held-out trial: its RMSE is the pooled one; R^2 at most 1; NRMSE the RMSE over the range
+        assert fit[j]["rmse"] == pytest.approx(d["baseline"]["rmse"][j], rel=1e-6)
+        assert fit[j]["r2"] <= 1.0 and fit[j]["nrmse"] > 0.0
+    entry = d["ranking"][0]
+    assert set(entry["fit"]["val_squat"]) == set(JOINTS)
+    report = (tmp_path / "report.md").read_text()
+    assert "| held-out trial | model | ankle R^2 / NRMSE |" in report and "| val_squat | baseline |" in report

@@ -113,6 +113,7 @@ from nmsk_ocp.diagnosis.noise import cutoff_checks, noise_corrected_drop, noise_
 from nmsk_ocp.diagnosis.report import format_ranking, improvement_text, write_outputs
 from nmsk_ocp.diagnosis.result import DiagnosisResult
 from nmsk_ocp.estimation.calibration import Calibration, CalibrationTrial, free_parameters, prepare_trial
+from nmsk_ocp.estimation.calibration_report import fit_metrics
 from nmsk_ocp.model.effects import LIBRARY, get_effect
 from nmsk_ocp.signals.statistics import effective_sample_size
 
@@ -149,6 +150,8 @@ def _entry(h, fit, baseline, criterion, analysis, floor=None) -> dict:
         entry.update(rmse=fit["rmse"], norm=fit["norm"],
                      improvement=(baseline["norm"] - fit["norm"]) / baseline["norm"],
                      parameters=own, nominal=nominal, bic=fit["bic"])
+        if fit.get("series"):            # R^2 and NRMSE per held-out trial and joint
+            entry["fit"] = {t: fit_metrics(tg, md) for t, (tg, md) in fit["series"].items()}
         ref = {**baseline, "floor": floor.get("norm")}
         if fit.get("own_floor"):
             entry["noise_floor"] = fit["own_floor"]
@@ -295,7 +298,8 @@ def diagnose(parameters, subject, calibration, validation, effects=None, free=No
     baseline = {"rmse": {j: v for j, v in bp.items() if j in JOINTS}, "norm": bp["norm"],
                 "parameters": base_res.x,
                 "bic": (residual_bic(train_R, len(base_res.free), n_eff) if cal_tracked
-                        else bic(base_res, cal, criterion, n_eff))}
+                        else bic(base_res, cal, criterion, n_eff)),
+                "fit": {t: fit_metrics(r["target"], r["model"]) for t, r in base_val.items()}}
     analysis = analyse_residuals(base_val)
     floor = noise_floor(base_model, val, base_res.p, checks, {t: r["activation"] for t, r in base_val.items()},
                         angle_drift_deg=angle_drift_deg)

@@ -85,6 +85,33 @@ def _own_floor_text(entry) -> str:
     return "" if nc is None else f"({100 * nc:+.1f}% once its own noise floor falls with it)"
 
 
+def held_out_fit_lines(d) -> list:
+    """Markdown table lines: R^2 and NRMSE (over the target's range) per held-out trial and joint, of
+    the baseline and of the verdict (``[]`` when the diagnosis has none).
+
+    Example
+    -------
+    >>> fit = {"V": {j: {"rmse": 1.0, "r2": 0.9, "nrmse": 0.1} for j in JOINTS}}
+    >>> held_out_fit_lines({"baseline": {"fit": fit}, "ranking": [], "verdict": "none"})[2]
+    '| V | baseline | 0.90 / 10 % | 0.90 / 10 % | 0.90 / 10 % |'
+    """
+    base = (d.get("baseline") or {}).get("fit")
+    if not base:
+        return []
+    rows = [("baseline", base)]
+    verdict = next((e for e in d.get("ranking", []) if e.get("effect") == d.get("verdict") and e.get("fit")), None)
+    if verdict is not None:
+        rows.append((f"+ {verdict['effect']}", verdict["fit"]))
+    lines = ["| held-out trial | model | " + " | ".join(f"{j} R^2 / NRMSE" for j in JOINTS) + " |",
+             "|---|---|" + "---|" * len(JOINTS)]
+    for t in base:
+        for name, fit in rows:
+            if t in fit:
+                lines.append(f"| {t} | {name} | " + " | ".join(
+                    f"{fit[t][j]['r2']:.2f} / {100 * fit[t][j]['nrmse']:.0f} %" for j in JOINTS) + " |")
+    return lines
+
+
 def floor_line(floor) -> str:
     """One line: the noise floor per joint and its norm with its uncertainty [N m] (or why it is unknown).
 
@@ -133,7 +160,9 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
         for tr in val:
             figs.append(plots.before_after(tr.time, base_val[tr.name]["target"], base_val[tr.name]["model"],
                                            np.asarray(verdict_fit[tr.name][1], float), d["verdict"],
-                                           os.path.join(out, f"before_after_{tr.name}.png")))
+                                           os.path.join(out, f"before_after_{tr.name}.png"),
+                                           "measured" if getattr(tr, "target", None) == "measured"
+                                           else "inverse dynamics"))
     with open(os.path.join(out, "report.md"), "w") as f:
         b = d["baseline"]
         f.write("# Diagnosis\n\n")
@@ -177,6 +206,9 @@ def write_outputs(d, out, base_model, base_res, verdict_fit, val, analysis, base
             f.write(f"| {i} | {e['effect']} | {e['rmse']['ankle']:.2f} | {e['rmse']['knee']:.2f} | "
                     f"{e['rmse']['hip']:.2f} | {e['norm']:.2f} | {improvement_text(e)} | "
                     f"{'yes' if e['significant'] else 'no'} |\n")
+        fit_lines = held_out_fit_lines(d)
+        if fit_lines:
+            f.write("\n" + "\n".join(fit_lines) + "\n")
         own = [e for e in d["ranking"] if e.get("noise_floor")]
         if own:
             f.write("\n" + ", ".join(f"{e['effect']} (its floor {e['noise_floor']['norm']:.2f} N m)" for e in own)

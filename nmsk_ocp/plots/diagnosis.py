@@ -104,14 +104,15 @@ def ranking(d, path):
     return save_figure(fig, path, dpi=100)
 
 
-def before_after(time, target, before, after, label, path):
-    """A validation trial's torques: inverse dynamics vs the base model vs base + the verdict."""
+def before_after(time, target, before, after, label, path, target_label="inverse dynamics"):
+    """A validation trial's torques: the target (inverse dynamics, or ``target_label="measured"``
+    for a recording's moments) vs the base model vs base + the verdict."""
     plt = pyplot()
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, j in enumerate(JOINTS):
         r0 = np.sqrt(np.mean((target[i] - before[i]) ** 2))
         r1 = np.sqrt(np.mean((target[i] - after[i]) ** 2))
-        ax[i].plot(time, target[i], color="k", lw=1.3, label="inverse dynamics")
+        ax[i].plot(time, target[i], color="k", lw=1.3, label=target_label)
         ax[i].plot(time, before[i], color="tab:orange", lw=1.0, label="base model")
         ax[i].plot(time, after[i], color="tab:blue", lw=1.0, label=f"base + {label}")
         ax[i].set_ylabel(f"{j} [N m]")
