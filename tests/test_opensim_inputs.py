@@ -387,3 +387,20 @@ def test_diagnosis_reports_r2_and_nrmse_per_held_out_trial(tmp_path):
     assert set(entry["fit"]["val_squat"]) == set(JOINTS)
     report = (tmp_path / "report.md").read_text()
     assert "| held-out trial | model | ankle R^2 / NRMSE |" in report and "| val_squat | baseline |" in report
+
+
+def test_yaml_config_form_through_the_cli(tmp_path, capsys):
+    from nmsk_ocp.cli import main
+    m = write_map(tmp_path, {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r",
+                                             "hip": "hip_flexion_r"}, "emg": MOCO_EMG})
+    cfg = tmp_path / "import.yaml"
+    cfg.write_text(yaml.safe_dump({"opensim_ik": str(DATA / "moco_coordinates.mot"),
+                                   "opensim_emg": str(DATA / "moco_emg.sto"), "map": "map.yaml",
+                                   "window_s": [1.0, 1.2], "out": "walk.csv.gz"}))
+    assert m.endswith("map.yaml")
+    assert main(["import", str(cfg), "--quiet"]) == 0
+    assert load_trial(str(tmp_path / "walk.csv.gz")).n_samples == 21
+    cfg.write_text(yaml.safe_dump({"opensim_ik": "ik.mot", "opensim_emg": "e.sto", "map": "map.yaml",
+                                   "out": "w.csv.gz", "windows_s": [1, 2]}))
+    assert main(["import", str(cfg)]) == 2
+    assert "did you mean 'window_s'" in capsys.readouterr().err

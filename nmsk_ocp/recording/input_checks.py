@@ -105,7 +105,8 @@ def raised_floor_channels(envelopes: dict, where: str, time=None) -> list[str]:
             out.append(f"{where}: EMG channel '{lab}' never falls near zero: {100 - FLOOR_PERCENTILE:g} % of its "
                        f"samples{span} are above {floor:.3g}, {100 * floor / peak:.0f} % of its peak {peak:.3g}. "
                        "The model reads "
-                       "that floor as a constant excitation of the muscle. Subtract the resting baseline (the "
+                       "that floor as a constant excitation of the muscle. Unless the muscle is tonically active "
+                       "throughout this task (the soleus in quiet standing), subtract the resting baseline (the "
                        "envelope of a rest recording), check the electrode for noise or crosstalk, or let the "
                        "diagnosis test an EMG offset (effect emg_offset)")
     return out
