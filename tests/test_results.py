@@ -2,10 +2,10 @@
 small real run, follows it; saved and loaded back it gives the same summary and tables; its
 status says what happened; and a run that failed says so (``success`` False).
 
-The runs are small: a 2 s synthetic squat (synth, then calibrated through ``run_job``), the
-bracing strategies on 6 intervals of 0.6 s (one stopped after 2 iterations), a 6 s synthetic lab
-recording, a one-second identification on 8 intervals and a study of two calibration cases (one
-of them without its data).
+The runs are small: a 2 s synthetic squat and sway (synth, then calibrated, and diagnosed with
+one candidate, through ``run_job``), the bracing strategies on 6 intervals of 0.6 s (one stopped
+after 2 iterations), a 6 s synthetic lab recording, a one-second identification on 8 intervals
+and a study of two calibration cases (one of them without its data).
 """
 
 from __future__ import annotations
@@ -48,11 +48,13 @@ def write_yaml(path, document) -> str:
 
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
-    """``nmsk synth`` through run_job: one subject, one 2 s squat."""
+    """``nmsk synth`` through run_job: one subject, a 2 s squat and a 2 s sway on a surge chirp."""
     from nmsk_ocp.jobs import load_job_config, run_job
     folder = tmp_path_factory.mktemp("synth")
+    trials = [{"name": "squat", "kind": "squat", "duration": 2.0},
+              {"name": "sway", "kind": "sway", "duration": 2.0, "deck": {"profile": "surge_chirp"}}]
     path = write_yaml(folder / "synth.yaml", {"out": "data", "seed": 3, "subjects": [{"subject": "S1"}],
-                                              "trials": [{"name": "squat", "kind": "squat", "duration": 2.0}]})
+                                              "trials": trials})
     return folder, run_job("synth", load_job_config("synth", path), progress=False)
 
 
@@ -60,9 +62,10 @@ def test_synth_result(synthetic, tmp_path):
     from nmsk_ocp.synth.result import SynthResult
     folder, res = synthetic
     assert type(res) is SynthResult and follows_protocol(res) == []
-    assert res.success and res.status == "wrote 1 trial for 1 subject"
-    assert res["subjects"]["S1"]["trials"] == [res.table("trials")[0]["path"]]
-    assert res.table("trials")[0]["trial"] == "S1_squat" and os.path.exists(res.table("trials")[0]["path"])
+    assert res.success and res.status == "wrote 2 trials for 1 subject"
+    assert res["subjects"]["S1"]["trials"] == [r["path"] for r in res.table("trials")]
+    assert [r["trial"] for r in res.table("trials")] == ["S1_squat", "S1_sway"]
+    assert all(os.path.exists(r["path"]) for r in res.table("trials"))
     assert res.table("subjects")[0]["fiso_scale_SOL"] == 1.0
     # the file the job wrote, unchanged, reads back as the same result; so does a saved copy
     on_disk = json.loads((folder / "data" / "synth_summary.json").read_text())
@@ -70,6 +73,21 @@ def test_synth_result(synthetic, tmp_path):
     assert_round_trip(res, SynthResult.load(folder / "data"))
     res.save(tmp_path)
     assert_round_trip(res, SynthResult.load(tmp_path))
+
+
+def test_a_diagnosis_through_run_job(synthetic):
+    from nmsk_ocp.diagnosis.result import DiagnosisResult
+    from nmsk_ocp.jobs import load_job_config, run_job
+    folder, data = synthetic
+    squat, sway = (r["path"] for r in data.table("trials"))
+    path = write_yaml(folder / "diagnose.yaml", {
+        "subject": "data/S1/S1.yaml", "model": "consistent", "calibration": [squat], "validation": [sway],
+        "candidates": {"effects": ["joint_damping"], "parameters": "none"}, "workers": 1, "out": "diagnosis"})
+    res = run_job("diagnose", load_job_config("diagnose", path), progress=False)
+    # the data hold no hidden effect: the one candidate does not explain anything
+    assert type(res) is DiagnosisResult and follows_protocol(res) == [] and res.success
+    assert res.status == "verdict: none" and [r["effect"] for r in res.table("ranking")] == ["joint_damping"]
+    assert_round_trip(res, DiagnosisResult.load(folder / "diagnosis"))
 
 
 def calibrate_config(synthetic, out, **changes):
