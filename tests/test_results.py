@@ -1,11 +1,11 @@
 """One result protocol for every command (nmsk_ocp.base.result): each command's result, from a
-small real run, follows it; saved and loaded back it gives the same summary and tables; its
-status says what happened; and a run that failed says so (``success`` False).
+small real run through ``run_job``, follows it; saved and loaded back it gives the same summary
+and tables; its status says what happened; and a run that failed says so (``success`` False).
 
 The runs are small: a 2 s synthetic squat and sway (synth, then calibrated, and diagnosed with
-one candidate, through ``run_job``), the bracing strategies on 6 intervals of 0.6 s (one stopped
-after 2 iterations), a 6 s synthetic lab recording, a one-second identification on 8 intervals
-and a study of two calibration cases (one of them without its data).
+one candidate), the bracing strategies on 6 intervals of 0.6 s (one stopped after 2
+iterations), a 6 s synthetic lab recording, a one-second identification on 8 intervals and a
+study of two calibration cases (one of them without its data).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def assert_round_trip(result, loaded):
 
 def write_yaml(path, document) -> str:
     with open(path, "w") as f:
-        yaml.safe_dump(document, f)
+        yaml.safe_dump(document, f, sort_keys=False)
     return str(path)
 
 
@@ -168,17 +168,18 @@ def test_a_calibration_stopped_early_is_not_a_success(synthetic, tmp_path):
 
 @pytest.fixture(scope="module")
 def strategies(tmp_path_factory):
-    """Two bracing strategies; min_effort stopped after 2 iterations, so the run fails."""
-    from nmsk_ocp.ocp.build import config_from_dict
-    from nmsk_ocp.ocp.strategies import run_config
+    """``nmsk ocp`` through run_job: two bracing strategies; min_effort stopped after 2 iterations,
+    so the run fails."""
+    from nmsk_ocp.jobs import load_job_config, run_job
     cfg = yaml.safe_load(open(os.path.join(CONFIGS, "bracing_surge.yaml")))
     cfg.update(horizon=0.6, transcription={"scheme": "hermite-simpson", "n_intervals": 6},
                deck={"profile": "chirp", "axis": "surge", "amplitude": 0.02, "f0": 1.0, "kf": 0.0, "duration": 0.6})
     cfg["strategies"] = {k: cfg["strategies"][k] for k in ("min_effort", "head_stability")}
     cfg["strategies"]["min_effort"]["solver"] = {"max_iter": 2}
     out = tmp_path_factory.mktemp("ocp")
+    path = write_yaml(out / "bracing.yaml", cfg)
     with pytest.raises(SolverError, match="1 of 2 solve") as caught:
-        run_config(config_from_dict(cfg), out_dir=str(out), plots=False, echo=None, workers=1)
+        run_job("ocp", load_job_config("ocp", path), progress=False, out_dir=str(out), plots=False, workers=1)
     return out, caught.value.result
 
 
@@ -233,7 +234,7 @@ def test_a_strategy_run_follows_the_protocol(strategies, tmp_path):
 
 
 def test_an_import_result_follows_the_protocol(model, tmp_path):
-    from nmsk_ocp.recording import import_recording
+    from nmsk_ocp.jobs import load_job_config, run_job
     from nmsk_ocp.recording.pipeline import ImportResult
     from nmsk_ocp.synth import lab_demo as demo
     s = demo.analytic_session(6.0, seed=1, deck_phase=0.0)
@@ -245,9 +246,10 @@ def test_an_import_result_follows_the_protocol(model, tmp_path):
                              model, gains_v=truth["gains_v"], dead_channels=(), markers=False, seed=101)
     cmap = tmp_path / "map.yaml"
     cmap.write_text(demo.channel_map_text())
-    res = import_recording({"c3d": lab, "mvc": [mvc], "map": str(cmap), "out": str(tmp_path / "out" / "lab.csv.gz"),
-                            "emg": {"notch_hz": 50, "mvc_window_s": 4.0}, "figures": False}, progress=None)
-    assert follows_protocol(res) == [] and res.success
+    path = write_yaml(tmp_path / "import.yaml", {"c3d": lab, "mvc": [mvc], "map": str(cmap), "out": "out/lab.csv.gz",
+                                                 "emg": {"notch_hz": 50, "mvc_window_s": 4.0}, "figures": False})
+    res = run_job("import", load_job_config("import", path), progress=False)
+    assert type(res) is ImportResult and follows_protocol(res) == [] and res.success
     assert res.status == f"imported lab: {res.trial.n_samples} samples at 100 Hz"
     channels = {r["label"]: r for r in res.table("channels")}
     assert set(channels) == set(res.quality) and channels["Soleus.EMG7"]["mains"] is True   # the 50 Hz hum
@@ -262,7 +264,8 @@ def test_an_import_result_follows_the_protocol(model, tmp_path):
 
 def test_an_identification_follows_the_protocol(model, tmp_path):
     from nmsk_ocp.deck.motion import DeckMotion
-    from nmsk_ocp.ocp import goals, identify_strategy
+    from nmsk_ocp.jobs import load_job_config, run_job
+    from nmsk_ocp.ocp import goals
     from nmsk_ocp.ocp.inverse.data import simulate_measurement
     from nmsk_ocp.ocp.inverse.identify import Identification
     from nmsk_ocp.trials.trial import save_trial
@@ -274,8 +277,9 @@ def test_an_identification_follows_the_protocol(model, tmp_path):
            "model": {"parameters": "consistent", "height": 1.75, "mass": 75.0},
            "goals": [{"type": "effort", "exponent": 2}, {"type": "posture_tracking", "label": "posture"}],
            "bounds": {"knee": {"path_deg": [-90, -5]}}}
-    found = identify_strategy(cfg, out_dir=str(tmp_path / "out"), plots=False, progress=None, model=model)
-    assert follows_protocol(found) == [] and found.success
+    found = run_job("identify-strategy", load_job_config("identify-strategy", write_yaml(tmp_path / "id.yaml", cfg)),
+                    progress=False, out_dir=str(tmp_path / "out"), plots=False)
+    assert type(found) is Identification and follows_protocol(found) == [] and found.success
     weights = {r["goal"]: r for r in found.table("weights")}
     assert weights["effort"]["weight"] == pytest.approx(found.weights["effort"]) and weights["effort"]["determined"]
     assert found.status.startswith(f"effort {found.weights['effort']:.3f}, posture") and "Solve" in found.status
@@ -297,7 +301,7 @@ def slice_trial(subject, trial, folder, n=300):
 
 
 def test_a_study_run_follows_the_protocol(tmp_path):
-    from nmsk_ocp.study import load_study, run_study
+    from nmsk_ocp.jobs import load_job_config, run_job
     from nmsk_ocp.study.scheduling import StudyRun
     slice_trial("S1", "squat", tmp_path / "data")
     demo = os.path.join(ROOT, "nmsk_ocp", "data", "demo")
@@ -307,8 +311,8 @@ def test_a_study_run_follows_the_protocol(tmp_path):
                  "solver": {"max_iter": 30}},
         "sweep": {"subject": ["S1", "S2"]},           # S2's data is not there: its case fails
         "set": {"subject": demo + "/{subject}/{subject}.yaml", "trials": ["data/{subject}_squat.csv.gz"]}})
-    run = run_study(load_study(path), sequential=True, echo=None)
-    assert follows_protocol(run) == [] and not run.success
+    run = run_job("study", load_job_config("study", path), progress=False, sequential=True)
+    assert type(run) is StudyRun and follows_protocol(run) == [] and not run.success
     assert run.status == "1 of 2 cases failed" and run.failed == ["S2"]
     assert [(r["case"], r["outcome"]) for r in run.table("cases")] == [("S1", "done"), ("S2", "failed")]
     assert "failed: S2" in run.summary() and run.summary["counts"] == {"done": 1, "failed": 1, "pending": 0}
