@@ -404,3 +404,22 @@ def test_yaml_config_form_through_the_cli(tmp_path, capsys):
                                    "out": "w.csv.gz", "windows_s": [1, 2]}))
     assert main(["import", str(cfg)]) == 2
     assert "did you mean 'window_s'" in capsys.readouterr().err
+
+
+def test_calibration_says_when_measured_torques_look_like_one_legs(tmp_path, subject):
+    """A trial converted with one leg's moments against a two-leg model: the calibration warns
+    (summary.json input_warnings) instead of putting the scales on their bounds silently."""
+    from nmsk_ocp.estimation.calibration_job import normalize_config, run_calibration
+    path, model = subject
+    ik, id_, emg, _ = squat_files(tmp_path, model, legs_in_file=1)
+    trial = tmp_path / "squat.csv.gz"
+    import_opensim({"opensim_ik": ik, "opensim_id": id_, "opensim_emg": emg, "subject": path,
+                    "map": write_map(tmp_path, {**GAIT2354_MAP, "legs": 2}), "out": str(trial)}, progress=None)
+    cfg = normalize_config({"subject": path, "trials": [str(trial)], "out": str(tmp_path / "cal"),
+                            "calibrate": [{"parameter": "Fiso", "muscles": ["VAS"], "bounds": [0.2, 3.0]}],
+                            "solver": {"max_iter": 30}}, str(tmp_path), "test")
+    s = run_calibration(cfg, progress=False, show_summary=False)
+    s = getattr(s, "summary", s[1] if isinstance(s, tuple) else s)
+    (w,) = s["input_warnings"]
+    assert w.startswith("trial squat: the measured moments are 0.50 x the model's gravity moments")
+    assert "Multiply them by 2" in w

@@ -36,6 +36,31 @@ def prepare_config_trial(path, model, cfg, target=None):
     return prepare_trial(trial, model, cut, target)
 
 
+def measured_torque_warnings(model, trials) -> list:
+    """Warnings about the trials' measured torques: one leg's moments where the model stands for
+    ``legs`` legs come out at about half of the model's gravity moments at the recorded posture
+    (:func:`nmsk_ocp.recording.input_checks.moment_legs_check`; trials whose moments are not
+    quasi-static are not judged).
+
+    Example
+    -------
+    >>> measured_torque_warnings(model, [load_calibration_trial("walk.csv.gz", model)])   # doctest: +SKIP
+    []
+    """
+    import numpy as np
+
+    from nmsk_ocp.recording.input_checks import moment_legs_check
+    legs = int(round(float(model.p0[model.index["legs"]])))
+    out = []
+    for tr in trials:
+        if getattr(tr, "measured_torque", None) is None or getattr(tr, "target", None) != "measured":
+            continue
+        chk = moment_legs_check(model, np.degrees(tr.q), tr.measured_torque, None, legs, f"trial {tr.name}")
+        if chk["warning"]:
+            out.append(chk["warning"])
+    return out
+
+
 def build_from_config(cfg):
     """The model and the prepared trials of a normalized config."""
     mc = cfg["model_config"]
@@ -73,6 +98,9 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     stream = stream or sys.stdout
     t0 = time.perf_counter()
     model, subject, train, val = build_from_config(cfg)
+    warnings = measured_torque_warnings(model, train + val)
+    for w in warnings:
+        print("warning:", w, file=stream)
     free = free_parameters(model, cfg.get("calibrate"))
     sol = cfg.get("solver", {})
     cal = Calibration(model, train, free, hessian=sol.get("hessian", "gauss-newton"),
@@ -81,6 +109,7 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
+    summary["input_warnings"] = warnings                       # what is wrong with the input (measured torques)
     from nmsk_ocp.signals.residual_analysis import cutoff_reason  # ... and why
     from nmsk_ocp.trials.trial import load_trial
     summary["cutoff_reason"] = {t.name: cutoff_reason(t, cfg["kinematics"]["cutoff_hz"]) for t in

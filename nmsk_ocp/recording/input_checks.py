@@ -129,8 +129,11 @@ def moment_legs_check(model, angles_deg, torque, legs_map, legs_model, where: st
         ankle, knee, hip [deg], model convention.
     torque : array (3, N)
         The trial's torques [N m] (after the map's ``legs`` scaling).
-    legs_map, legs_model : int
-        The legs the map says the moment columns stand for; the model's ``legs``.
+    legs_map : int or None
+        The legs the map says the moment columns stand for (None: a trial's torques, checked
+        by the calibration).
+    legs_model : int
+        The model's ``legs``.
     where : str
         The moment file.
 
@@ -166,17 +169,21 @@ def moment_legs_check(model, angles_deg, torque, legs_map, legs_model, where: st
                        f"posture (R^2 {r2:.2f} of T = k G, k = {k:.2f}): a dynamic task (gait) or a moving deck; "
                        "the number of legs they stand for was not checked against the body weight")
         return out
+    said = f"although the map says legs: {legs_map}" if legs_map is not None else "in the trial's torque columns"
     if ONE_LEG_RATIO[0] <= k <= ONE_LEG_RATIO[1]:
         out["verdict"] = "one leg"
+        fix = (f"Set legs: 1 in the map (the moments are then multiplied by {legs_model}), or map both legs' "
+               "columns (moments.knee: [knee_angle_r_moment, knee_angle_l_moment])" if legs_map is not None else
+               f"Multiply them by {legs_model} (nmsk import --opensim-id with legs: 1 in the map does it), or "
+               "give the model legs: 1; a calibration on them puts the strength scales on their lower bounds")
         out["warning"] = (f"{where}: the measured moments are {k:.2f} x the model's gravity moments at the recorded "
                           f"posture (R^2 {r2:.2f}; the model stands for {legs_model} legs): they look like one "
-                          f"leg's moments although the map says legs: {legs_map}. Set legs: 1 in the map (the "
-                          f"moments are then multiplied by {legs_model}), or map both legs' columns "
-                          "(moments.knee: [knee_angle_r_moment, knee_angle_l_moment])")
+                          f"leg's moments {said}. {fix}")
     elif TWO_LEGS_RATIO[0] <= k <= TWO_LEGS_RATIO[1]:
         out["verdict"] = "two legs"
+        fix = ("If the columns are already both legs' sum, set legs: 2" if legs_map is not None else
+               "If they are both legs' sum for a one-leg model, halve them")
         out["warning"] = (f"{where}: the measured moments are {k:.2f} x the model's gravity moments at the recorded "
-                          f"posture (R^2 {r2:.2f}): about twice what the model's {legs_model} leg(s) carry, although "
-                          f"the map says legs: {legs_map}. If the columns are already both legs' sum, set legs: 2; "
-                          "check the subject's mass")
+                          f"posture (R^2 {r2:.2f}): about twice what the model's {legs_model} leg(s) carry, {said}. "
+                          f"{fix}; check the subject's mass")
     return out
