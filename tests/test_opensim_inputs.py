@@ -423,3 +423,26 @@ def test_calibration_says_when_measured_torques_look_like_one_legs(tmp_path, sub
     (w,) = s["input_warnings"]
     assert w.startswith("trial squat: the measured moments are 0.50 x the model's gravity moments")
     assert "Multiply them by 2" in w
+
+
+def test_opensim4_state_paths_are_found_by_coordinate_name(tmp_path):
+    """An OpenSim 4 states table (radians, /jointset/... paths): the map's coordinate names find
+    their /value columns; the speeds are not taken."""
+    t = np.arange(0, 1.0 + 1e-9, 0.01)
+    q = {"ankle_angle_r": np.radians(10 + 0 * t), "knee_angle_r": np.radians(-40 - 10 * t),
+         "hip_flexion_r": np.radians(30 + 0 * t)}
+    path = tmp_path / "states.sto"
+    cols = {}
+    for name, v in q.items():
+        joint = {"ankle_angle_r": "ankle_r", "knee_angle_r": "knee_r", "hip_flexion_r": "hip_r"}[name]
+        cols[f"/jointset/{joint}/{name}/value"] = v
+        cols[f"/jointset/{joint}/{name}/speed"] = np.gradient(v, t)
+    lines = ["inDegrees=no", "DataType=double", "version=3", "OpenSimVersion=4.5", "endheader",
+             "\t".join(["time", *cols])]
+    lines += ["\t".join(repr(x) for x in row) for row in np.column_stack([t, *cols.values()]).tolist()]
+    path.write_text("\n".join(lines) + "\n")
+    emg = tmp_path / "emg.sto"
+    write_storage(emg, t, envelopes(t), in_degrees=False)
+    res = import_opensim({"opensim_ik": str(path), "opensim_emg": str(emg), "out": str(tmp_path / "s.csv.gz"),
+                          "map": {**GAIT2354_MAP, "moments": None, "legs": None}}, progress=None)
+    np.testing.assert_allclose(res.trial.angles_deg[JOINTS.index("knee")], -40 - 10 * t, atol=1e-12)

@@ -155,7 +155,7 @@ def opensim_map_from_dict(d: dict, where: str = "OpenSim map") -> OpenSimMap:
     legs = None
     if d.get("moments"):
         moments = _joint_section(d["moments"], f"{where}: moments", True)
-        if "legs" not in d:
+        if d.get("legs") is None:
             raise DataError(f"{where}: 'legs' is missing: say how many legs the moment columns stand for "
                             "(legs: 1 for one leg's moments, as OpenSim's inverse dynamics writes "
                             "knee_angle_r_moment; legs: 2 when they are both legs' sum)")
@@ -166,7 +166,7 @@ def opensim_map_from_dict(d: dict, where: str = "OpenSim map") -> OpenSimMap:
                     raise DataError(f"{where}: moments.{j} '{'-' if sgn < 0 else ''}{lab}' and coordinates.{j} "
                                     f"'{'-' if c_sign < 0 else ''}{c_label}' have opposite signs; an OpenSim "
                                     "generalized force acts along its coordinate, so flip both or neither")
-    if "legs" in d:
+    if d.get("legs") is not None:
         legs = d["legs"]
         if legs not in (1, 2) or isinstance(legs, bool):
             raise DataError(f"{where}: legs must be 1 or 2 (how many legs the moment columns stand for), "
@@ -218,7 +218,8 @@ def load_opensim_map(path) -> OpenSimMap:
 
 
 def mapped_column(labels, data, entries, where: str, role: str) -> np.ndarray:
-    """The sum of ``sign * column`` over ``entries`` [(label, sign), ...] of a Storage table.
+    """The sum of ``sign * column`` over ``entries`` [(label, sign), ...] of a Storage table (a
+    label also finds its OpenSim 4 path column, :func:`column_index`).
 
     Parameters
     ----------
@@ -239,6 +240,30 @@ def mapped_column(labels, data, entries, where: str, role: str) -> np.ndarray:
     """
     total = np.zeros(np.asarray(data).shape[0])
     for lab, sign in entries:
-        require_label(lab, labels, "column", where, role)
-        total = total + sign * np.asarray(data)[:, labels.index(lab)]
+        k = column_index(lab, labels)
+        if k is None:
+            require_label(lab, labels, "column", where, role)
+        total = total + sign * np.asarray(data)[:, k]
     return total
+
+
+def column_index(label: str, labels) -> int | None:
+    """The index of ``label`` in ``labels``: the label itself, or the one OpenSim 4 path whose
+    coordinate is ``label`` (``/jointset/knee_r/knee_angle_r/value`` for ``knee_angle_r``);
+    None when there is none or more than one.
+
+    Example
+    -------
+    >>> column_index("knee_angle_r", ["time", "/jointset/knee_r/knee_angle_r/value",
+    ...                               "/jointset/knee_r/knee_angle_r/speed"])
+    1
+    """
+    labels = list(labels)
+    if label in labels:
+        return labels.index(label)
+    hits = []
+    for i, lab in enumerate(labels):
+        parts = [p for p in str(lab).split("/") if p]
+        if len(parts) >= 2 and parts[-1] == "value" and parts[-2] == label:
+            hits.append(i)
+    return hits[0] if len(hits) == 1 else None
