@@ -126,16 +126,20 @@ def _sample(t_src, x, T, fs_target):
 
 
 def _model_for(cfg):
-    """The subject's model (for the gravity check) and its legs; without a subject (None, legs of
-    the default parameter set)."""
-    if cfg.get("subject"):
+    """The subject's model (for the gravity check of moments) and its legs; without a subject or
+    moments (None, the legs of the subject's or the default parameter set)."""
+    if cfg.get("subject") and cfg.get("opensim_id"):
         from nmsk_ocp.model.assembly import build_model
         from nmsk_ocp.model.subject import load_subject
         s = load_subject(cfg["subject"])
         model = build_model(s.model or "consistent", s)
         return model, int(round(float(model.p0[model.index["legs"]])))
     from nmsk_ocp.model.parameters import load_parameters
-    return None, int(round(float(load_parameters("consistent").values["legs"])))
+    model = "consistent"
+    if cfg.get("subject"):
+        from nmsk_ocp.model.subject import load_subject
+        model = load_subject(cfg["subject"]).model or model
+    return None, int(round(float(load_parameters(model).values["legs"])))
 
 
 def import_opensim(config: dict, progress=print) -> ImportResult:
@@ -337,6 +341,7 @@ def _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, chann
     L += ["", "## Warnings", ""] + ([f"- {w}" for w in warnings] or ["none"])
     L += ["", "## Notes", ""] + ([f"- {n}" for n in notes] or ["none"])
     L += ["", "## Subject", ""] + [f"- {s}" for s in subject_lines]
+    subject = cfg.get("subject") or os.path.join(os.path.dirname(out), f"{trial_stem(out)}_subject.yaml")
     L += ["", "## Next", "",
-          f"    nmsk calibrate --trial {out} --subject SUBJECT.yaml --cutoff auto --out results/calibrate", ""]
+          f"    nmsk calibrate --trial {out} --subject {subject} --cutoff auto --out results/calibrate", ""]
     return "\n".join(L)
