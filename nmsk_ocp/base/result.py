@@ -38,7 +38,7 @@ import json
 import os
 from collections.abc import Callable, Iterator, Mapping
 
-from .errors import DataError
+from .errors import DataError, nearest_hint
 from .jsonio import write_json
 
 #: The members every result has (see the module table).
@@ -106,7 +106,6 @@ def follows_protocol(result) -> list:
 
 def unknown_table(name: str, tables) -> DataError:
     """The error for a table name a result does not have, naming the ones it has."""
-    from nmsk_ocp.config.keys import nearest_hint
     return DataError(f"no table '{name}'{nearest_hint(name, list(tables))}")
 
 

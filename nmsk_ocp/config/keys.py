@@ -6,23 +6,11 @@ a silently ignored key is a setting the user believes is in force.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable, Mapping
 
-from nmsk_ocp.base.errors import DataError
+from nmsk_ocp.base.errors import DataError, nearest_hint
 
-
-def nearest_hint(key: object, known: Iterable[str]) -> str:
-    """Return "; did you mean 'x'?" for the closest known key, or list them all.
-
-    Examples
-    --------
-    >>> nearest_hint("hieght", ["height", "mass"])
-    "; did you mean 'height'?"
-    """
-    known = list(known)
-    match = difflib.get_close_matches(str(key), known, n=1, cutoff=0.4)
-    return f"; did you mean '{match[0]}'?" if match else f"; known keys: {', '.join(known)}"
+__all__ = ["check_keys", "nearest_hint"]
 
 
 def check_keys(d: object, known: Iterable[str], where: str) -> None:
