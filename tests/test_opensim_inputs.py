@@ -446,3 +446,17 @@ def test_opensim4_state_paths_are_found_by_coordinate_name(tmp_path):
     res = import_opensim({"opensim_ik": str(path), "opensim_emg": str(emg), "out": str(tmp_path / "s.csv.gz"),
                           "map": {**GAIT2354_MAP, "moments": None, "legs": None}}, progress=None)
     np.testing.assert_allclose(res.trial.angles_deg[JOINTS.index("knee")], -40 - 10 * t, atol=1e-12)
+
+
+def test_import_refuses_degrees_under_a_radians_header(tmp_path):
+    t = np.arange(0, 1.0 + 1e-9, 0.01)
+    ik = tmp_path / "q.sto"
+    write_storage(ik, t, {"ankle_angle_r": 5 + 0 * t, "knee_angle_r": -30 + 0 * t, "hip_flexion_r": 20 + 0 * t},
+                  in_degrees=False, name="Coordinates")
+    emg = tmp_path / "emg.sto"
+    write_storage(emg, t, envelopes(t), in_degrees=False)
+    m = {**GAIT2354_MAP, "moments": None, "legs": None}
+    with pytest.raises(DataError, match="q.sto: the header says inDegrees=no .radians. but column 'knee_angle_r' "
+                                        "reaches -30"):
+        import_opensim({"opensim_ik": str(ik), "opensim_emg": str(emg), "map": m,
+                        "out": str(tmp_path / "x.csv.gz")}, progress=None)

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from nmsk_ocp.base.errors import DataError
-from nmsk_ocp.trials.storage import kinematics_from_storage, knee_sign_from_data, read_storage, write_storage
+from nmsk_ocp.trials.storage import (
+    angles_in_degrees,
+    kinematics_from_storage,
+    knee_sign_from_data,
+    read_storage,
+    write_storage,
+)
 
 
 @pytest.fixture
@@ -197,3 +203,28 @@ def test_knee_sign_of_a_standing_trial_must_be_given(tmp_path):
     assert str(path) in str(e.value) and "'knee_angle_r'" in str(e.value)
     _, q = kinematics_from_storage(path, knee_sign=-1.0)
     assert q[1].tolist() == [-3.0, -4.0]
+
+
+def test_simm_motion_file_without_in_degrees_is_in_degrees(tmp_path):
+    # the header of opensim-models' Gait2392 OutputReference/subject01_walk1_ik.mot
+    path = tmp_path / "simm.mot"
+    path.write_text("first trial\nnRows=2\nnColumns=4\n\n# SIMM Motion File Header:\nname first trial\n"
+                    "datacolumns 4\ndatarows 2\notherdata 1\nrange 0.0 0.01\nendheader\n"
+                    "time\tankle_angle_r\tknee_angle_r\thip_flexion_r\n0\t5\t-30\t20\n0.01\t6\t-31\t21\n")
+    header, _, _ = read_storage(path)
+    assert header["inDegrees"] is None and header["simm"] is True
+    assert angles_in_degrees(header, str(path)) == (True, f"{path}: a SIMM motion file without inDegrees: its "
+                                                          "angles are taken in degrees (SIMM's unit)")
+    _, q = kinematics_from_storage(path)
+    assert q[:, 1].tolist() == [6.0, -31.0, 21.0]
+
+
+def test_degrees_under_a_radians_header_are_refused(tmp_path):
+    # OpenSim 3's RRA Kinematics_q.sto: inDegrees=no over degrees (knee -17.99 at the first row)
+    path = tmp_path / "rra_q.sto"
+    path.write_text("Coordinates\nversion=1\nnRows=2\nnColumns=4\ninDegrees=no\nendheader\n"
+                    "time\tankle_angle_r\tknee_angle_r\thip_flexion_r\n"
+                    "0.5\t-0.81\t-17.99\t18.96\n0.501\t-0.81\t-17.61\t18.93\n")
+    with pytest.raises(DataError, match="column 'knee_angle_r' reaches -17.99 at data row 1, more than a turn") as e:
+        kinematics_from_storage(path)
+    assert "inDegrees=yes" in str(e.value)

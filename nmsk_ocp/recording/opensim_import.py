@@ -42,7 +42,7 @@ import numpy as np
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
 from nmsk_ocp.signals.processing import butter_lowpass, resample
-from nmsk_ocp.trials.storage import read_storage
+from nmsk_ocp.trials.storage import angles_in_degrees, check_angle_unit, read_storage
 from nmsk_ocp.trials.trial import trial_stem
 
 from . import input_checks as ic
@@ -208,16 +208,21 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
           f"({t_e.size} rows)" + (f", {os.path.basename(id_path)} ({t_id.size} rows)" if id_path else ""))
 
     # 2. joint angles ------------------------------------------------------------------------
-    if h_ik["inDegrees"] is None:
+    in_degrees, unit_note = angles_in_degrees(h_ik, ik_path)
+    if in_degrees is None:
         raise DataError(f"{ik_path}: the header has no inDegrees line, so the angles' unit is unknown; add "
                         "inDegrees=yes (degrees) or inDegrees=no (radians) before endheader")
+    if unit_note:
+        notes.append(unit_note)
     rate = check_uniform_time(t_ik, ik_path)
     t_u = t_ik[0] + np.arange(t_ik.size) / rate
     angles = np.array([mapped_column(lab_ik, d_ik, [omap.coordinates[j]], ik_path,
                                      f"coordinates.{j} in {omap.source}") for j in JOINTS])
-    if not h_ik["inDegrees"]:
+    for j, row in zip(JOINTS, angles):
+        check_angle_unit(row, in_degrees, ik_path, omap.describe(j))
+    if not in_degrees:
         angles = np.degrees(angles)
-    unit = "degrees" if h_ik["inDegrees"] else "radians (converted to degrees)"
+    unit = "degrees" if in_degrees else "radians (converted to degrees)"
     stage(2, "kinematics", f"joint angles at {rate:g} Hz, {unit}: " + ", ".join(
         f"{j} = {omap.describe(j)}" for j in JOINTS))
 
@@ -325,7 +330,8 @@ def _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, chann
         mom = omap.describe(j, "moments") if omap.moments else "-"
         tr = f"{torque[i].min():.1f} .. {torque[i].max():.1f}" if torque is not None else "-"
         L.append(f"| {j} | {omap.describe(j)} | {angles[i].min():.1f} .. {angles[i].max():.1f} | {mom} | {tr} |")
-    L += ["", f"Angles in the IK file: {'degrees' if h_ik['inDegrees'] else 'radians'} (inDegrees)."]
+    L += ["", f"Angles in the IK file: {'radians' if h_ik['inDegrees'] is False else 'degrees'} "
+          f"({'inDegrees' if h_ik['inDegrees'] is not None else 'SIMM motion file'})."]
     if torque is not None:
         L.append(f"Moments: the map says the columns stand for {omap.legs} leg(s); the model stands for "
                  f"{legs_model}, so they are multiplied by {legs_model / omap.legs:g}. They are the trial's "

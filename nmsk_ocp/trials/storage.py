@@ -145,6 +145,7 @@ def read_storage(path: str | os.PathLike) -> tuple[dict, list[str], np.ndarray]:
         words = s.split()
         if words[0].lower() in _SIMM_KEYS and len(words) == 2 and words[1].isdigit():
             header[_SIMM_KEYS[words[0].lower()]] = int(words[1])
+            header["simm"] = True
         elif words[0].lower() == "range" and len(words) == 3:
             header["range"] = (float(words[1]), float(words[2]))
         elif i == 0:
@@ -239,6 +240,41 @@ def _find(labels: list[str], candidates: list[str]) -> int | None:
     return None
 
 
+def angles_in_degrees(header: dict, where: str) -> tuple[bool | None, str | None]:
+    """Whether a Storage file's angles are in degrees, and a note when that was not written.
+
+    ``inDegrees`` when the header has it; a SIMM motion file (``datacolumns``/``datarows``)
+    without it is in degrees, SIMM's convention (the note says so); otherwise None.
+
+    Example
+    -------
+    >>> angles_in_degrees({"inDegrees": None, "simm": True}, "walk.mot")[0]
+    True
+    """
+    if header.get("inDegrees") is not None:
+        return header["inDegrees"], None
+    if header.get("simm"):
+        return True, f"{where}: a SIMM motion file without inDegrees: its angles are taken in degrees (SIMM's unit)"
+    return None, None
+
+
+def check_angle_unit(values, in_degrees: bool, where: str, column: str) -> None:
+    """Refuse radians that cannot be radians: an angle column read as radians that goes past
+    2 pi (a joint angle of more than a turn) is in degrees under a wrong header (OpenSim 3's
+    RRA and CMC ``Kinematics_q.sto`` say ``inDegrees=no`` over degrees).
+
+    Example
+    -------
+    >>> check_angle_unit([0.3, -1.2], False, "ik.sto", "knee_angle_r")
+    """
+    x = np.asarray(values, float)
+    if not in_degrees and x.size and float(np.nanmax(np.abs(x))) > 2 * np.pi:
+        k = int(np.nanargmax(np.abs(x)))
+        raise DataError(f"{where}: the header says inDegrees=no (radians) but column '{column}' reaches "
+                        f"{x[k]:.4g} at data row {k + 1}, more than a turn: the values are degrees. Fix the header "
+                        "(inDegrees=yes); OpenSim 3's RRA and CMC Kinematics_q.sto write degrees under inDegrees=no")
+
+
 def knee_sign_from_data(knee_deg, where: str = "storage file", column: str = "knee_angle_r") -> float:
     """The sign that turns an OpenSim knee angle into the model's (negative in flexion).
 
@@ -326,7 +362,7 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
     where = os.fspath(path)
     header, labels, data = read_storage(where)
     if in_degrees is None:
-        in_degrees = header["inDegrees"]
+        in_degrees, _ = angles_in_degrees(header, where)
     if in_degrees is None:
         raise DataError(f"{where}: the header has no inDegrees line; pass in_degrees=True "
                         "or False to say whether the angles are in degrees")
@@ -344,6 +380,7 @@ def kinematics_from_storage(path: str | os.PathLike, in_degrees: bool | None = N
         if i is None:
             raise DataError(f"{where}: no column for the {joint} angle; expected '{joint}' or "
                             f"'{opensim}_{side}' (labels: {', '.join(labels)})")
+        check_angle_unit(data[:, i], in_degrees, where, labels[i])
         x = data[:, i] if in_degrees else np.degrees(data[:, i])
         if sign is None:
             sign = knee_sign if knee_sign is not None else knee_sign_from_data(x, where, labels[i])
