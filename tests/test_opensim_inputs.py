@@ -460,3 +460,32 @@ def test_import_refuses_degrees_under_a_radians_header(tmp_path):
                                         "reaches -30"):
         import_opensim({"opensim_ik": str(ik), "opensim_emg": str(emg), "map": m,
                         "out": str(tmp_path / "x.csv.gz")}, progress=None)
+
+
+def test_mvc_envelope_files_normalise_each_channel(tmp_path, capsys):
+    """Envelopes in volts (peak 0.8 mV) with MVC trials' envelopes of the same channels: each channel
+    is divided by its peak over the MVC files, the highest of them (here 2 mV in the second file)."""
+    from nmsk_ocp.cli import main
+    _, il, ik = read_storage(DATA / "gait2354_subject01_walk1_ik.mot")
+    t = np.arange(0.4, 1.6 + 1e-9, 0.01)
+    env = {k: 1e-3 * v for k, v in envelopes(t).items()}
+    emg, mvc1, mvc2 = tmp_path / "emg.sto", tmp_path / "mvc1.sto", tmp_path / "mvc2.sto"
+    write_storage(emg, t, env, in_degrees=False)
+    tm = np.arange(0, 2.0, 0.01)
+    write_storage(mvc1, tm, {k: 1.5e-3 * np.sin(np.pi * tm / 2) for k in env}, in_degrees=False)
+    write_storage(mvc2, tm, {k: 2.0e-3 * np.sin(np.pi * tm / 2) for k in env}, in_degrees=False)
+    m = {**GAIT2354_MAP}
+    m.pop("moments"), m.pop("legs")
+    out = tmp_path / "walk.csv.gz"
+    rc = main(["import", "--opensim-ik", str(DATA / "gait2354_subject01_walk1_ik.mot"), "--opensim-emg", str(emg),
+               "--opensim-emg-mvc", str(mvc1), str(mvc2), "--map", write_map(tmp_path, m), "--window", "0.62",
+               "1.06", "--out", str(out), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    trial = load_trial(str(out))
+    peak = 2.0e-3 * np.sin(np.pi * 1.0 / 2)          # the second file's peak, at t = 1.0 s
+    # a sample where the IK's 60 Hz and the envelopes' 100 Hz meet (0.7 s), where the value is exact
+    n = int(np.flatnonzero(np.isclose(trial.time, 0.7))[0])
+    k = int(np.flatnonzero(np.isclose(t, 0.7))[0])
+    for i, mm in enumerate(MUSCLES):
+        assert trial.emg[i, n] == pytest.approx(env[f"emg_{mm}"][k] / peak, rel=1e-9)
+    assert "mvc2.sto at 1.00 s" in (tmp_path / "import_report.md").read_text()

@@ -24,7 +24,7 @@ from nmsk_ocp.base.errors import DataError
 
 #: Flags that belong to the flags form only.
 _FLAGS = ("c3d", "kinematics", "deck", "mvc", "map", "normalize", "subject", "markerset", "opensim_ik", "opensim_id",
-          "opensim_emg", "window")
+          "opensim_emg", "opensim_emg_mvc", "window")
 #: Flags of OpenSim's outputs (the other flags form).
 _OPENSIM_FLAGS = ("opensim_ik", "opensim_id", "opensim_emg")
 
@@ -76,7 +76,7 @@ def _opensim_config(args) -> dict:
         raise DataError("nmsk import of OpenSim outputs needs --opensim-ik IK.mot --opensim-emg EMG.sto --map MAP.yaml "
                         f"--out TRIAL.csv.gz (missing {', '.join(missing)})")
     cfg = {"opensim_ik": args.opensim_ik, "opensim_emg": args.opensim_emg, "map": args.map, "out": args.out}
-    for key in ("opensim_id", "subject"):
+    for key in ("opensim_id", "opensim_emg_mvc", "subject"):
         if getattr(args, key, None):
             cfg[key] = getattr(args, key)
     if args.window:
@@ -115,6 +115,8 @@ def register(sub) -> None:
     s.add_argument("--opensim-ik", help="OpenSim IK angles (.mot/.sto); with --opensim-emg and --map (an OpenSim map)")
     s.add_argument("--opensim-id", help="OpenSim inverse-dynamics moments (.sto): the trial's measured torques")
     s.add_argument("--opensim-emg", help="EMG envelopes (.sto/.mot), one column per channel")
+    s.add_argument("--opensim-emg-mvc", nargs="+", action="extend", metavar="FILE",
+                   help="envelopes of MVC trials (same channels): each channel is divided by its peak over them")
     s.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
                    help="OpenSim form: import only T0..T1 s of the IK clock")
     s.add_argument("--out", help="the trial to write, TRIAL.csv.gz (overrides the config's out)")

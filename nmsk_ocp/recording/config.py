@@ -40,7 +40,8 @@ IMPORT_KEYS = ("c3d", "kinematics", "mvc", "map", "markerset", "subject", "out",
                "emg", "markers", "deck", "sync", "figures")
 #: Keys of the OpenSim-outputs form (:func:`normalize_opensim_config`): IK angles, ID moments and
 #: EMG envelopes as OpenSim Storage files, with an OpenSim map (:mod:`.opensim_map`).
-OPENSIM_IMPORT_KEYS = ("opensim_ik", "opensim_id", "opensim_emg", "map", "subject", "out", "name", "window_s")
+OPENSIM_IMPORT_KEYS = ("opensim_ik", "opensim_id", "opensim_emg", "opensim_emg_mvc", "map", "subject", "out", "name",
+                       "window_s")
 MARKER_KEYS = ("max_gap_s", "axes")
 AXES_KEYS = ("forward", "up")
 CSV_UNIT_DEFAULTS = {"markers": "mm", "analogs": "V"}
@@ -202,6 +203,7 @@ class ImportConfig(ConfigRecord):
     opensim_ik: str | None = None
     opensim_id: str | None = None
     opensim_emg: str | None = None
+    opensim_emg_mvc: list | None = None
     window_s: list | None = None
 
     @property
@@ -301,7 +303,8 @@ def normalize_opensim_config(cfg, folder: str = ".", where: str = "import config
     ``opensim_id`` (the ID moments ``.sto``, optional: then the trial's torques are these measured
     moments), ``map`` (an OpenSim map YAML or the mapping, :mod:`.opensim_map`), ``out`` (the
     trial ``.csv.gz``), ``subject``, ``name``, ``window_s`` (``[t0, t1]`` s on the IK clock:
-    only that part is imported).
+    only that part is imported), ``opensim_emg_mvc`` (envelope files of MVC trials, the same
+    channels: each channel is divided by its peak over them).
 
     Example
     -------
@@ -321,6 +324,12 @@ def normalize_opensim_config(cfg, folder: str = ".", where: str = "import config
         if not out.get(key):
             raise DataError(f"{where}: '{key}' is missing: {what}")
     _resolve_paths(out, ("opensim_ik", "opensim_id", "opensim_emg", "subject", "out"), folder, where)
+    mvc = out.get("opensim_emg_mvc") or []
+    if _is_path_like(mvc):
+        mvc = [mvc]
+    if not isinstance(mvc, (list, tuple)) or not all(_is_path_like(p) for p in mvc):
+        raise DataError(f"{where}: opensim_emg_mvc must be a list of MVC envelope files, got {mvc!r}")
+    out["opensim_emg_mvc"] = [resolve_path(p, folder) for p in mvc]
     if not str(out["out"]).endswith((".csv", ".csv.gz")):
         raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
     if isinstance(out["map"], dict):

@@ -67,8 +67,9 @@ def peak_normalised_channels(envelopes: dict, where: str) -> list[str]:
     return [f"{where}: the EMG channels {', '.join(ones)} each peak at 1.000 (within {PEAK_ONE_TOL:g}): the "
             "envelopes look divided by their own maximum in this trial (peak-normalised), so every muscle "
             "reaches its MVC here whatever its effort, and a calibration's strength scales absorb the "
-            "difference (they go to their bounds). Normalise by MVC trials instead: give emg_scale per muscle "
-            "(this trial's peak / the MVC peak), or re-run the envelopes with MVC normalisation"]
+            "difference (they go to their bounds). Normalise by MVC trials instead: give their envelopes "
+            "(--opensim-emg-mvc, opensim_emg_mvc; the trial's envelopes unnormalised), or emg_scale per muscle "
+            "(this trial's peak / the MVC peak)"]
 
 
 def raised_floor_channels(envelopes: dict, where: str, time=None) -> list[str]:

@@ -261,6 +261,9 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
             channels[lab] = mapped_column(lab_e, d_e, [(lab, 1.0)], emg_path, f"emg.{m} in {omap.source}")
     warnings += ic.peak_normalised_channels(channels, emg_path)
     warnings += ic.raised_floor_channels(channels, emg_path, t_e)
+    mvc = _mvc_peaks(cfg.get("opensim_emg_mvc") or [], channels, omap)
+    for lab, p in mvc.items():
+        channels[lab] = channels[lab] / p["value"]
     E = np.array([omap.emg_scale[m] * _sample(t_e, np.mean([channels[lab] for lab in omap.emg[m]], axis=0), T, rate)
                   for m in MUSCLES])
     negative = int((E < 0).sum())
@@ -298,7 +301,7 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
 
     # 6. the report --------------------------------------------------------------------------
     report_path = os.path.join(folder, "import_report.md")
-    report = _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, channels, spans, notes,
+    report = _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, mvc, spans, notes,
                      warnings, subject_lines, out)
     with open(report_path, "w", encoding="utf-8") as f:
         f.write(report)
@@ -308,7 +311,25 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
                         SyncResult("none", 0.0, "one clock (the OpenSim files share it)"), warnings, report, seconds)
 
 
-def _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, channels, spans, notes, warnings,
+def _mvc_peaks(paths, channels, omap) -> dict:
+    """Per channel its peak over the MVC envelope files, and where: ``{label: {value, file, time_s}}``."""
+    peaks = {}
+    for path in paths:
+        _, labels, data, t = _table(path, "MVC envelope")
+        for lab in channels:
+            m = next(mm for mm in MUSCLES if lab in omap.emg[mm])
+            x = mapped_column(labels, data, [(lab, 1.0)], path, f"emg.{m} in {omap.source} (MVC file)")
+            k = int(np.nanargmax(x))
+            if lab not in peaks or x[k] > peaks[lab]["value"]:
+                peaks[lab] = {"value": float(x[k]), "file": path, "time_s": float(t[k])}
+    for lab, p in peaks.items():
+        if not p["value"] > 0:
+            raise DataError(f"{p['file']}: channel '{lab}' never rises above zero in the MVC files: it cannot "
+                            "normalise the envelope")
+    return peaks
+
+
+def _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, mvc, spans, notes, warnings,
             subject_lines, out):
     """The import report (Markdown)."""
     L = [f"# Import report: {os.path.basename(out)}", "",
@@ -341,6 +362,10 @@ def _report(cfg, omap, h_ik, rate, T, angles, torque, E, legs_model, legs, chann
                      f"recorded posture (R^2 {legs['r2']:.2f}): {legs['verdict']}.")
         else:
             L.append("Body-weight check: not made (no subject: the model's gravity moments need its height and mass).")
+    if mvc:
+        L += ["", "EMG normalised by the MVC envelope files: each channel divided by its peak there "
+              "(" + ", ".join(f"{lab} {p['value']:.4g} in {os.path.basename(p['file'])} at {p['time_s']:.2f} s"
+                              for lab, p in mvc.items()) + "), then multiplied by emg_scale."]
     L += ["", "| muscle | channels (mean) | scale | peak | mean |", "|---|---|---|---|---|"]
     for k, m in enumerate(MUSCLES):
         L.append(f"| {m} | {', '.join(omap.emg[m])} | {omap.emg_scale[m]:g} | {E[k].max():.3f} | {E[k].mean():.3f} |")
