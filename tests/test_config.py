@@ -53,6 +53,35 @@ def test_every_command_builds_the_same_model_from_one_section(tmp_path):
         assert m.muscle_model == ref.muscle_model and m.fibre_velocity_form == ref.fibre_velocity_form, command
 
 
+def test_calibrate_and_diagnose_take_every_model_key_of_the_one_section(tmp_path):
+    # all nine keys of the model section, in the flat form, and a thesis subject by name: the
+    # calibration's and the diagnosis's loaders build the model the ocp's nested section builds
+    from nmsk_ocp.diagnosis.config import normalize_config as diagnosis_config
+    from nmsk_ocp.estimation.calibration_job import build_from_config
+    from nmsk_ocp.estimation.config import normalize_config as calibration_config
+    from nmsk_ocp.ocp.build import build_model_from_config, config_from_dict
+    trial = os.path.join(DEMO, "S1_squat.csv.gz")
+    section = {"parameters": "consistent", "subject": "S2", "height": 1.8, "mass": 75.0,
+               "effects": ["activation_dynamics"], "muscle_model": "degroote2016", "moment_arms": "length_gradient",
+               "activation_smoothing": 0.05, "fibre_velocity": "thelen"}
+    flat = {("model" if k == "parameters" else k): v for k, v in section.items()}
+    ref = build_model_from_config(config_from_dict({"model": section, "horizon": 1.0,
+                                                     "goals": [{"type": "effort", "weight": 1.0}]},
+                                                    base_dir=str(tmp_path)))
+    cal = build_from_config(calibration_config({**flat, "trials": [trial]}, str(tmp_path)))[0]
+    dia_cfg = diagnosis_config({**{k: v for k, v in flat.items() if k != "effects"}, "calibration": [trial],
+                                "validation": [trial]}, str(tmp_path))
+    dia = dia_cfg["model_config"].with_effects("activation_dynamics").build()
+    q = np.radians([[10.0], [-50.0], [40.0]])
+    for m in (cal, dia):
+        np.testing.assert_array_equal(np.asarray(m.p0), np.asarray(ref.p0))
+        assert (m.muscle_model, m.fibre_velocity_form) == (ref.muscle_model, ref.fibre_velocity_form) == \
+            ("degroote2016", "thelen")
+        args = {"q": q, "qdot": np.full((3, 1), 0.3), "a": np.full((7, 1), 0.2)}
+        np.testing.assert_array_equal(m.evaluate("joint_torques", **args)["tau"],
+                                      ref.evaluate("joint_torques", **args)["tau"])
+
+
 def test_a_saved_model_reloads_with_its_structure(tmp_path):
     from nmsk_ocp.model.assembly import build_model
     m = build_model("consistent", effects=["activation_dynamics"], activation_smoothing=0.05,

@@ -20,10 +20,12 @@ from nmsk_ocp.config.files import looks_like_path, read_yaml, resolve_path, reso
 from nmsk_ocp.config.keys import check_keys, nearest_hint
 from nmsk_ocp.config.schema import KINEMATICS, LEAST_SQUARES_SOLVER, ConfigRecord, Field, Section
 from nmsk_ocp.estimation.config import TRACKING_RESIDUAL_SIGMA as RESIDUAL_SIGMA
-from nmsk_ocp.model.config import ModelConfig, flat_model_config
+from nmsk_ocp.model.config import FLAT_MODEL_KEYS, ModelConfig, flat_model_config
 
-CONFIG_KEYS = ("subject", "model", "calibration", "validation", "effects", "calibrate", "criterion", "greedy",
-               "kinematics", "solver", "muscle_model", "out", "candidates", "workers", "measurement", "detect",
+#: The flat model keys (the one model section's; ``effects`` here are candidates, not switched on) and the
+#: diagnosis's own.
+CONFIG_KEYS = (*FLAT_MODEL_KEYS, "calibration", "validation", "calibrate", "criterion", "greedy",
+               "kinematics", "solver", "out", "candidates", "workers", "measurement", "detect",
                "noise_floor", "held_out")
 CANDIDATE_KEYS = ("effects", "parameters")
 
@@ -84,6 +86,11 @@ class DiagnosisConfig(ConfigRecord):
     model: str | None = None
     effects: object = None
     muscle_model: str | None = None
+    height: float | None = None
+    mass: float | None = None
+    moment_arms: str | None = None
+    activation_smoothing: float | None = None
+    fibre_velocity: str | None = None
     calibrate: list | None = None
     criterion: dict = dataclasses.field(default_factory=dict)
     greedy: bool = False
@@ -118,10 +125,10 @@ def normalize_config(cfg, folder=".", where="diagnosis config") -> DiagnosisConf
         if not out.get(key):
             raise DataError(f"{where}: '{key}' is missing or empty")
         out[key] = resolve_paths(out[key], folder, key, where)
-    if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
     # the candidates are not switched on in the base model: they are tried one by one
     out["model_config"] = flat_model_config({k: v for k, v in out.items() if k != "effects"}, folder, where)
+    if out.get("subject"):
+        out["subject"] = out["model_config"].subject
     if isinstance(out.get("model"), str) and looks_like_path(out["model"]):
         out["model"] = resolve_path(out["model"], folder, "model", where)
     effects = out.get("effects")

@@ -41,14 +41,14 @@ from nmsk_ocp.config.schema import (
     Section,
     check_range_pair,
 )
-from nmsk_ocp.model.config import ModelConfig, flat_model_config
+from nmsk_ocp.model.config import FLAT_MODEL_KEYS, ModelConfig, flat_model_config
 
 #: The residual torque [N m] the tracking of measured angles expects the model to leave, by default
 #: (``sigma_r``; :mod:`nmsk_ocp.estimation.tracking` says how the choice was measured).
 TRACKING_RESIDUAL_SIGMA = 3.0
 
-CONFIG_KEYS = ("subject", "model", "effects", "muscle_model", "trials", "validation", "calibrate", "kinematics",
-               "target", "solver", "out")
+#: The flat model keys (the one model section's, ``model`` naming the parameters) and the calibration's own.
+CONFIG_KEYS = (*FLAT_MODEL_KEYS, "trials", "validation", "calibrate", "kinematics", "target", "solver", "out")
 
 
 #: One entry of the ``calibrate`` list (names are checked against the model by free_parameters).
@@ -67,8 +67,10 @@ class CalibrationConfig(ConfigRecord):
     trials, validation : list of str
         Trial files (absolute).
     subject : str or None
-        Subject YAML (absolute). ``model`` (a parameter set or a model YAML, absolute),
-        ``effects``, ``muscle_model``: the flat model keys.
+        Subject YAML (absolute) or a thesis subject name (``S1`` ... ``S7``). ``model`` (a
+        parameter set or a model YAML, absolute), ``effects``, ``muscle_model``, ``height`` [m],
+        ``mass`` [kg], ``moment_arms``, ``activation_smoothing``, ``fibre_velocity``: the flat
+        model keys, read by :func:`nmsk_ocp.model.config.flat_model_config` as in every command.
     calibrate : list of dict or None
         The free parameters (None: the 7 Fiso scales).
     kinematics, solver : dict
@@ -96,6 +98,11 @@ class CalibrationConfig(ConfigRecord):
     model: str | None = None
     effects: object = None
     muscle_model: str | None = None
+    height: float | None = None
+    mass: float | None = None
+    moment_arms: str | None = None
+    activation_smoothing: float | None = None
+    fibre_velocity: str | None = None
     calibrate: list | None = None
     kinematics: dict = dataclasses.field(default_factory=lambda: KINEMATICS.check(None, "config"))
     target: str = "auto"
@@ -136,11 +143,12 @@ def normalize_config(cfg, folder: str = ".", where: str = "calibration config") 
         raise DataError(f"{where}: 'trials' is missing or empty: list at least one training trial CSV")
     for key in ("trials", "validation"):
         out[key] = resolve_paths(out.get(key), folder, key, where)
-    if out.get("subject"):
-        out["subject"] = resolve_path(out["subject"], folder, "subject", where)
-        if not os.path.exists(out["subject"]):
-            raise DataError(f"{where}: subject file {out['subject']} does not exist")
+    # the model keys are read by the one model config (a subject is a YAML path or a thesis name)
     out["model_config"] = flat_model_config(out, folder, where)
+    if out.get("subject"):
+        out["subject"] = out["model_config"].subject
+        if looks_like_path(out["subject"]) and not os.path.exists(out["subject"]):
+            raise DataError(f"{where}: subject file {out['subject']} does not exist")
     if isinstance(out.get("model"), str) and looks_like_path(out["model"]):
         out["model"] = resolve_path(out["model"], folder, "model", where)
     free = out.get("calibrate")
