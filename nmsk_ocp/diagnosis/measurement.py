@@ -103,12 +103,15 @@ def choose_corrections(runner, hyps, fits, entries, top, criterion, floor_uncert
 
 def corrected_baseline(fit, corrections) -> dict:
     """The base model with the measurement corrections, in the ``baseline`` form (``rmse`` per
-    joint and ``norm`` [N m] held out, ``parameters``, ``bic``) plus ``corrections`` (names).
+    joint and ``norm`` [N m] held out, ``parameters``, ``bic``, ``fit``: R^2 and NRMSE per held-out
+    trial and joint) plus ``corrections`` (names).
 
     Example
     -------
     >>> corrected_baseline(fit, corrections)["corrections"]         # doctest: +SKIP
     ['emg_offset']
     """
+    from nmsk_ocp.estimation.calibration_report import fit_metrics
     return {"rmse": dict(fit["rmse"]), "norm": fit["norm"], "parameters": dict(fit["x"]), "bic": fit["bic"],
+            "fit": {t: fit_metrics(tg, md) for t, (tg, md) in (fit.get("series") or {}).items()},
             "corrections": [h.name for h in corrections]}
