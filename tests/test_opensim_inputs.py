@@ -67,6 +67,9 @@ def test_moco_walk_imports_with_a_rajagopal_knee(tmp_path):
 
 
 def test_range_error_names_column_row_and_the_window_to_use(tmp_path):
+    """A knee of the wrong sign (up to 70 deg past the range) is refused with its fix; a hip up to
+    6.7 deg past it, within the span where the extended muscle paths are trusted, is imported with
+    a warning of how much of the walk is there and the window that keeps to the fitted range."""
     cfg = {"opensim_ik": str(DATA / "moco_coordinates.mot"), "opensim_emg": str(DATA / "moco_emg.sto"),
            "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "knee_angle_r", "hip": "hip_flexion_r"},
                    "emg": MOCO_EMG}, "out": str(tmp_path / "walk.csv.gz")}
@@ -76,12 +79,13 @@ def test_range_error_names_column_row_and_the_window_to_use(tmp_path):
     # the knee sign left as it is: positive in flexion, outside [-120, 0]; the fix is named.
     assert "moco_coordinates.mot: column 'knee_angle_r'" in msg and "data row" in msg
     assert "knee: -knee_angle_r" in msg
+    assert "more than 10 deg outside the model's range [-120, 0] deg" in msg
     cfg["map"]["coordinates"]["knee"] = "-knee_angle_r"
-    with pytest.raises(DataError) as e:
-        import_opensim(cfg, progress=None)
-    msg = str(e.value)
-    assert "column 'hip_flexion_r'" in msg and "-14.40 deg at t = 0.830 s (data row 4)" in msg
-    assert "--window 0.970 1.850" in msg
+    res = import_opensim(cfg, progress=None)
+    hip = [w for w in res.warnings if "hip outside the geometry's fitted range" in w]
+    assert len(hip) == 1 and "24.6 % of the samples" in hip[0] and "--window 0.970 1.850" in hip[0], res.warnings
+    trial = load_trial(res.trial_path)
+    assert trial.n_samples == 118 and trial.angles_deg[JOINTS.index("hip")].min() == pytest.approx(-16.67, abs=0.01)
 
 
 def test_gait2354_ik_and_id_give_measured_torques(tmp_path):

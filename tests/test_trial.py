@@ -146,10 +146,30 @@ def test_tiny_rounding_in_time_is_accepted(tmp_path):
 
 
 def test_angle_outside_geometry_range(tmp_path):
-    path = write_csv(tmp_path, make_trial(), set_cell("knee", 30, "5.0"))
+    # more than 10 deg past the range (where the extended muscle paths end being trusted): refused
+    path = write_csv(tmp_path, make_trial(), set_cell("knee", 30, "15.0"))
     msg = error_of(path)
     assert path in msg and "column 'knee'" in msg and "data row 30 (time 0.29 s)" in msg
-    assert "[-120, 0] deg" in msg and "negative in flexion" in msg
+    assert "[-120, 0] deg" in msg and "negative in flexion" in msg and "more than 10 deg" in msg
+    # 5 deg past it: read as it is
+    assert load_trial(write_csv(tmp_path, make_trial(), set_cell("knee", 30, "5.0"), "ok.csv")).angles_deg[1, 29] == 5.0
+
+
+def test_a_motion_partly_past_the_range_is_prepared_and_reported():
+    # a hip that dips to -14 deg (4 deg past the fitted range) for part of the trial: prepared for
+    # calibration (the paths extended), with the share of samples outside in geometry_range
+    from nmsk_ocp.estimation.calibration_setup import prepare_trial
+    from nmsk_ocp.physics.geometry import range_warnings
+    n = 400
+    t = np.arange(n) / RATE
+    angles = np.array([np.full(n, 5.0), np.full(n, -30.0), 2.0 - 16.0 * np.sin(2 * np.pi * 0.25 * t) ** 2])
+    tr = Trial.from_arrays(t, np.zeros((3, n)), angles, np.full((7, n), 0.1), name="dip")
+    prepared = prepare_trial(tr, cutoff_hz=6.0)
+    rep = prepared.geometry_range["hip"]
+    expected = float(np.mean(angles[2] < -10.0))
+    assert abs(rep["outside"] - expected) < 0.02 and 3.9 < rep["worst_deg"] < 4.1, rep
+    assert prepared.geometry_range["knee"]["outside"] == 0.0
+    assert "dip: hip outside the geometry's fitted range" in range_warnings(prepared.geometry_range, "dip")[0]
 
 
 def test_emg_outside_range(tmp_path):

@@ -98,7 +98,9 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     stream = stream or sys.stdout
     t0 = time.perf_counter()
     model, subject, train, val = build_from_config(cfg)
+    from nmsk_ocp.physics.geometry import range_warnings
     warnings = measured_torque_warnings(model, train + val)
+    warnings += [w for t in train + val if t.geometry_range for w in range_warnings(t.geometry_range, t.name)]
     for w in warnings:
         print("warning:", w, file=stream)
     free = free_parameters(model, cfg.get("calibrate"))
@@ -109,7 +111,8 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     result = cal.solve(check=False)
     summary = write_outputs(result, train, val, cfg, subject)
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
-    summary["input_warnings"] = warnings                       # what is wrong with the input (measured torques)
+    summary["input_warnings"] = warnings       # what is wrong with the input (measured torques, the range)
+    summary["geometry_range"] = {t.name: t.geometry_range for t in train + val if t.geometry_range}
     from nmsk_ocp.signals.residual_analysis import cutoff_reason  # ... and why
     from nmsk_ocp.trials.trial import load_trial
     summary["cutoff_reason"] = {t.name: cutoff_reason(t, cfg["kinematics"]["cutoff_hz"]) for t in

@@ -53,6 +53,9 @@ class CalibrationTrial:
     cutoff_hz: float | None = None
     #: with ``target == "tracking"``: the residual torque [N m] the model is expected to leave
     residual_sigma: float = 3.0
+    #: per joint, the share of the filtered motion outside the geometry's fitted range
+    #: (:func:`nmsk_ocp.physics.geometry.range_report`; None when not measured)
+    geometry_range: dict | None = None
 
     @property
     def n(self):
@@ -84,16 +87,19 @@ def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None 
     """Kinematics by the spline pipeline (docs/model.md section 7) and the fitting target of a Trial.
 
     ``target`` defaults to the measured torques when the trial has them,
-    else inverse dynamics. Angles outside the geometry's range are an error
-    naming the joint, the sample and the time.
+    else inverse dynamics. Filtered angles outside the geometry's fitted range are
+    kept (the muscle paths are extended there) and reported in ``geometry_range``
+    (:func:`nmsk_ocp.physics.geometry.range_report`); more than
+    ``EXTENSION_TRUSTED_DEG`` beyond it they are an error naming the joint and the sample.
     """
-    from nmsk_ocp.physics.geometry import out_of_range
+    from nmsk_ocp.physics.geometry import EXTENSION_TRUSTED_DEG, out_of_range, range_report
     from nmsk_ocp.signals.processing import kinematics
     kin = kinematics(trial, cutoff_hz=cutoff_hz)
-    bad = out_of_range(np.degrees(kin.q))
+    bad = out_of_range(np.degrees(kin.q), margin_deg=EXTENSION_TRUSTED_DEG)
     if bad:
         raise DataError(f"{trial.source or trial.name}: after filtering, " + "; ".join(bad)
-                        + ". The geometry polynomials are not valid there (docs/model.md section 5)")
+                        + f". The muscle paths are trusted only {EXTENSION_TRUSTED_DEG:g} deg past the geometry's "
+                        "range (docs/model.md section 5)")
     if target is None:
         target = "measured" if trial.torque is not None else "inverse_dynamics"
     if target == "measured" and trial.torque is None:
@@ -104,7 +110,7 @@ def prepare_trial(trial, model=None, cutoff_hz: float = 6.0, target: str | None 
     return CalibrationTrial(trial.name, kin.time, trial.dt, kin.q, kin.qdot, kin.qddot, kin.deck,
                             np.asarray(trial.emg, float), trial.torque, trial.metabolic_power, target,
                             trial.source, np.radians(np.asarray(trial.angles_deg, float)) if filtered else None,
-                            float(cutoff_hz))
+                            float(cutoff_hz), geometry_range=range_report(np.degrees(kin.q)))
 
 
 def load_calibration_trial(path, model=None, cutoff_hz: float = 6.0, target=None) -> CalibrationTrial:

@@ -201,18 +201,45 @@ def range_report(q_deg) -> dict:
     return out
 
 
-def out_of_range(q_deg) -> list[str]:
-    """Describe the first sample of each joint outside its polynomial range.
+def out_of_range(q_deg, margin_deg: float = 0.0) -> list[str]:
+    """Describe the first sample of each joint more than ``margin_deg`` [deg] outside its
+    polynomial range (0: any sample outside; :data:`EXTENSION_TRUSTED_DEG`: beyond the span
+    the extended paths are trusted).
 
-    ``q_deg`` is (3, N) in degrees. Returns readable messages (empty if all in range).
+    ``q_deg`` is (3, N) in degrees. Returns readable messages (empty if none).
+
+    Example
+    -------
+    >>> out_of_range(np.array([[-45.0], [-40.0], [30.0]]), margin_deg=EXTENSION_TRUSTED_DEG)
+    ["ankle angle -45.00 deg at sample 0 is 15 deg outside the geometry's range [-30, 30] deg (1 samples in all)"]
     """
     q = np.atleast_2d(np.asarray(q_deg, dtype=float))
     msgs = []
     for i, j in enumerate(JOINTS):
         lo, hi = JOINT_RANGES_DEG[j]
-        bad = np.nonzero((q[i] < lo - 1e-9) | (q[i] > hi + 1e-9))[0]
+        bad = np.nonzero((q[i] < lo - margin_deg - 1e-9) | (q[i] > hi + margin_deg + 1e-9))[0]
         if bad.size:
             k = int(bad[0])
-            msgs.append(f"{j} angle {q[i, k]:.2f} deg at sample {k} is outside the geometry's "
+            past = max(lo - q[i, k], q[i, k] - hi)
+            msgs.append(f"{j} angle {q[i, k]:.2f} deg at sample {k} is {past:.3g} deg outside the geometry's "
                         f"range [{lo:g}, {hi:g}] deg ({bad.size} samples in all)")
     return msgs
+
+
+def range_warnings(report: dict, name: str) -> list[str]:
+    """Readable lines of a :func:`range_report` for the joints that leave the fitted range.
+
+    Example
+    -------
+    >>> w = range_warnings(range_report(np.array([[0.0, 0.0], [-40.0, -40.0], [-10.5, 20.0]])), "walk")
+    >>> w[0].split(";")[0]
+    "walk: hip outside the geometry's fitted range [-10, 95] deg in 50 % of the samples (at most 0.5 deg past it)"
+    """
+    out = []
+    for j, r in report.items():
+        if r["outside"] > 0:
+            lo, hi = r["range_deg"]
+            out.append(f"{name}: {j} outside the geometry's fitted range [{lo:g}, {hi:g}] deg in "
+                       f"{100 * r['outside']:.3g} % of the samples (at most {r['worst_deg']:.3g} deg past it); "
+                       f"the muscle paths are extended there (docs/model.md section 5)")
+    return out

@@ -19,8 +19,10 @@ joint and muscle, with its sign. The stages:
 6. the trial (still deck), a subject template when none is given, ``import_report.md``.
 
 Nothing is extrapolated: the trial spans the times where all files have samples (and
-``window_s``, when given). An angle outside the model's range is an error naming the file, the
-column, the row and the time, with what to do.
+``window_s``, when given). An angle up to ``EXTENSION_TRUSTED_DEG`` (10 deg) outside the model's
+range is kept, where the muscle paths are extended, with a warning of how much of the trial is
+there; further out it is an error naming the file, the column, the row and the time, with what
+to do.
 
 Example
 -------
@@ -41,6 +43,7 @@ import numpy as np
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.physics.geometry import EXTENSION_TRUSTED_DEG, range_report, range_warnings
 from nmsk_ocp.signals.processing import butter_lowpass, resample
 from nmsk_ocp.trials.storage import angles_in_degrees, check_angle_unit, read_storage
 from nmsk_ocp.trials.trial import trial_stem
@@ -75,12 +78,12 @@ def _table(path, what):
     return header, labels, data, t
 
 
-def _inside_range(angles, T):
-    """The longest span [t0, t1] where every joint is inside its range, or None."""
+def _inside_range(angles, T, margin_deg=0.0):
+    """The longest span [t0, t1] where every joint is within ``margin_deg`` of its range, or None."""
     ok = np.ones(T.size, bool)
     for i, j in enumerate(JOINTS):
         lo, hi = JOINT_RANGES_DEG[j]
-        ok &= (angles[i] >= lo) & (angles[i] <= hi)
+        ok &= (angles[i] >= lo - margin_deg) & (angles[i] <= hi + margin_deg)
     best, start = None, None
     for k, v in enumerate(np.append(ok, False)):
         if v and start is None:
@@ -93,9 +96,12 @@ def _inside_range(angles, T):
 
 
 def _check_angle_ranges(angles, T, rows, ik_path, omap):
+    """Refuse an angle more than EXTENSION_TRUSTED_DEG past the model's range (a sign or unit error,
+    most often); the warnings for the joints that leave the range by less, where the muscle paths
+    are extended (physics.geometry)."""
     for i, j in enumerate(JOINTS):
         lo, hi = JOINT_RANGES_DEG[j]
-        bad = np.flatnonzero((angles[i] < lo) | (angles[i] > hi))
+        bad = np.flatnonzero((angles[i] < lo - EXTENSION_TRUSTED_DEG) | (angles[i] > hi + EXTENSION_TRUSTED_DEG))
         if not bad.size:
             continue
         k = int(bad[0])
@@ -105,14 +111,21 @@ def _check_angle_ranges(angles, T, rows, ik_path, omap):
             hint.append("the knee is positive in flexion here: this OpenSim model's knee_angle_r is positive in "
                         "flexion (Rajagopal-type), so write knee: -knee_angle_r in the map's coordinates (and "
                         "-knee_angle_r_moment in its moments)")
-        span = _inside_range(angles, T)
+        span = _inside_range(angles, T, EXTENSION_TRUSTED_DEG)
         if span is not None:
-            hint.append(f"import the part inside every joint's range (window_s: [{span[0]:.3f}, {span[1]:.3f}] in "
+            hint.append(f"import the part within it (window_s: [{span[0]:.3f}, {span[1]:.3f}] in "
                         f"the config, --window {span[0]:.3f} {span[1]:.3f} on the command line)")
         hint.append("check the map's signs against docs/model.md section 0 (docs/tutorial_opensim.md)")
         raise DataError(f"{ik_path}: column '{col}' (coordinates.{j} in {omap.source}) gives a {j} angle of "
-                        f"{angles[i, k]:.2f} deg at t = {T[k]:.3f} s (data row {rows[k] + 1}), outside the model's "
-                        f"range [{lo:g}, {hi:g}] deg ({bad.size} of {T.size} samples); " + "; ".join(hint))
+                        f"{angles[i, k]:.2f} deg at t = {T[k]:.3f} s (data row {rows[k] + 1}), more than "
+                        f"{EXTENSION_TRUSTED_DEG:g} deg outside the model's range [{lo:g}, {hi:g}] deg, beyond which "
+                        f"the muscle paths are not trusted ({bad.size} of {T.size} samples); " + "; ".join(hint))
+    warnings = range_warnings(range_report(angles), str(ik_path))
+    span = _inside_range(angles, T)
+    if warnings and span is not None:
+        warnings[-1] += (f"; to keep to the fitted range, import the part inside it (--window {span[0]:.3f} "
+                         f"{span[1]:.3f})")
+    return warnings
 
 
 def _sample(t_src, x, T, fs_target):
@@ -164,7 +177,7 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
     ------
     DataError
         A file that cannot be read, a column the map names that is not there (the nearest one
-        named), an angle outside the model's range (file, column, row, time), files that do not
+        named), an angle more than 10 deg outside the model's range (file, column, row, time), files that do not
         overlap in time.
 
     Example
@@ -244,7 +257,7 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
     angles = angles[:, keep]
     limits = [k for k, s in spans.items() if abs(s[0] - lo) <= tol] + \
              [k for k, s in spans.items() if abs(s[1] - hi) <= tol]
-    _check_angle_ranges(angles, T, rows, ik_path, omap)
+    warnings += _check_angle_ranges(angles, T, rows, ik_path, omap)
     stage(3, "time base", f"time base: {T.size} IK samples, {T[0]:.3f}-{T[-1]:.3f} s (limited by "
           f"{', '.join(dict.fromkeys(limits))})")
 

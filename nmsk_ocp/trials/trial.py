@@ -46,6 +46,7 @@ import numpy as np
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import DECK, JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.physics.geometry import EXTENSION_TRUSTED_DEG
 
 PLATFORM_COLUMNS = DECK[:3]                         # platform_x, platform_y, platform_pitch
 EMG_COLUMNS = tuple(f"emg_{m}" for m in MUSCLES)
@@ -413,13 +414,16 @@ def _validate(trial: Trial, where: str) -> None:
                         "(nmsk_ocp.signals.processing.resample) or write time with more digits")
 
     for col, x in zip(JOINTS, trial.angles_deg):
+        # the muscle paths are extended past the fitted range and trusted EXTENSION_TRUSTED_DEG
+        # beyond it (physics.geometry); further out an angle is more likely a sign or unit error
         lo, hi = JOINT_RANGES_DEG[col]
-        bad = np.flatnonzero((x < lo) | (x > hi))
+        bad = np.flatnonzero((x < lo - EXTENSION_TRUSTED_DEG) | (x > hi + EXTENSION_TRUSTED_DEG))
         if bad.size:
             i = int(bad[0])
-            raise DataError(f"{where}: column '{col}', {_row_ref(t, i)}: {x[i]:.6g} deg is "
-                            f"outside the geometry's range [{lo:g}, {hi:g}] deg "
-                            f"({bad.size} of {x.size} rows out of range); {_ANGLE_HINT}")
+            raise DataError(f"{where}: column '{col}', {_row_ref(t, i)}: {x[i]:.6g} deg is more than "
+                            f"{EXTENSION_TRUSTED_DEG:g} deg outside the geometry's range [{lo:g}, {hi:g}] deg, "
+                            f"beyond which the muscle paths are not trusted ({bad.size} of {x.size} rows); "
+                            f"{_ANGLE_HINT}; a sign or unit error in the column map is the usual cause")
     lo, hi = EMG_RANGE
     for col, x in zip(EMG_COLUMNS, trial.emg):
         bad = np.flatnonzero((x < lo) | (x > hi))
@@ -489,8 +493,9 @@ def load_trial(path: str | os.PathLike) -> Trial:
     ------
     DataError
         Missing required column, empty/NaN/non-numeric cell in a required
-        column, non-increasing or non-uniform time, an angle outside
-        names.JOINT_RANGES_DEG, EMG outside [0, 1.5]; the message names the
+        column, non-increasing or non-uniform time, an angle more than
+        ``EXTENSION_TRUSTED_DEG`` (10 deg) outside names.JOINT_RANGES_DEG (within
+        it the extended muscle paths serve), EMG outside [0, 1.5]; the message names the
         file, the column, the first bad data row (1-based) and its time.
 
     Examples
