@@ -26,37 +26,17 @@ Example
 
 from __future__ import annotations
 
-import json
 import os
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 
-from .errors import DataError
-from .jsonio import jsonable, write_json
-from .result import Summary, summary_text, unknown_table
+from .jsonio import jsonable
+from .result import DocumentTables, read_document
+
+__all__ = ["ObjectResult", "read_document"]
 
 
-def read_document(folder, filename: str) -> dict:
-    """The JSON document ``folder/filename`` a result (or its job) wrote.
-
-    Raises :class:`DataError` naming the folder when the file is missing or not valid JSON.
-
-    Example
-    -------
-    >>> read_document("results/study", "study.json")["counts"]           # doctest: +SKIP
-    {'done': 21, 'failed': 0, 'pending': 0}
-    """
-    path = os.path.join(folder, filename)
-    if not os.path.exists(path):
-        raise DataError(f"{folder}: no {filename} here; give the folder the job wrote its result to")
-    try:
-        with open(path) as f:
-            return json.load(f)
-    except json.JSONDecodeError as e:
-        raise DataError(f"{path}: not valid JSON (line {e.lineno}): {e.msg}; rerun the job to rewrite it") from None
-
-
-class ObjectResult(ABC):
+class ObjectResult(DocumentTables, ABC):
     """The protocol members of a result object whose figures are one JSON document.
 
     Subclasses set ``FILENAME`` (the document's file in a result folder), ``TABLES`` (table name
@@ -66,9 +46,6 @@ class ObjectResult(ABC):
     dataclass); they may override :meth:`summary_text`.
     """
 
-    FILENAME = "result.json"
-    TABLES: dict = {}
-    INFINITY: float | None = None
     #: the document a loaded result was read from (None: the result builds it from itself)
     saved_document: dict | None = None
     #: where the result was written or read (None: made in memory, not saved)
@@ -89,32 +66,6 @@ class ObjectResult(ABC):
         if self.saved_document is not None:
             return self.saved_document
         return jsonable(self.to_document(), infinity=self.INFINITY)
-
-    def summary_text(self, figures: Mapping) -> str:
-        """The summary's text (subclasses say what matters first)."""
-        return summary_text(figures)
-
-    @property
-    def summary(self) -> Summary:
-        return Summary(self.document, self.summary_text)
-
-    @property
-    def tables(self) -> tuple:
-        return tuple(self.TABLES)
-
-    def table(self, name: str) -> list:
-        """The rows of table ``name`` (one of :attr:`tables`), each a dict column -> value."""
-        if name not in self.TABLES:
-            raise unknown_table(name, self.TABLES)
-        return [dict(r) for r in self.TABLES[name](self.document)]
-
-    def save(self, folder) -> str:
-        """Write the document to ``folder/FILENAME``; returns the path."""
-        os.makedirs(folder, exist_ok=True)
-        path = os.path.join(folder, self.FILENAME)
-        write_json(path, self.document, infinity=self.INFINITY)
-        self.folder = os.fspath(folder)
-        return path
 
     @classmethod
     def load(cls, folder):

@@ -109,7 +109,68 @@ def unknown_table(name: str, tables) -> DataError:
     return DataError(f"no table '{name}'{nearest_hint(name, list(tables))}")
 
 
-class DocumentResult(Mapping):
+def read_document(folder, filename: str) -> dict:
+    """The JSON document ``folder/filename`` a result (or its job) wrote.
+
+    Raises :class:`DataError` naming the folder when the file is missing or not valid JSON.
+
+    Example
+    -------
+    >>> read_document("results/study", "study.json")["counts"]           # doctest: +SKIP
+    {'done': 21, 'failed': 0, 'pending': 0}
+    """
+    path = os.path.join(folder, filename)
+    if not os.path.exists(path):
+        raise DataError(f"{folder}: no {filename} here; give the folder the job wrote its result to")
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except json.JSONDecodeError as e:
+        raise DataError(f"{path}: not valid JSON (line {e.lineno}): {e.msg}; rerun the job to rewrite it") from None
+
+
+class DocumentTables:
+    """The protocol members of a result whose figures are one JSON document ``self.document``:
+    ``summary()``, ``tables``, ``table(name)`` and ``save(folder)``.
+
+    Subclasses set ``FILENAME`` (the document's file in a result folder), ``TABLES`` (table name
+    -> a function of the document giving its rows) and ``INFINITY`` (what an infinite figure is
+    written as, see :func:`~nmsk_ocp.base.jsonio.jsonable`; None: the default), and may override
+    :meth:`summary_text`.
+    """
+
+    FILENAME = "result.json"
+    TABLES: dict = {}
+    INFINITY: float | None = None
+
+    def summary_text(self, figures: Mapping) -> str:
+        """The summary's text (subclasses say what matters first)."""
+        return summary_text(figures)
+
+    @property
+    def summary(self) -> Summary:
+        return Summary(self.document, self.summary_text)
+
+    @property
+    def tables(self) -> tuple:
+        return tuple(self.TABLES)
+
+    def table(self, name: str) -> list:
+        """The rows of table ``name`` (one of :attr:`tables`), each a dict column -> value."""
+        if name not in self.TABLES:
+            raise unknown_table(name, self.TABLES)
+        return [dict(r) for r in self.TABLES[name](self.document)]
+
+    def save(self, folder) -> str:
+        """Write the document to ``folder/FILENAME``; returns the path."""
+        os.makedirs(folder, exist_ok=True)
+        path = os.path.join(folder, self.FILENAME)
+        write_json(path, self.document, infinity=self.INFINITY)
+        self.folder = os.fspath(folder)
+        return path
+
+
+class DocumentResult(DocumentTables, Mapping):
     """A result that is one JSON document (``FILENAME`` in its folder), read as that document.
 
     Subclasses set ``FILENAME`` and ``TABLES`` (table name -> a function of the document giving
@@ -145,41 +206,8 @@ class DocumentResult(Mapping):
     def status(self) -> str:
         return str(self.document.get("status", "done"))
 
-    def summary_text(self, figures: Mapping) -> str:
-        """The summary's text (subclasses say what matters first)."""
-        return summary_text(figures)
-
-    @property
-    def summary(self) -> Summary:
-        return Summary(self.document, self.summary_text)
-
-    @property
-    def tables(self) -> tuple:
-        return tuple(self.TABLES)
-
-    def table(self, name: str) -> list:
-        """The rows of table ``name`` (one of :attr:`tables`), each a dict column -> value."""
-        if name not in self.TABLES:
-            raise unknown_table(name, self.TABLES)
-        return [dict(r) for r in self.TABLES[name](self.document)]
-
-    def save(self, folder) -> str:
-        """Write the document to ``folder/FILENAME``; returns the path."""
-        os.makedirs(folder, exist_ok=True)
-        path = os.path.join(folder, self.FILENAME)
-        write_json(path, self.document)
-        self.folder = os.fspath(folder)
-        return path
 
     @classmethod
     def load(cls, folder):
         """Read a result written by :meth:`save` (or by its job) from ``folder``."""
-        path = os.path.join(folder, cls.FILENAME)
-        if not os.path.exists(path):
-            raise DataError(f"{folder}: no {cls.FILENAME} here; give the folder the job wrote its result to")
-        try:
-            with open(path) as f:
-                document = json.load(f)
-        except json.JSONDecodeError as e:
-            raise DataError(f"{path}: not valid JSON (line {e.lineno}): {e.msg}; rerun the job to rewrite it") from None
-        return cls(document, os.fspath(folder))
+        return cls(read_document(folder, cls.FILENAME), os.fspath(folder))
