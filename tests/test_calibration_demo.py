@@ -30,8 +30,13 @@ def test_the_quick_start_calibration_recovers_every_determined_muscle(tmp_path):
     determined = [m for m in MUSCLES if f"{m}.Fiso" not in summary["not_identifiable"]
                   and f"{m}.Fiso" not in summary["at_bounds"]]
     assert len(determined) >= 4, summary["not_identifiable"]
+    # the README's claim: within 3 % (measured: 0.1-2.2 %), and the muscles it flags are the ones
+    # it gets least right
+    error = {m: abs(summary["scale"][m] / truth[m] - 1) for m in MUSCLES}
     for m in determined:
-        assert summary["scale"][m] == pytest.approx(truth[m], rel=0.05), m
+        assert error[m] < 0.03, (m, error[m])
+    flagged = [m for m in MUSCLES if m not in determined]
+    assert flagged and min(error[m] for m in flagged) > max(error[m] for m in determined), error
     for t in summary["validation"]:
         for j in JOINTS:
             assert summary["rmse"][t][j] <= summary["rmse_nominal"][t][j], (t, j)
