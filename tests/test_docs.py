@@ -180,3 +180,18 @@ def test_no_words_about_how_the_work_is_organised():
         if PROCESS_WORDS.search(line) or any(s in line.lower() for s in PROCESS_PHRASES):
             bad.append(f"{_where(p, n)}: {line.strip()}")
     assert not bad, "say it in product terms:\n" + "\n".join(bad)
+
+
+def test_the_architecture_page_names_modules_that_exist():
+    """docs/architecture.md: every `package/module.py` it names is a module of the package, and
+    every subpackage of the layers table has its paragraph."""
+    text = (DOCS / "architecture.md").read_text()
+    paths = set(re.findall(r"`((?:[a-z_]+/)+[a-z_]+\.py)`", text))
+    assert len(paths) > 15
+    missing = [p for p in paths if not (ROOT / p if p.startswith(("nmsk_ocp/", "tests/")) else
+                                        ROOT / "nmsk_ocp" / p).exists()]
+    assert not missing, missing
+    from test_structure import LAYERS
+    packages = text.split("## One parameter")[0]
+    for pkg in (p for layer in LAYERS for p in layer):
+        assert f"**{pkg}" in packages or f", {pkg}" in packages, pkg
