@@ -40,6 +40,7 @@ def test_the_quick_start_calibration_recovers_every_determined_muscle(tmp_path):
     for t in summary["validation"]:
         for j in JOINTS:
             assert summary["rmse"][t][j] <= summary["rmse_nominal"][t][j], (t, j)
+    assert summary["held_out_worse"] == []
     # auto: Winter's residual analysis per trial, recorded with its reason
     assert summary["cutoff_hz"] == {"S1_squat": 6.09, "S1_surge_chirp": 2.89, "S1_combined": 2.35}
     assert summary["cutoff_reason"]["S1_squat"].startswith("6.09 Hz by Winter's residual analysis")
@@ -60,3 +61,11 @@ def test_a_gaussian_prior_gives_the_conjugate_posterior(tmp_path):
     assert post["scale"]["RF"] == pytest.approx(expected, abs=0.05 * abs(expected - x) + 1e-3)
     assert post["standard_error"]["RF.Fiso"] == pytest.approx((w_data + w_prior) ** -0.5, rel=0.05)
     assert post["priors"]["RF.Fiso"]["mean"] == 1.0 and post["prior_weight"] > 0
+
+
+def test_a_held_out_joint_made_worse_is_said():
+    from nmsk_ocp.estimation.calibration_job import held_out_worse
+    summary = {"validation": ["walk"], "rmse": {"walk": {"ankle": 3.0, "knee": 12.0, "hip": 21.9}},
+               "rmse_nominal": {"walk": {"ankle": 4.0, "knee": 12.0, "hip": 16.0}}}
+    lines = held_out_worse(summary)
+    assert len(lines) == 1 and lines[0].startswith("walk: the held-out hip error rose from 16.0 to 21.9 N m")

@@ -61,6 +61,28 @@ def measured_torque_warnings(model, trials) -> list:
     return out
 
 
+def held_out_worse(summary) -> list:
+    """The validation trials' joints whose torque RMSE [N m] the calibration made worse than the
+    nominal model's, each as a readable line (what to look at, not a failure).
+
+    Example
+    -------
+    >>> held_out_worse({"validation": ["walk"], "rmse": {"walk": {"ankle": 3.0, "knee": 9.0, "hip": 21.9}},
+    ...                 "rmse_nominal": {"walk": {"ankle": 4.0, "knee": 12.0, "hip": 16.0}}})[0][:60]
+    'walk: the held-out hip error rose from 16.0 to 21.9 N m (+37'
+    """
+    out = []
+    for t in summary.get("validation") or []:
+        for j in JOINTS:
+            before, after = summary["rmse_nominal"][t][j], summary["rmse"][t][j]
+            if after > before:
+                out.append(f"{t}: the held-out {j} error rose from {before:.1f} to {after:.1f} N m "
+                           f"(+{100 * (after / before - 1):.0f} %) with the calibrated values: the free "
+                           f"parameters trade this joint for the others, or the model lacks what this joint "
+                           f"needs (nmsk diagnose tests candidates)")
+    return out
+
+
 def build_from_config(cfg):
     """The model and the prepared trials of a normalized config."""
     mc = cfg["model_config"]
@@ -123,6 +145,9 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
                                   "posterior_standard_error": result.standard_error.get(f.name)}
                          for f in result.free if f.prior is not None}
     summary["prior_weight"] = getattr(cal, "prior_weight", 0.0)
+    summary["held_out_worse"] = held_out_worse(summary)
+    for w in summary["held_out_worse"]:
+        print("warning:", w, file=stream)
     summary["total_time_s"] = time.perf_counter() - t0
     with open(os.path.join(cfg["out"], "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
