@@ -163,9 +163,8 @@ def _pair(noise, spec=None, seed=7):
 
 
 def test_generated_noise_has_the_requested_statistics():
-    from nmsk_ocp.base.names import MUSCLES
+    from nmsk_ocp.base.names import EMG_NEIGHBOURS, MUSCLES
     from nmsk_ocp.synth.generator import NOISE_LEVELS, NoiseSpec
-    from nmsk_ocp.base.names import EMG_NEIGHBOURS
     lab = NOISE_LEVELS["lab"]
     assert (lab.angle_deg, lab.angle_drift_deg, lab.emg, lab.emg_offset, lab.emg_crosstalk) == (0.05, 0.3, 0.1, 0.01,
                                                                                                0.03)
