@@ -395,3 +395,34 @@ def test_shipped_demo_imports(tmp_path):
     assert np.ptp(tr.angles_deg[1]) > 40                         # the squats
     assert np.degrees(np.ptp(tr.platform[2])) > 5                # the deck pitches
     assert "Sensor 8.EMG8: dead" in res.report
+
+
+def test_lab_angles_past_the_range_are_kept_within_the_trusted_span(tmp_path, model):
+    """Joint angles from a .mot whose hip dips 5 deg past the geometry's -10 deg for part of the trial:
+    imported (the muscle paths are extended there) with a warning of how much; a knee 15 deg into
+    hyperextension, past the 10 deg the extension is trusted, is refused naming the joint."""
+    s = demo.analytic_session(6.0, seed=3)
+    c3d = str(tmp_path / "emg.c3d")
+    truth = demo.write_lab_recording(c3d, s["time"], s["angles_deg"], s["deck"], s["envelopes"], model, seed=3)
+    tm, e = demo.mvc_envelopes()
+    mvc = str(tmp_path / "mvc.c3d")
+    demo.write_lab_recording(mvc, tm, np.tile([[5.0], [-10.0], [10.0]], (1, tm.size)), np.zeros((3, tm.size)), e,
+                             model, gains_v=truth["gains_v"], dead_channels=(), markers=False, seed=4)
+    cmap = str(tmp_path / "map.yaml")
+    with open(cmap, "w") as f:
+        f.write(demo.channel_map_text())
+    t = s["time"]
+    ang = np.array(s["angles_deg"], float)
+    ang[2] = np.where((t > 2.0) & (t < 3.0), -15.0, ang[2])
+    cfg = {"c3d": c3d, "mvc": [mvc], "map": cmap, "out": str(tmp_path / "x.csv.gz"), "emg": EMG_CFG,
+           "figures": False, "deck": {"source": "none"}, "sync": {"method": "none"}}
+    mot = str(tmp_path / "ik.mot")
+    write_storage(mot, t, {"ankle": ang[0], "knee": ang[1], "hip": ang[2]}, in_degrees=True)
+    res = import_recording({**cfg, "kinematics": mot}, progress=None)
+    hip = [w for w in res.warnings if "hip outside the geometry's fitted range" in w]
+    assert len(hip) == 1 and "at most 5 deg past it" in hip[0], res.warnings
+    assert res.trial.angles_deg[2].min() == pytest.approx(-15.0)
+    ang[1] = np.where((t > 2.0) & (t < 2.5), 15.0, ang[1])
+    write_storage(mot, t, {"ankle": ang[0], "knee": ang[1], "hip": ang[2]}, in_degrees=True)
+    with pytest.raises(DataError, match="the knee angle .* more than 10 deg outside the model's range"):
+        import_recording({**cfg, "kinematics": mot}, progress=None)

@@ -37,7 +37,6 @@ Example
 from __future__ import annotations
 
 import os
-import time as _time
 
 import numpy as np
 
@@ -54,6 +53,7 @@ from .deck_pose import still_deck
 from .opensim_map import load_opensim_map, mapped_column, opensim_map_from_dict
 from .pipeline import ImportResult, subject_template
 from .readers import check_uniform_time
+from .report import StageClock
 from .sync import SyncResult
 
 N_STAGES = 6
@@ -189,14 +189,9 @@ def import_opensim(config: dict, progress=print) -> ImportResult:
     """
     cfg = normalize_opensim_config(config, os.getcwd(), "import config")
     say = progress or (lambda s: None)
-    seconds, warnings, notes = {}, [], []
-    clock = [_time.perf_counter()]
-
-    def stage(k, name, text):
-        now = _time.perf_counter()
-        seconds[name] = now - clock[0]
-        clock[0] = now
-        say(f"import [{k}/{N_STAGES}] {text} ({seconds[name]:.2f} s)")
+    warnings, notes = [], []
+    stage = StageClock(N_STAGES, say)
+    seconds = stage.seconds
 
     out = os.path.abspath(cfg["out"])
     stem = cfg.get("name") or trial_stem(out)

@@ -29,13 +29,13 @@ Example
 from __future__ import annotations
 
 import os
-import time as _time
 
 import numpy as np
 from scipy.signal import resample_poly
 
 from nmsk_ocp.base.errors import DataError
 from nmsk_ocp.base.names import JOINT_RANGES_DEG, JOINTS, MUSCLES
+from nmsk_ocp.physics.geometry import EXTENSION_TRUSTED_DEG, range_report, range_warnings
 from nmsk_ocp.signals.processing import resample
 from nmsk_ocp.trials.trial import trial_stem
 
@@ -47,7 +47,7 @@ from .config import normalize_import_config
 from .deck_logs import read_deck_log, read_imu_csv
 from .import_result import ImportResult
 from .readers import read_c3d, read_csv_analogs, read_csv_markers, read_joint_angles, read_trc
-from .report import draw_figures, write_report
+from .report import StageClock, draw_figures, write_report
 from .sync import SyncResult, stomp_lag, sync_from_trigger
 
 N_STAGES = 7
@@ -112,14 +112,9 @@ def import_recording(config: dict, progress=print) -> ImportResult:
                         "recordings (c3d)")
     cfg = normalize_import_config(config, os.getcwd(), "import config")
     say = progress or (lambda s: None)
-    seconds, warnings, notes = {}, [], []
-    clock = [_time.perf_counter()]
-
-    def stage(k, name, text):
-        now = _time.perf_counter()
-        seconds[name] = now - clock[0]
-        clock[0] = now
-        say(f"import [{k}/{N_STAGES}] {text} ({seconds[name]:.2f} s)")
+    warnings, notes = [], []
+    stage = StageClock(N_STAGES, say)
+    seconds = stage.seconds
 
     ecfg, mcfg, dcfg, scfg = cfg["emg"], cfg["markers"], cfg["deck"], cfg["sync"]
     out = os.path.abspath(cfg["out"])
@@ -262,7 +257,7 @@ def import_recording(config: dict, progress=print) -> ImportResult:
               "end": [k for k, s in spans.items() if abs(s[1] - hi) <= eps]}
     negative = int((E < 0).sum())
     E = np.maximum(E, 0.0)
-    _check_ranges(E, angles, T, peaks, cmap, rec.path, kin_path, markerset if md is not None else None)
+    warnings += _check_ranges(E, angles, T, peaks, cmap, rec.path, kin_path, markerset if md is not None else None)
     stage(6, "time base", f"time base: {T.size} samples at {rate:g} Hz, {T[0]:.3f}-{T[-1]:.3f} s "
           f"(start set by {', '.join(limits['start'])}, end by {', '.join(limits['end'])})")
 
@@ -471,16 +466,20 @@ def _check_ranges(E, angles, T, peaks, cmap, emg_path, kin_path, markerset):
                             f"normalizing peak at t = {T[k]:.3f} s, above {hi}: the MVC peak "
                             f"({p['value_v'] * 1e3:.4g} mV, {os.path.basename(p['file'])} at {p['time_s']:.2f} s) is "
                             "not this muscle's maximal effort; check the MVC recording and the channel map")
+    # up to EXTENSION_TRUSTED_DEG past the model's range the muscle paths are extended: kept and
+    # reported (the returned warnings); further out an angle is refused (axes or labels, most often)
     for i, j in enumerate(JOINTS):
         lo_, hi_ = JOINT_RANGES_DEG[j]
-        bad = np.flatnonzero((angles[i] < lo_) | (angles[i] > hi_))
+        bad = np.flatnonzero((angles[i] < lo_ - EXTENSION_TRUSTED_DEG) | (angles[i] > hi_ + EXTENSION_TRUSTED_DEG))
         if bad.size:
             k = int(bad[0])
             how = (f"from the markers ({', '.join(markerset.segments['shank'] + markerset.segments['thigh'])}, ...)"
                    if markerset is not None else f"from {kin_path}")
             raise DataError(f"{kin_path}: the {j} angle {how} is {angles[i, k]:.2f} deg at t = {T[k]:.3f} s, "
-                            f"outside the model's range [{lo_:g}, {hi_:g}] deg ({bad.size} samples); check "
-                            "markers.axes (forward, up), the marker labels, and docs/model.md section 0's signs")
+                            f"more than {EXTENSION_TRUSTED_DEG:g} deg outside the model's range [{lo_:g}, {hi_:g}] "
+                            f"deg ({bad.size} samples); check markers.axes (forward, up), the marker labels, and "
+                            "docs/model.md section 0's signs")
+    return range_warnings(range_report(angles), str(kin_path))
 
 
 def subject_template(cfg, folder, stem, md=None, markerset=None):

@@ -17,6 +17,7 @@ Example
 from __future__ import annotations
 
 import os
+import time
 
 import numpy as np
 
@@ -173,3 +174,29 @@ def write_report(path, cfg, rec, rec_k, ja, cmap, markerset, md, md_deck, qualit
     with open(path, "w", encoding="utf-8") as f:
         f.write(text)
     return text
+
+
+class StageClock:
+    """The seconds of each import stage [s], with one progress line per stage.
+
+    ``stage(k, name, text)`` records the time since the previous stage under ``name`` (in
+    ``seconds``) and says ``import [k/n_stages] text (t s)``.
+
+    Example
+    -------
+    >>> lines = []
+    >>> stage = StageClock(2, lines.append)
+    >>> stage(1, "read", "read x.c3d")
+    >>> lines[0].startswith("import [1/2] read x.c3d (") and list(stage.seconds)
+    ['read']
+    """
+
+    def __init__(self, n_stages: int, say):
+        self.n_stages, self.say, self.seconds = n_stages, say, {}
+        self.last = time.perf_counter()
+
+    def __call__(self, k: int, name: str, text: str) -> None:
+        now = time.perf_counter()
+        self.seconds[name] = now - self.last
+        self.last = now
+        self.say(f"import [{k}/{self.n_stages}] {text} ({self.seconds[name]:.2f} s)")
