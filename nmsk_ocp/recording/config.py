@@ -145,6 +145,19 @@ def emg_config(section: dict | None, where: str = "emg") -> dict:
     return cfg
 
 
+def _check_out_and_map(out, folder, where, map_kind):
+    """The trial file to write (``out``: .csv.gz or .csv) and the map (a YAML path, resolved, or
+    the mapping itself) of an import config, checked in place."""
+    if not str(out["out"]).endswith((".csv", ".csv.gz")):
+        raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
+    if isinstance(out["map"], dict):
+        out["map"] = dict(out["map"])
+    elif _is_path_like(out["map"]):
+        out["map"] = resolve_path(out["map"], folder)
+    else:
+        raise DataError(f"{where}: 'map' must be {map_kind} YAML path or the mapping itself")
+
+
 def _is_path_like(value) -> bool:
     return isinstance(value, (str, os.PathLike))
 
@@ -242,14 +255,7 @@ def normalize_import_config(cfg, folder: str = ".", where: str = "import config"
             raise DataError(f"{where}: '{key}' is missing; an import needs c3d (the recording), map (the "
                             "channel map) and out (the trial .csv.gz to write)")
     _resolve_paths(out, ("c3d", "kinematics", "subject", "out"), folder, where)
-    if not str(out["out"]).endswith((".csv", ".csv.gz")):
-        raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
-    if isinstance(out["map"], dict):
-        out["map"] = dict(out["map"])
-    elif _is_path_like(out["map"]):
-        out["map"] = resolve_path(out["map"], folder)
-    else:
-        raise DataError(f"{where}: 'map' must be a channel-map YAML path or the mapping itself")
+    _check_out_and_map(out, folder, where, "a channel-map")
     mvc = out.get("mvc") or []
     if _is_path_like(mvc):
         mvc = [mvc]
@@ -330,14 +336,7 @@ def normalize_opensim_config(cfg, folder: str = ".", where: str = "import config
     if not isinstance(mvc, (list, tuple)) or not all(_is_path_like(p) for p in mvc):
         raise DataError(f"{where}: opensim_emg_mvc must be a list of MVC envelope files, got {mvc!r}")
     out["opensim_emg_mvc"] = [resolve_path(p, folder) for p in mvc]
-    if not str(out["out"]).endswith((".csv", ".csv.gz")):
-        raise DataError(f"{where}: out '{out['out']}' must end with .csv.gz (or .csv): it is the trial file")
-    if isinstance(out["map"], dict):
-        out["map"] = dict(out["map"])
-    elif _is_path_like(out["map"]):
-        out["map"] = resolve_path(out["map"], folder)
-    else:
-        raise DataError(f"{where}: 'map' must be an OpenSim map YAML path or the mapping itself")
+    _check_out_and_map(out, folder, where, "an OpenSim map")
     w = out["window_s"]
     if w is not None:
         if not (isinstance(w, (list, tuple)) and len(w) == 2
