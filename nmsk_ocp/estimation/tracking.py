@@ -209,7 +209,6 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
         return 0.5 * float(e @ (Wq @ e) + np.sum(r ** 2) / sigma_r ** 2)
 
     it, converged, decrement, step = 0, False, np.inf, np.inf
-    f = objective(Q)
     for it in range(1, MAX_ITERATIONS + 1):
         qd, qdd = _differences(Q, dt)
         r, Jq, Jqd, Jqdd, _ = (np.asarray(v) for v in F(Q[:, 1:-1], qd, qdd, deck, a_in, *extra, p))
@@ -219,6 +218,7 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
         J = sp.csr_matrix((np.concatenate([B.ravel() for B in blocks]), (rows, cols)), shape=(3 * m, 3 * n))
         e = (Q - qm).T.ravel()                          # sample-major, as the columns of J
         rv = r.T.ravel()
+        f = 0.5 * float(e @ (Wq @ e) + np.sum(r ** 2) / sigma_r ** 2)      # objective(Q), from this r
         H = (Wq + (J.T @ J) / sigma_r ** 2).tocsc()
         g = Wq @ e + J.T @ rv / sigma_r ** 2
         dx = spl.spsolve(H, -g)
@@ -234,9 +234,9 @@ def track_states(model, trial, p=None, activation=None, sigma_q_deg=None, sigma_
             if ft <= f - 1e-4 * alpha * 0.5 * decrement or alpha < 2 ** -10:
                 break
             alpha /= 2
-        Q, f = Qt, ft
+        Q = Qt
         step = alpha * float(np.abs(dx).max())
-        if step < STEP_TOL or decrement <= DECREMENT_TOL * max(f, 1.0):
+        if step < STEP_TOL or decrement <= DECREMENT_TOL * max(ft, 1.0):
             converged = True
             break
     qd, qdd = _differences(Q, dt)
