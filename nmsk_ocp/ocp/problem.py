@@ -74,6 +74,7 @@ from nmsk_ocp.physics.contraction import MIN_ACTIVATION
 
 from ..config.keys import nearest_hint
 from . import chain
+from .bound_values import bound_interval, show_bound
 from .variables import algebraic_names, ode_name, variable_groups, variable_layouts, variable_names
 
 __all__ = ["OptimalControlProblem", "ACTUATIONS", "MAX_SPEED", "MAX_TORQUE", "TENDON_DYNAMICS", "MAX_FIBRE_VELOCITY",
@@ -87,41 +88,6 @@ MAX_SPEED = 50.0
 MAX_TORQUE = 1000.0
 #: Default bound of the normalized fibre velocity VM / Vmax of the implicit form.
 MAX_FIBRE_VELOCITY = 1.0
-
-
-def _interval(value, what):
-    """(lo, hi) from a number (fixed value) or a pair; checks lo <= hi."""
-    v = np.asarray(value, dtype=float)
-    if v.ndim == 0:
-        lo = hi = float(v)
-    elif v.shape == (2,):
-        lo, hi = float(v[0]), float(v[1])
-    else:
-        raise DataError(f"{what}: expected a number or a (lower, upper) pair, got {value!r}")
-    if np.isnan(lo) or np.isnan(hi):
-        raise DataError(f"{what}: NaN in bound {value!r}")
-    if lo > hi:
-        raise DataError(f"{what}: lower bound {lo:g} exceeds upper bound {hi:g}")
-    return lo, hi
-
-
-def _unit(name):
-    if name in JOINTS:
-        return "rad"
-    if name.endswith("_vel"):
-        return "rad/s"
-    if name.startswith("torque_"):
-        return "N m"
-    if name.startswith("fibre_length_"):
-        return "m"
-    return "1"
-
-
-def _show(name, lo, hi):
-    """A bound as a person reads it (angles also in degrees)."""
-    if name in JOINTS:
-        return f"[{np.degrees(lo):.4g}, {np.degrees(hi):.4g}] deg"
-    return f"[{lo:.4g}, {hi:.4g}] {_unit(name)}"
 
 
 class OptimalControlProblem:
@@ -223,6 +189,9 @@ class OptimalControlProblem:
         self.periodic_names: list[str] = []
         self.steady_start = False
         self.path_constraints: list = []
+        #: Time-invariant unknowns beside the trajectories (an estimation's parameters;
+        #: :class:`~nmsk_ocp.ocp.estimated.EstimatedVariables`), None in optimal control.
+        self.estimated = None
         self._transcript = None
 
     @property
@@ -259,9 +228,15 @@ class OptimalControlProblem:
 
     @property
     def point_layout(self) -> Layout:
-        """The blocks ``x``, ``u``, ``v`` of one grid point's stacked vector ``z = [x; u; v]``."""
+        """The blocks ``x``, ``u``, ``v``, ``e`` of one grid point's stacked vector ``z = [x; u; v; e]``
+        (``e`` the estimated variables, empty in optimal control)."""
         return Layout.sized("point", x=self._layouts["x"].size, u=self._layouts["u"].size,
-                            v=self._layouts["v"].size)
+                            v=self._layouts["v"].size, e=self.n_estimated)
+
+    @property
+    def n_estimated(self) -> int:
+        """How many time-invariant unknowns the problem has (``estimated``; 0 in optimal control)."""
+        return 0 if self.estimated is None else self.estimated.size
 
     @property
     def end(self) -> float:
@@ -356,7 +331,7 @@ class OptimalControlProblem:
                 per = [v] * len(names)
             for n, vi in zip(names, per):
                 (self._alias_bounds if n in self._alias_bounds else self._bounds)[n][key] = \
-                    _interval(vi, f"bound '{n}' ({key})")
+                    bound_interval(vi, f"bound '{n}' ({key})")
         self._transcript = None
 
     def default_path_bound(self, name):
@@ -555,16 +530,16 @@ class OptimalControlProblem:
             if n in JOINTS and own is not None:
                 lo, hi = np.radians(JOINT_RANGES_DEG[n])
                 if own[0] < lo - 1e-12 or own[1] > hi + 1e-12:
-                    raise DataError(f"path bound of '{n}' {_show(n, *own)} extends outside the geometry's "
-                                    f"valid range {_show(n, lo, hi)} (the length polynomials are not valid "
+                    raise DataError(f"path bound of '{n}' {show_bound(n, *own)} extends outside the geometry's "
+                                    f"valid range {show_bound(n, lo, hi)} (the length polynomials are not valid "
                                     f"there); narrow the bound")
             for key in ("initial", "final"):
                 lo, hi = b[key]
                 plo, phi = b["path"]
                 if hi < plo - 1e-12 or lo > phi + 1e-12:
                     what = "posture" if n in JOINTS else "value"
-                    raise DataError(f"{key} {what} of '{n}' {_show(n, lo, hi)} is outside its path bounds "
-                                    f"{_show(n, plo, phi)}"
+                    raise DataError(f"{key} {what} of '{n}' {show_bound(n, lo, hi)} is outside its path bounds "
+                                    f"{show_bound(n, plo, phi)}"
                                     + (" (the geometry's joint range)" if n in JOINTS
                                        and self._bounds[n]["path"] is None else "")
                                     + "; change the posture or the bound")
@@ -573,8 +548,8 @@ class OptimalControlProblem:
             lo = max(b["initial"][0], b["final"][0])
             hi = min(b["initial"][1], b["final"][1])
             if lo > hi + 1e-12:
-                raise DataError(f"'{n}' is periodic but its initial {_show(n, *b['initial'])} and final "
-                                f"{_show(n, *b['final'])} bounds do not overlap")
+                raise DataError(f"'{n}' is periodic but its initial {show_bound(n, *b['initial'])} and final "
+                                f"{show_bound(n, *b['final'])} bounds do not overlap")
         for g in self.goals:
             if not hasattr(g, "integrand") or not hasattr(g, "weight"):
                 raise DataError(f"goal {g!r} is not a Goal (needs weight, integrand and endpoint)")

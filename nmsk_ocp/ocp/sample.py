@@ -53,6 +53,10 @@ class Sample:
     tendon_equilibrium : SX or None
         The implicit form's equilibrium residuals of the compliant muscles
         (per Fiso; the transcription holds them at 0).
+    e : SX or None
+        The problem's estimated variables (``problem.estimated``; None without); ``p`` is then
+        already the parameter vector they make (:meth:`EstimatedVariables.effective_parameters`),
+        and ``s.estimate("emg_gain_VAS")`` reads one by name.
 
     Derived (built on first use): ``muscles`` (the ``musculotendon`` outputs
     by name, e.g. ``s.muscles["FT"]`` [N]), ``joint_torques`` [N m],
@@ -71,8 +75,9 @@ class Sample:
     >>> s["knee_vel"] ** 2            # doctest: +SKIP
     """
 
-    def __init__(self, problem, t, x, u, deck, p, reference=None, v=None):
+    def __init__(self, problem, t, x, u, deck, p, reference=None, v=None, e=None):
         self.problem = problem
+        self.e = e
         self.model = problem.model
         self.t, self.x, self.u, self.deck, self.p = t, x, u, deck, p
         self.reference = reference
@@ -98,6 +103,14 @@ class Sample:
             raise DataError(f"no variable '{name}' in this problem{nearest_hint(name, self._index)}")
         kind, i = self._index[name]
         return {"x": self.x, "u": self.u, "v": self.v, "a": self.a}[kind][i]
+
+    def estimate(self, name):
+        """The estimated variable ``name`` (``problem.estimated``), e.g. ``"emg_gain_VAS"``."""
+        est = self.problem.estimated
+        if self.e is None or est is None or name not in est.names:
+            names = () if est is None else est.names
+            raise DataError(f"no estimated variable '{name}' in this problem{nearest_hint(name, names)}")
+        return self.e[est.names.index(name)]
 
     def param(self, name):
         """The model parameter ``name`` as the physics uses it, e.g. ``"VAS.Fiso"`` [N].

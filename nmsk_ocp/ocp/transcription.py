@@ -205,9 +205,10 @@ class Transcript:
         nd = len(DECK)
         self.n_parameters = nd * npts + nref * npts + model.p0.size
         nv = self.nv = len(problem.algebraic_names)
-        nz = nx + nu + nv
+        ne = self.ne = problem.n_estimated
+        nz = nx + nu + nv + ne
         #: The blocks of the decision vector and of the NLP parameters.
-        self.decision_layout = Layout.sized("w", X=nx * npts, U=nu * ncp, V=nv * npts)
+        self.decision_layout = Layout.sized("w", X=nx * npts, U=nu * ncp, V=nv * npts, E=ne)
         self.parameter_layout = Layout.sized("P", deck=nd * npts, reference=nref * npts, p=model.p0.size)
         Wl, Pl = self.decision_layout, self.parameter_layout
         w = ca.MX.sym("w", Wl.size)
@@ -215,12 +216,14 @@ class Transcript:
         X = ca.reshape(w[Wl.X], nx, npts)
         Ud = ca.reshape(w[Wl.U], nu, ncp)
         V = ca.reshape(w[Wl.V], nv, npts)
+        E = w[Wl.E]
         D = ca.reshape(P[Pl.deck], nd, npts)
         R = ca.reshape(P[Pl.reference], nref, npts)
         p = P[Pl.p]
         M = ca.DM(self._control_matrix())                      # controls at points = Ud M
         U = ca.mtimes(Ud, M)
-        Z = ca.vertcat(X, U, V) if nv else ca.vertcat(X, U)   # per grid point: z = (x, u[, v])
+        # per grid point: z = (x, u[, v][, e]); the estimated variables repeat at every point
+        Z = ca.vertcat(X, U, *([V] if nv else []), *([ca.repmat(E, 1, npts)] if ne else []))
         T = ca.DM(self.time).T
 
         # every nonlinear piece is a function of one grid point, built once in SX
@@ -265,6 +268,7 @@ class Transcript:
         self.goal_values = ca.Function("goal_values", [w, P], [values], ["w", "P"], ["values"])
         self._unpack = ca.Function("unpack", [w], [X, U, Ud], ["w"], ["X", "U", "Ucontrol"])
         self._unpack_v = ca.Function("unpack_v", [w], [V], ["w"], ["V"])
+        self._unpack_e = ca.Function("unpack_e", [w], [E], ["w"], ["E"])
         self.lbx, self.ubx = self._variable_bounds()
 
         # exact derivatives assembled from the per-point derivative Functions (mapped)
@@ -383,20 +387,23 @@ class Transcript:
         (the goals' endpoint terms) with its gradient and Hessian of ``c' E``.
         """
         pr = self.problem
-        nx, nu, nv = self.nx, self.nu, self.nv
+        nx, nu, nv, ne = self.nx, self.nu, self.nv, self.ne
         ng = len(pr.goals)
         nref = sum(self._ref_rows)
 
         def symbols(tag=""):
-            return (ca.SX.sym("t" + tag), ca.SX.sym("z" + tag, nx + nu + nv), ca.SX.sym("deck" + tag, len(DECK)),
+            return (ca.SX.sym("t" + tag), ca.SX.sym("z" + tag, nx + nu + nv + ne), ca.SX.sym("deck" + tag, len(DECK)),
                     ca.SX.sym("ref" + tag, nref))
 
         Z = pr.point_layout
 
+        def physics_p(z, p):
+            """The parameter vector the physics sees (the estimated model parameters substituted)."""
+            return pr.estimated.effective_parameters(p, z[Z.e]) if ne else p
+
         def sample(t, z, dk, p, ref):
-            if not nv:
-                return Sample(pr, t, z[Z.x], z[Z.u], dk, p, ref)
-            return Sample(pr, t, z[Z.x], z[Z.u], dk, p, ref, v=z[Z.v])
+            return Sample(pr, t, z[Z.x], z[Z.u], dk, physics_p(z, p), ref, v=z[Z.v] if nv else None,
+                          e=z[Z.e] if ne else None)
 
         def samples(t, z, dk, r, p):
             """One Sample per goal (each with its own reference rows)."""
@@ -409,9 +416,9 @@ class Transcript:
         t, z, dk, r = symbols()
         p = ca.SX.sym("p", pr.model.p0.size)
         if nv:
-            xdot = pr.implicit_dynamics(z[Z.x], z[Z.u], z[Z.v], dk, p)[0]
+            xdot = pr.implicit_dynamics(z[Z.x], z[Z.u], z[Z.v], dk, physics_p(z, p))[0]
         else:
-            xdot = pr.model.function(pr.ode_name)(z[Z.x], z[Z.u], dk, p)
+            xdot = pr.model.function(pr.ode_name)(z[Z.x], z[Z.u], dk, physics_p(z, p))
         L = []
         for g, s in zip(pr.goals, samples(t, z, dk, r, p)):
             e = g.integrand(s)
@@ -469,6 +476,8 @@ class Transcript:
         blocks = [self._bounds_grid(pr.state_names, self.n_points),
                   self._bounds_grid(pr.control_names, self.n_controls),
                   self._bounds_grid(pr.algebraic_names, self.n_points)]
+        if self.ne:
+            blocks.append((pr.estimated.lower, pr.estimated.upper))
         return (np.concatenate([lo.ravel(order="F") for lo, _ in blocks]),
                 np.concatenate([hi.ravel(order="F") for _, hi in blocks]))
 
@@ -503,9 +512,14 @@ class Transcript:
         """The algebraic variables ``V (nv, n_points)`` of a decision vector (``problem.algebraic_names``)."""
         return np.array(self._unpack_v(w)).reshape(self.nv, self.n_points)
 
-    def pack(self, X, Ud, V=None) -> np.ndarray:
-        """The decision vector from states at the grid points, controls at the control points and
-        algebraic variables at the grid points (default 0)."""
+    def estimates(self, w) -> np.ndarray:
+        """The estimated variables ``e`` of a decision vector (``problem.estimated`` order)."""
+        return np.array(self._unpack_e(w)).ravel()
+
+    def pack(self, X, Ud, V=None, E=None) -> np.ndarray:
+        """The decision vector from states at the grid points, controls at the control points,
+        algebraic variables at the grid points (default 0) and the estimated variables (default
+        their initial values)."""
         X = np.asarray(X, float).reshape(self.nx, self.n_points)
         Ud = np.asarray(Ud, float).reshape(self.nu, self.n_controls)
         parts = [X.ravel(order="F"), Ud.ravel(order="F")]
@@ -513,6 +527,8 @@ class Transcript:
             V = np.zeros((self.nv, self.n_points)) if V is None else np.asarray(V, float)
             V = V.reshape(self.nv, self.n_points)
             parts.append(V.ravel(order="F"))
+        if self.ne:
+            parts.append(self.problem.estimated.initial if E is None else np.asarray(E, float).ravel())
         return np.concatenate(parts)
 
 
