@@ -24,11 +24,15 @@ def run(args) -> int:
             cfg["effects"] = split_list(args.effects)
         if args.cutoff:
             cfg["kinematics"] = {"cutoff_hz": cutoff_value(args.cutoff)}
+        if args.method:
+            cfg["method"] = args.method
         return cfg
 
     cfg = command_config(args, load_config, normalize_config, from_flags)
     if args.config and args.cutoff:
         cfg["kinematics"] = checked_cutoff(args.cutoff)
+    if args.config and args.method:
+        cfg["method"] = args.method
     run_job("calibrate", cfg, progress=not args.quiet)
     print(f"wrote {cfg['out']}/summary.json, report.md, config.yaml, tables, figures and .sto files")
     return 0
@@ -73,5 +77,8 @@ def register(sub) -> None:
     s.add_argument("--effects", default="", help="comma-separated effects to add and calibrate")
     s.add_argument("--cutoff", metavar="HZ|auto",
                    help="kinematics low-pass cut-off [Hz], or auto (default): Winter's residual analysis per trial")
+    s.add_argument("--method", choices=("inverse_dynamics", "dynamic"),
+                   help="inverse_dynamics (default): fit torques of the differentiated angles; dynamic: the "
+                        "dynamic estimation, angles and EMG through their sensors (docs/estimation.md)")
     s.add_argument("--quiet", action="store_true", help="no per-iteration progress")
     s.set_defaults(func=run)

@@ -131,7 +131,12 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
                       max_iter=sol.get("max_iter", 100), tol=sol.get("tol", 1e-8), progress=progress, stream=stream,
                       max_wall_time=sol.get("max_wall_time"))
     result = cal.solve(check=False)
-    summary = write_outputs(result, train, val, cfg, subject)
+    estimate = None
+    if cfg.get("method", "inverse_dynamics") == "dynamic":
+        from nmsk_ocp.estimation.dynamic_job import dynamic_refinement
+        result, estimate = dynamic_refinement(model, cfg, free, result, train, stream if progress else None)
+    from nmsk_ocp.estimation.dynamic_job import method_summary
+    summary = write_outputs(result, train, val, cfg, subject, method_summary(cfg, estimate))
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]
     summary["input_warnings"] = warnings       # what is wrong with the input (measured torques, the range)
     summary["geometry_range"] = {t.name: t.geometry_range for t in train + val if t.geometry_range}
@@ -174,8 +179,9 @@ def save_calibrated_model(result, train, path) -> str:
     return result.save_model(path)
 
 
-def write_outputs(result, train, val, cfg, subject=None) -> dict:
-    """Tables, figures, .sto files, the calibrated model and the summary dict."""
+def write_outputs(result, train, val, cfg, subject=None, method=None) -> dict:
+    """Tables, figures, .sto files, the calibrated model and the summary dict (with ``method``,
+    the method's own figures, merged in before the report is written)."""
     from nmsk_ocp import plots
     from nmsk_ocp.estimation.calibration import rmse_table, trial_series
     from nmsk_ocp.trials.storage import write_storage
@@ -259,6 +265,7 @@ def write_outputs(result, train, val, cfg, subject=None) -> dict:
         for metric in ("r2", "nrmse"):
             summary[metric + key] = {t: {j: v[j][metric] for j in JOINTS} for t, v in fit.items()}
     summary["torque_target"] = {tr.name: target_name(tr) for tr in train + val}
+    summary.update(method or {})
     _write_report(out, summary, figures)
     return summary
 
@@ -279,6 +286,8 @@ def _write_report(out, s, figures):
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write(f"# Calibration report\n\nstatus **{s['status']}**, {s['iterations']} iterations, "
                 f"{s['solve_time_s']:.2f} s; effects: {', '.join(s['effects']) or 'none'}\n\n")
+        from nmsk_ocp.estimation.dynamic_job import method_report
+        f.write(method_report(s))
         f.write("## Table 4.1: maximum isometric forces\n\n| muscle | nominal [N] | scale | calibrated [N] |\n"
                 "|---|---|---|---|\n")
         for m in MUSCLES:

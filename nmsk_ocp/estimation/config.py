@@ -11,6 +11,8 @@ A calibration config (paths relative to the config file's folder)::
       - {parameter: Fiso, bounds: [0.5, 1.5]}
     kinematics: {cutoff_hz: 6.0}         # zero-lag low-pass before the spline derivatives
     target: auto                         # auto | inverse_dynamics | measured
+    method: inverse_dynamics             # inverse_dynamics | dynamic (docs/estimation.md)
+    estimation: {bias_knot_s: 5.0}       # the dynamic method's sensor settings (EstimationSettings)
     solver: {hessian: gauss-newton, max_iter: 100, tol: 1.0e-8}
     out: results/calibrate_S1
 
@@ -47,8 +49,77 @@ from nmsk_ocp.model.config import FLAT_MODEL_KEYS, ModelConfig, flat_model_confi
 #: (``sigma_r``; :mod:`nmsk_ocp.estimation.tracking` says how the choice was measured).
 TRACKING_RESIDUAL_SIGMA = 3.0
 
+@dataclasses.dataclass
+class EstimationSettings:
+    """How the dynamic estimation models the sensors and runs the solver.
+
+    Attributes
+    ----------
+    angle_sigma_deg : float or None
+        Starting white-noise level of the angles [deg]; None: Winter's residual analysis per joint.
+    emg_relative_noise, emg_noise_floor : float
+        The envelopes' declared noise: ``sigma_m = emg_relative_noise * RMS(emg_m) +
+        emg_noise_floor`` [fraction of MVC]. Declared, not re-estimated: with a free excitation
+        at every sample, the EMG residual is not a noise estimate (the excitations can take up
+        every sample's noise in the directions the joint torques do not see, 4 of 7), so a
+        level fitted to it falls towards zero and the fit then trusts the EMG without bound.
+    torque_sigma : float
+        Starting noise level of measured torques [N m].
+    gain_prior_sd, baseline_prior_sd : float
+        Priors of the EMG gain (mean 1) [1] and baseline (mean 0) [fraction of MVC].
+    crosstalk : bool
+        Estimate the neighbour crosstalk of the EMG (prior mean 0, sd ``crosstalk_prior_sd``).
+    bias_knot_s : float or None
+        Knot spacing of each angle's slow bias [s]; None: no bias.
+    bias_prior_sd_deg : float
+        Prior sd of the bias coefficients [deg].
+    emg_sensors : {"shared", "per_trial"}
+        Whether the EMG sensors' parameters are one set for all trials (the same electrodes and
+        normalisation) or one per trial.
+    start : {"nominal", "inverse_dynamics"}
+        Where the free parameters start (``nmsk calibrate``): their nominal values (the priors'
+        means), or the inverse-dynamics fit's. Measured on 3 s of the demo squat: 31 Ipopt
+        iterations from the nominal values, 149 from the inverse-dynamics fit (whose hip muscles
+        sat on their bounds), to the same objective within 1e-5 of it; so ``nominal`` is the default.
+    noise_iterations : int
+        Solves with the angles' and torques' noise levels re-estimated in between (1: the
+        starting levels only); the passes stop early when no level moves by more than 10 %.
+    max_iter, tol : Ipopt's.
+    """
+
+    angle_sigma_deg: float | None = None
+    emg_relative_noise: float = 0.1
+    emg_noise_floor: float = 0.005
+    torque_sigma: float = 5.0
+    gain_prior_sd: float = 0.1
+    baseline_prior_sd: float = 0.02
+    crosstalk: bool = True
+    crosstalk_prior_sd: float = 0.03
+    bias_knot_s: float | None = 5.0
+    bias_prior_sd_deg: float = 0.5
+    emg_sensors: str = "shared"
+    start: str = "nominal"
+    noise_iterations: int = 2
+    max_iter: int = 300
+    tol: float = 1e-6
+
+    def __post_init__(self):
+        if self.emg_sensors not in ("shared", "per_trial"):
+            raise DataError(f"estimation emg_sensors must be 'shared' or 'per_trial', got {self.emg_sensors!r}")
+        if self.start not in ("nominal", "inverse_dynamics"):
+            raise DataError(f"estimation start must be 'nominal' or 'inverse_dynamics', got {self.start!r}")
+        if int(self.noise_iterations) < 1:
+            raise DataError(f"noise_iterations must be at least 1, got {self.noise_iterations!r}")
+
+
+#: The keys of a config's ``estimation`` section (the settings' fields).
+SETTING_KEYS = tuple(EstimationSettings.__dataclass_fields__)
+
 #: The flat model keys (the one model section's, ``model`` naming the parameters) and the calibration's own.
-CONFIG_KEYS = (*FLAT_MODEL_KEYS, "trials", "validation", "calibrate", "kinematics", "target", "solver", "out")
+CONFIG_KEYS = (*FLAT_MODEL_KEYS, "trials", "validation", "calibrate", "kinematics", "target", "method", "estimation",
+               "solver", "out")
+#: How a calibration fits: torques of the differentiated angles, or the dynamic estimation.
+METHODS = ("inverse_dynamics", "dynamic")
 
 
 #: One entry of the ``calibrate`` list (names are checked against the model by free_parameters).
@@ -77,6 +148,11 @@ class CalibrationConfig(ConfigRecord):
         ``cutoff_hz`` [Hz or auto]; ``hessian``, ``max_iter``, ``tol``, ``max_wall_time`` [s].
     target : str
         ``auto``, ``inverse_dynamics`` or ``measured``.
+    method : str
+        ``inverse_dynamics`` (torques of the filtered, twice-differentiated angles) or ``dynamic``
+        (:mod:`nmsk_ocp.estimation.dynamic`, started from the former).
+    estimation : dict
+        The dynamic method's settings (:class:`~nmsk_ocp.estimation.dynamic.EstimationSettings` fields).
     out : str
         The output folder (absolute).
     model_config : ModelConfig
@@ -106,6 +182,8 @@ class CalibrationConfig(ConfigRecord):
     calibrate: list | None = None
     kinematics: dict = dataclasses.field(default_factory=lambda: KINEMATICS.check(None, "config"))
     target: str = "auto"
+    method: str = "inverse_dynamics"
+    estimation: dict = dataclasses.field(default_factory=dict)
     solver: dict = dataclasses.field(default_factory=lambda: LEAST_SQUARES_SOLVER.check(None, "config"))
     model_config: ModelConfig = dataclasses.field(default_factory=ModelConfig, metadata={"yaml": False})
     cutoff_hz: dict | None = dataclasses.field(default=None, metadata={"yaml": False})
@@ -166,5 +244,11 @@ def normalize_config(cfg, folder: str = ".", where: str = "calibration config") 
     out["solver"] = LEAST_SQUARES_SOLVER.check(out.get("solver"), where, "solver.")
     out["target"] = Field(str, "auto", choices=("auto", "inverse_dynamics", "measured")).check(
         out.get("target", "auto"), "target", where)
+    out["method"] = Field(str, "inverse_dynamics", choices=METHODS).check(out.get("method", "inverse_dynamics"),
+                                                                         "method", where)
+    est = Field(dict, {}).check(out.get("estimation") or {}, "estimation", where)
+    check_keys(est, SETTING_KEYS, f"{where}: estimation")
+    EstimationSettings(**est)                  # the values checked as the run will read them
+    out["estimation"] = dict(est)
     out["out"] = resolve_path(out.get("out", "results/calibrate"), folder, "out", where)
     return CalibrationConfig(**{k: v for k, v in out.items() if k in CalibrationConfig.__dataclass_fields__})
