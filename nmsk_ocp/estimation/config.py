@@ -85,6 +85,8 @@ class EstimationSettings:
         Solves with the angles' and torques' noise levels re-estimated in between (1: the
         starting levels only); the passes stop early when no level moves by more than 10 %.
     max_iter, tol : Ipopt's.
+    ipopt : dict
+        Further Ipopt options by their Ipopt names (e.g. ``{mu_strategy: monotone}``).
     """
 
     angle_sigma_deg: float | None = None
@@ -102,6 +104,7 @@ class EstimationSettings:
     noise_iterations: int = 2
     max_iter: int = 300
     tol: float = 1e-6
+    ipopt: dict = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         if self.emg_sensors not in ("shared", "per_trial"):

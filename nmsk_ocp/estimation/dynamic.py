@@ -219,13 +219,19 @@ class DynamicEstimation:
         lbx, ubx = nlp.bounds()
         W = nlp.pack([self.initial_guess(k) for k in range(len(self.problems))])
         W = np.clip(W, lbx, ubx)
-        opts = {"ipopt": {"tol": st.tol, "max_iter": int(st.max_iter), "print_level": 0, "sb": "yes",
-                          "linear_solver": "mumps", "mu_strategy": "adaptive"},
-                "print_time": False, "error_on_fail": False, **nlp.derivatives}
+        # no gradient-based scaling: with the sensors' 1/sigma^2 weights it scaled the objective down so
+        # far that the solve stopped short (6 s lab squat: 133 iterations and 54 s with it, 68 and 24 s
+        # without, same estimate); a pass after the first starts from the last solution and its
+        # multipliers with a small barrier (Ipopt's warm start)
+        ip = {"tol": st.tol, "max_iter": int(st.max_iter), "print_level": 0, "sb": "yes", "linear_solver": "mumps",
+              "mu_strategy": "adaptive", "nlp_scaling_method": "none", **st.ipopt}
+        warm = {**ip, "warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9, **st.ipopt}
+        opts = {"print_time": False, "error_on_fail": False, **nlp.derivatives}
         build_s = clock.perf_counter() - t0
         say(f"dynamic estimation: {len(self.trials)} trial(s), {nlp.n} unknowns "
             f"({len(nlp.theta_names)} time-invariant), {nlp.lbg.size} constraints; built in {build_s:.1f} s")
-        solver = ca.nlpsol("dynamic_estimation", "ipopt", nlp.nlp, opts)
+        solver = ca.nlpsol("dynamic_estimation", "ipopt", nlp.nlp, {**opts, "ipopt": ip})
         history, sol = [], None
         lam_x0 = lam_g0 = None
         for it in range(int(st.noise_iterations)):
@@ -234,6 +240,8 @@ class DynamicEstimation:
             args = {"x0": W, "p": P, "lbx": lbx, "ubx": ubx, "lbg": nlp.lbg, "ubg": nlp.ubg}
             if lam_x0 is not None:
                 args.update(lam_x0=lam_x0, lam_g0=lam_g0)
+                if it == 1:
+                    solver = ca.nlpsol("dynamic_estimation_warm", "ipopt", nlp.nlp, {**opts, "ipopt": warm})
             sol = solver(**args)
             stats = solver.stats()
             W = np.array(sol["x"]).ravel()

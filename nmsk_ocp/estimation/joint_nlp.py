@@ -23,10 +23,14 @@ Example
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import os
+import sys
+
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spl
 
 from nmsk_ocp.base.errors import SolverError
 
@@ -139,6 +143,31 @@ class JointNLP:
         return np.concatenate([np.asarray(p, float) for p in Ps])
 
 
+@contextlib.contextmanager
+def quiet_c_output():
+    """Silence what compiled code writes to the process's standard output (file descriptor 1)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+_RELEASE_SILENCED = []
+
+
+def _silence_release_at_exit():
+    """MUMPS prints its banner again when CasADi releases the solver, at the interpreter's exit:
+    point file descriptor 1 at the null device then (once per process)."""
+    if not _RELEASE_SILENCED:
+        _RELEASE_SILENCED.append(True)
+        atexit.register(lambda: (sys.stdout.flush(), os.dup2(os.open(os.devnull, os.O_WRONLY), 1)))
+
+
 def covariance(nlp: JointNLP, W, P, lam_g, lam_x, columns, active_tol: float = 1e-7):
     """The covariance of ``W[columns]`` at a solution: the inverse reduced Hessian's block.
 
@@ -172,10 +201,20 @@ def covariance(nlp: JointNLP, W, P, lam_g, lam_x, columns, active_tol: float = 1
         R = np.zeros((K.shape[0], ok.size))
         R[pos[cols[ok]], np.arange(ok.size)] = 1.0
         try:
-            X = spl.splu(K, permc_spec="COLAMD").solve(R)
+            # MUMPS (the sparse symmetric-indefinite solver Ipopt uses): on the KKT matrix of 2 s of a
+            # squat (9468 rows) 0.33 s against 3.4 s for SuperLU (COLAMD), residual 2e-9
+            Kd = ca.DM(K)
+            with quiet_c_output():              # MUMPS prints a banner per factorisation to fd 1
+                lin = ca.Linsol("kkt", "mumps", Kd.sparsity())
+                X = np.array(lin.solve(Kd, ca.DM(R)))
+                _silence_release_at_exit()
         except RuntimeError as err:
-            raise SolverError(f"the KKT matrix at the estimate is singular ({err}); the data do not determine "
-                              "every estimated variable: add priors or fix the ones the report flags") from None
+            raise SolverError(f"the KKT matrix at the estimate could not be factorised ({str(err)[-120:]}); the "
+                              "data do not determine every estimated variable: add priors or fix the ones the "
+                              "report flags") from None
+        if not np.all(np.isfinite(X)):
+            raise SolverError("the KKT matrix at the estimate is singular: the data do not determine every "
+                              "estimated variable; add priors or fix the ones the report flags")
         C = X[pos[cols[ok]], :]
         cov[np.ix_(ok, ok)] = 0.5 * (C + C.T)
     return cov, on_bound
