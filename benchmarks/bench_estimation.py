@@ -12,7 +12,7 @@ data from the same model's equations, so this measures how each copes with senso
 whether the model is right. Time: the dynamic estimation's seconds as a ratio to the
 inverse-dynamics calibration's, run in the same process on the same trial.
 
-    python benchmarks/bench_estimation.py [--quick]
+    python benchmarks/bench_estimation.py [--quick] [--figure docs/img/estimation_by_noise.png]
 
 Last line: {"cases": [...], "median_error": {"inverse_dynamics": {...}, "dynamic": {...}},
             "worst_error": {...}, "time_ratio_median": ...}
@@ -77,7 +77,28 @@ def main():
             figures["median_error"].setdefault(method, {})[lv] = float(np.median(e))
             figures["worst_error"].setdefault(method, {})[lv] = float(np.max(e))
     figures["time_ratio_median"] = float(np.median([c["dynamic_s"] / c["inverse_s"] for c in cases]))
+    figures["dynamic_s_median"] = float(np.median([c["dynamic_s"] for c in cases]))
+    if "--figure" in sys.argv:
+        draw(figures, levels, sys.argv[sys.argv.index("--figure") + 1])
     print(json.dumps(figures))
+
+
+def draw(figures, levels, path):
+    """Median and worst strength error per noise level, the two methods side by side."""
+    from nmsk_ocp.plots.backend import pyplot, save_figure
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    x = np.arange(len(levels))
+    for k, (method, colour) in enumerate((("inverse_dynamics", "tab:orange"), ("dynamic", "tab:blue"))):
+        med = [100 * figures["median_error"][method][lv] for lv in levels]
+        worst = [100 * figures["worst_error"][method][lv] for lv in levels]
+        ax.bar(x + (k - 0.5) * 0.35, med, 0.35, color=colour, label=f"{method.replace('_', ' ')}: median")
+        ax.plot(x + (k - 0.5) * 0.35, worst, "v", color=colour, label=f"{method.replace('_', ' ')}: worst")
+    ax.set_xticks(x, [lv.replace("_", " ") for lv in levels])
+    ax.set_ylabel("Fiso error [%] (VAS, TA, GAS, SOL)")
+    ax.set_title("6 s squats, subjects S1 and S2, synthetic data (our generator)", fontsize=9)
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":

@@ -111,6 +111,34 @@ def test_joint_nlp_derivatives_match_finite_differences():
             f"Hessian column {c}"
 
 
+def test_covariance_is_the_inverse_reduced_hessian():
+    """covariance() against a dense null-space computation Z (Z' H Z)^-1 Z' on a small joint NLP."""
+    import scipy.linalg as sl
+    import scipy.sparse as sp
+
+    from nmsk_ocp.estimation.joint_nlp import covariance
+    model = nm.build_model("consistent", height=SUBJECT.height, mass=SUBJECT.mass)
+    probs = [small_problem(model)]
+    nlp = JointNLP([p.transcript for p in probs], [p.estimated.names for p in probs], set(probs[0].estimated.names))
+    lbx, ubx = nlp.bounds()
+    W = np.clip(np.random.default_rng(4).uniform(0.05, 0.3, nlp.n), lbx, ubx)
+    P = nlp.parameters([probs[0].transcript.parameter_values()])
+    lam = np.zeros(nlp.lbg.size)
+    cols = np.arange(nlp.theta_slice.start, nlp.n)
+    # at the estimated variables' initial values CasADi's MUMPS returns its right-hand side unchanged
+    # (an identity that would pass for a covariance): the residual check redoes it by SuperLU
+    for theta in (W[nlp.theta_slice].copy(), probs[0].estimated.initial):
+        W[nlp.theta_slice] = theta
+        cov, on_bound = covariance(nlp, W, P, lam, np.zeros(nlp.n), cols)
+        Ht = nlp.derivatives["hess_lag"](W, P, 1.0, lam).sparse()
+        H = (Ht + Ht.T - sp.diags(Ht.diagonal())).toarray()
+        J = nlp.derivatives["jac_g"](W, P)[1].sparse().toarray()
+        Z = sl.null_space(J)
+        full = Z @ np.linalg.solve(Z.T @ H @ Z, Z.T)
+        assert not on_bound.any()
+        assert np.allclose(cov, full[np.ix_(cols, cols)], rtol=1e-6, atol=1e-12 * np.abs(full).max())
+
+
 @pytest.fixture(scope="module")
 def lab_squat():
     truth = truth_model(SUBJECT, fiso_scale=SCALES)
@@ -130,6 +158,8 @@ def test_dynamic_estimation_recovers_strengths_at_lab_noise(lab_squat):
     dyn = {m: abs(est.values[f"{m}.Fiso"] / SCALES[m] - 1) for m in DETERMINED}
     inv = {m: abs(start.scale[m] / SCALES[m] - 1) for m in DETERMINED}
     assert max(dyn.values()) < 0.06, dyn
+    sd = {r["name"]: r["sd"] for r in est.table("parameters")}
+    assert all(1e-4 < sd[f"{m}.Fiso"] < 0.2 for m in DETERMINED), sd      # a real covariance, not identity
     assert np.mean(list(dyn.values())) < 0.5 * np.mean(list(inv.values())), (dyn, inv)
 
 
@@ -175,6 +205,15 @@ def test_bad_input_is_refused_with_a_reason():
         EMGSensor(np.arange(3.0), np.array([[0.1, np.nan, 0.1]] * 7), 0.02)
 
 
+def test_channel_warnings_name_the_channel_and_what_to_do():
+    from nmsk_ocp.estimation.dynamic_result import channel_warnings
+    assert channel_warnings("t", "angle_sensor", "knee", np.radians(0.05), np.radians(0.05), True, 0.1) == []
+    emg = channel_warnings("t", "emg_sensor", "VAS", 0.08, 0.02, True, 0.9)
+    assert len(emg) == 1 and "VAS" in emg[0] and "4.0 times" in emg[0]
+    knee = channel_warnings("t", "angle_sensor", "knee", np.radians(0.9), np.radians(0.9), False, 0.8)
+    assert len(knee) == 2 and "0.90 deg" in knee[0] and "not white" in knee[1]
+
+
 def test_calibrate_method_dynamic_writes_and_reports(tmp_path):
     """``nmsk calibrate`` with method: dynamic on 2 s of the demo squat: the estimate's folder,
     the method and the noise per channel in summary.json and the report."""
@@ -197,3 +236,29 @@ def test_calibrate_method_dynamic_writes_and_reports(tmp_path):
     assert "## Method: dynamic" in report and "lag-1 autocorrelation" in report
     est = DynamicEstimate.load(tmp_path / "out" / "estimation")
     assert s["scale"]["VAS"] == pytest.approx(est.values["VAS.Fiso"], rel=1e-9)
+
+
+def test_a_real_walk_is_reported_where_the_model_cannot_follow_it(tmp_path):
+    """A real recording: OpenSim's Moco example walk (tests/data/opensim; IK and peak-normalised
+    envelopes, 0.88 s of stance inside the geometry's range). The model stands on a deck and has no
+    gait, so it cannot follow the walk: the report must say so per joint instead of returning quiet
+    numbers, and the rectus femoris floor the import warns about (15 % of its peak) must land in
+    that channel's baseline, not in a muscle strength."""
+    from pathlib import Path
+
+    from nmsk_ocp.recording import import_opensim
+    data = Path(__file__).parent / "data" / "opensim"
+    emg = {"GLU": "gluteus", "RF": "rectus_femoris", "VAS": "vastus", "BF": ["hamstrings", "biceps_femoris"],
+           "TA": "tibialis_anterior", "GAS": "gastrocnemius", "SOL": "soleus"}
+    res = import_opensim({"opensim_ik": str(data / "moco_coordinates.mot"), "opensim_emg": str(data / "moco_emg.sto"),
+                          "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r",
+                                                  "hip": "hip_flexion_r"}, "emg": emg},
+                          "window_s": [0.97, 1.85], "out": str(tmp_path / "walk.csv.gz")}, progress=None)
+    trial = nm.load_trial(res.trial_path)
+    model = nm.build_model("consistent", height=1.80, mass=75.0)
+    est = DynamicEstimation(model, [trial], settings=EstimationSettings(noise_iterations=1)).solve(progress=None)
+    assert est.success, est.status
+    text = " ".join(est["warnings"])
+    assert "the ankle angle's residual" in text and "cannot follow that joint" in text
+    baseline = {r["name"]: r["value"] for r in est.table("parameters")}["emg_baseline_RF"]
+    assert baseline > 0.1, baseline

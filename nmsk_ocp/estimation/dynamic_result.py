@@ -10,8 +10,10 @@
   ``on_bound``;
 * ``noise``: one row per trial and channel: ``trial``, ``sensor``, ``channel``, ``unit``,
   ``sigma`` (the level the last pass weighted with), ``rms`` (the residual's), ``rho1`` (its lag-1
-  autocorrelation), ``n``, ``n_eff``, ``white``;
-* ``loglik`` (Gaussian, each channel at its residual RMS), ``n_observations``,
+  autocorrelation), ``n``, ``n_eff``, ``white`` (judged for angles and torques; an envelope is
+  low-passed, so its residual is correlated by construction and counts as white here);
+* ``loglik`` (Gaussian: angles and torques at their residual RMS, envelopes at their declared
+  noise level), ``n_observations``,
   ``n_parameters``, ``bic``, ``variance_inflation`` (the mean ``n / n_eff``);
 * ``warnings``: sentences (what, where, what to do); ``settings``, ``free``, ``trials``.
 
@@ -33,11 +35,16 @@ import os
 
 import numpy as np
 
+from nmsk_ocp.base.errors import SolverError
 from nmsk_ocp.base.names import JOINTS, MUSCLES
 from nmsk_ocp.base.result import DocumentResult
 
 #: Lag-1 autocorrelation of a channel's residual above which the report calls it not white.
 NOT_WHITE_RHO = 0.5
+#: An envelope's residual this many times its declared noise is reported as a disagreement.
+DISAGREE_FACTOR = 3.0
+#: An angle residual above this [deg] is more than motion capture leaves, and is reported.
+NOISY_ANGLE_DEG = 0.5
 #: A channel's sensor parameter within this share of its bound's span counts as on the bound.
 ON_BOUND_SHARE = 1e-4
 
@@ -61,6 +68,26 @@ def _kind(name):
 UNITS = {"angle_sensor": "rad", "emg_sensor": "1", "torque_sensor": "N m"}
 
 
+def channel_warnings(trial, sensor, channel, rms, sigma, white, rho) -> list:
+    """The sentences a channel's residual calls for (what, where, what to do)."""
+    out = []
+    if sensor == "emg_sensor" and rms > DISAGREE_FACTOR * sigma:
+        out.append(f"{trial}: the {channel} envelope's residual ({rms:.3g} MVC) is {rms / sigma:.1f} times its "
+                   f"declared noise ({sigma:.3g}): the EMG and the model disagree there (an electrode off its "
+                   "muscle, a wrong MVC, or an effect the model lacks); check the channel in estimate_<trial>.png "
+                   "before reading its muscle's estimate")
+    if sensor == "angle_sensor" and rms > np.radians(NOISY_ANGLE_DEG):
+        out.append(f"{trial}: the {channel} angle's residual is {np.degrees(rms):.2f} deg, more than the "
+                   f"{NOISY_ANGLE_DEG:g} deg motion capture leaves: the model cannot follow that joint within the "
+                   "noise (a marker set or IK problem, or motion the model lacks)")
+    if not white:
+        out.append(f"{trial}: the {channel} residual of the {sensor.replace('_', ' ')} is not white (lag-1 "
+                   f"autocorrelation {rho:.2f}): the model leaves a slow error there (a missing effect, or a bias "
+                   "the sensor model does not allow); the standard errors are widened for it, and the diagnosis "
+                   "can name the effect")
+    return out
+
+
 def assemble_estimate(est, W, P, lam_g, lam_x, history, wall_s, covariance):
     """The :class:`DynamicEstimate` of a solved :class:`~nmsk_ocp.estimation.dynamic.DynamicEstimation`."""
     nlp = est.nlp
@@ -77,22 +104,26 @@ def assemble_estimate(est, W, P, lam_g, lam_x, history, wall_s, covariance):
                 rho = lag1(r)
                 n_eff = float(n * max(1.0 - rho, 1e-3) / (1.0 + max(rho, 0.0)))
                 rms = float(np.sqrt(np.mean(r ** 2)))
-                white = bool(rho <= NOT_WHITE_RHO)
+                # an envelope is low-passed, so its residual is correlated by construction: its whiteness is
+                # not judged (its n_eff still widens the standard errors); angles and torques are
+                white = bool(rho <= NOT_WHITE_RHO) or g.name == "emg_sensor"
                 noise.append({"trial": pr.name, "sensor": g.name, "channel": ch, "unit": UNITS[g.name],
                               "sigma": float(g.sigma[i]), "rms": rms, "rho1": rho, "n": n, "n_eff": n_eff,
                               "white": white})
-                s2 = max(rms, 1e-12) ** 2
-                loglik += -0.5 * n * (np.log(2 * np.pi * s2) + 1.0)
+                # angles and torques at their fitted level (the maximum-likelihood one); envelopes at their
+                # declared one, as the objective weighs them (a level fitted to their residual falls to zero)
+                s2 = float(g.sigma[i]) ** 2 if g.name == "emg_sensor" else max(rms, 1e-12) ** 2
+                loglik += -0.5 * (n * np.log(2 * np.pi * s2) + float(np.sum(r ** 2)) / s2)
                 n_obs += n
                 ratios.append(n / n_eff)
-                if not white:
-                    warnings.append(f"{pr.name}: the {ch} residual of the {g.name.replace('_', ' ')} is not white "
-                                    f"(lag-1 autocorrelation {rho:.2f}): the model leaves a slow error there "
-                                    "(a missing effect, or a bias the sensor model does not allow); the "
-                                    "standard errors are widened for it, and the diagnosis can name the effect")
+                warnings += channel_warnings(pr.name, g.name, ch, rms, float(g.sigma[i]), white, rho)
     kappa = float(np.mean(ratios)) if ratios else 1.0
     cols = np.arange(nlp.theta_slice.start, nlp.theta_slice.stop)
-    cov, on_bound = covariance(nlp, W, P, lam_g, lam_x, cols)
+    try:
+        cov, on_bound = covariance(nlp, W, P, lam_g, lam_x, cols)
+    except SolverError as err:                  # the estimate stands; only its uncertainty is unknown
+        cov, on_bound = np.full((cols.size, cols.size), np.nan), np.zeros(cols.size, bool)
+        warnings.append(f"no standard errors: {err}")
     lbx, ubx = nlp.bounds()
     rows = []
     for j, name in enumerate(nlp.theta_names):

@@ -31,6 +31,7 @@ import sys
 import casadi as ca
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spl
 
 from nmsk_ocp.base.errors import SolverError
 
@@ -168,6 +169,38 @@ def _silence_release_at_exit():
         atexit.register(lambda: (sys.stdout.flush(), os.dup2(os.open(os.devnull, os.O_WRONLY), 1)))
 
 
+def _kkt_solve(K, R):
+    """``K^-1 R`` by MUMPS (the sparse symmetric-indefinite solver Ipopt uses; on the KKT matrix of 2 s
+    of a squat, 9468 rows: 0.33 s against 3.4 s for SuperLU), checked by its residual: CasADi's MUMPS
+    returns ``R`` unchanged when the factorisation fails, so a failed or inaccurate solve is redone
+    by SuperLU, and a singular matrix is a SolverError."""
+    singular = SolverError("the KKT matrix at the estimate is singular: the data do not determine every "
+                           "estimated variable; add priors or fix the ones the report flags")
+    scale = max(1.0, float(abs(K).max()))
+
+    def accurate(X):
+        return np.all(np.isfinite(X)) and np.abs(K @ X - R).max() <= 1e-8 * scale * max(1.0, np.abs(X).max())
+    try:
+        Kd = ca.DM(K)
+        with quiet_c_output():                  # MUMPS prints a banner per factorisation to fd 1
+            lin = ca.Linsol("kkt", "mumps", Kd.sparsity())
+            lin.sfact(Kd)
+            lin.nfact(Kd)
+            X = np.array(lin.solve(Kd, ca.DM(R)))
+            _silence_release_at_exit()
+        if accurate(X):
+            return X
+    except RuntimeError:
+        pass
+    try:
+        X = spl.splu(K).solve(R)
+    except RuntimeError:
+        raise singular from None
+    if not accurate(X):
+        raise singular
+    return X
+
+
 def covariance(nlp: JointNLP, W, P, lam_g, lam_x, columns, active_tol: float = 1e-7):
     """The covariance of ``W[columns]`` at a solution: the inverse reduced Hessian's block.
 
@@ -193,6 +226,8 @@ def covariance(nlp: JointNLP, W, P, lam_g, lam_x, columns, active_tol: float = 1
     Hf = H[free][:, free]
     Jf = J[eq][:, free]
     K = sp.bmat([[Hf, Jf.T], [Jf, None]], format="csc")
+    K.sum_duplicates()
+    K.sort_indices()                            # CasADi reads a CSC matrix's indices as sorted
     cols = np.asarray(columns, int)
     on_bound = pos[cols] < 0
     cov = np.full((cols.size, cols.size), np.nan)
@@ -200,21 +235,7 @@ def covariance(nlp: JointNLP, W, P, lam_g, lam_x, columns, active_tol: float = 1
     if ok.size:
         R = np.zeros((K.shape[0], ok.size))
         R[pos[cols[ok]], np.arange(ok.size)] = 1.0
-        try:
-            # MUMPS (the sparse symmetric-indefinite solver Ipopt uses): on the KKT matrix of 2 s of a
-            # squat (9468 rows) 0.33 s against 3.4 s for SuperLU (COLAMD), residual 2e-9
-            Kd = ca.DM(K)
-            with quiet_c_output():              # MUMPS prints a banner per factorisation to fd 1
-                lin = ca.Linsol("kkt", "mumps", Kd.sparsity())
-                X = np.array(lin.solve(Kd, ca.DM(R)))
-                _silence_release_at_exit()
-        except RuntimeError as err:
-            raise SolverError(f"the KKT matrix at the estimate could not be factorised ({str(err)[-120:]}); the "
-                              "data do not determine every estimated variable: add priors or fix the ones the "
-                              "report flags") from None
-        if not np.all(np.isfinite(X)):
-            raise SolverError("the KKT matrix at the estimate is singular: the data do not determine every "
-                              "estimated variable; add priors or fix the ones the report flags")
+        X = _kkt_solve(K, R)
         C = X[pos[cols[ok]], :]
         cov[np.ix_(ok, ok)] = 0.5 * (C + C.T)
     return cov, on_bound
