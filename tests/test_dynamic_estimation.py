@@ -262,3 +262,13 @@ def test_a_real_walk_is_reported_where_the_model_cannot_follow_it(tmp_path):
     assert "the ankle angle's residual" in text and "cannot follow that joint" in text
     baseline = {r["name"]: r["value"] for r in est.table("parameters")}["emg_baseline_RF"]
     assert baseline > 0.1, baseline
+    # the whole walk, its hip 6.7 deg past the fitted range: followed there, as every command does
+    res = import_opensim({"opensim_ik": str(data / "moco_coordinates.mot"), "opensim_emg": str(data / "moco_emg.sto"),
+                          "map": {"coordinates": {"ankle": "ankle_angle_r", "knee": "-knee_angle_r",
+                                                  "hip": "hip_flexion_r"}, "emg": emg},
+                          "out": str(tmp_path / "walk_all.csv.gz")}, progress=None)
+    whole = nm.load_trial(res.trial_path)
+    est = DynamicEstimation(model, [whole])
+    tr = est.problems[0].transcript
+    hip = est.problems[0].layout("x").index("hip")
+    assert np.degrees(tr.lbx[hip]) == pytest.approx(-20.0) and np.radians(whole.angles_deg[2]).min() > tr.lbx[hip]

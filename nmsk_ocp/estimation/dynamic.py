@@ -161,6 +161,9 @@ class DynamicEstimation:
                                     start=float(t[0]), goals=goals, name=trial.name,
                                     transcription=DirectCollocation("trapezoidal", n_intervals=t.size - 1))
         ocp.estimated = ev
+        # recorded angles are followed as far past the fitted range as every command trusts the paths
+        from nmsk_ocp.physics.geometry import EXTENSION_TRUSTED_DEG
+        ocp.angle_margin_deg = EXTENSION_TRUSTED_DEG
         ocp.validate()
         return ocp
 

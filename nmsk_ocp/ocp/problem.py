@@ -192,6 +192,9 @@ class OptimalControlProblem:
         #: Time-invariant unknowns beside the trajectories (an estimation's parameters;
         #: :class:`~nmsk_ocp.ocp.estimated.EstimatedVariables`), None in optimal control.
         self.estimated = None
+        #: How far past the geometry's fitted range the angles may go [deg] (0 in optimal control; an
+        #: estimation follows recorded angles up to physics.geometry.EXTENSION_TRUSTED_DEG past it)
+        self.angle_margin_deg = 0.0
         self._transcript = None
 
     @property
@@ -337,7 +340,8 @@ class OptimalControlProblem:
     def default_path_bound(self, name):
         """The path bound a variable has when none is given (SI, a pair).
 
-        Angles: the geometry's joint ranges (names.JOINT_RANGES_DEG); speeds
+        Angles: the geometry's joint ranges (names.JOINT_RANGES_DEG), widened by
+        ``angle_margin_deg`` on each side; speeds
         +/-50 rad/s; activations and excitations [0, 1] ([0.01, 1] with the
         implicit compliant tendon: the explicit form's activation floor, as
         Moco's minimum activation, so that both forms are the same model), the
@@ -346,7 +350,8 @@ class OptimalControlProblem:
         1.8] L0; normalized fibre velocities [-1, 1].
         """
         if name in JOINTS:
-            return tuple(np.radians(JOINT_RANGES_DEG[name]))
+            lo, hi = JOINT_RANGES_DEG[name]
+            return tuple(np.radians([lo - self.angle_margin_deg, hi + self.angle_margin_deg]))
         if name.endswith("_vel"):
             return (-MAX_SPEED, MAX_SPEED)
         if name.startswith(("activation_", "excitation_")):
@@ -528,7 +533,7 @@ class OptimalControlProblem:
             b = self.bounds(n)
             own = self._bounds[n]["path"]
             if n in JOINTS and own is not None:
-                lo, hi = np.radians(JOINT_RANGES_DEG[n])
+                lo, hi = np.radians(np.add(JOINT_RANGES_DEG[n], [-self.angle_margin_deg, self.angle_margin_deg]))
                 if own[0] < lo - 1e-12 or own[1] > hi + 1e-12:
                     raise DataError(f"path bound of '{n}' {show_bound(n, *own)} extends outside the geometry's "
                                     f"valid range {show_bound(n, lo, hi)} (the length polynomials are not valid "
