@@ -253,7 +253,7 @@ class DynamicEstimation:
                             "objective": float(sol["f"]), "solve_s": clock.perf_counter() - ts})
             say(f"  pass {it + 1}: {stats['return_status']} in {stats['iter_count']} iterations, "
                 f"{history[-1]['solve_s']:.1f} s, objective {float(sol['f']):.6g}")
-            if it + 1 < st.noise_iterations and self.update_noise(W) < 0.1:
+            if it + 1 < st.noise_iterations and not self.update_noise(W, min_change=0.1):
                 break
         return assemble_estimate(self, W, P, lam_g0, lam_x0, history, clock.perf_counter() - t0, covariance)
 
@@ -275,19 +275,24 @@ class DynamicEstimation:
             out.append(got)
         return out
 
-    def update_noise(self, W) -> float:
+    def update_noise(self, W, min_change: float = 0.0) -> bool:
         """The angles' and torques' noise levels from their residual RMS at ``W`` (floored,
-        :data:`SIGMA_FLOOR`; the EMG's are declared, see :class:`EstimationSettings`); returns the
-        largest relative change."""
+        :data:`SIGMA_FLOOR`; the EMG's are declared, see :class:`EstimationSettings`), set only when
+        one of them moves by more than ``min_change`` (relative), so that the levels reported are
+        the ones the last solve weighted with; returns whether they were set."""
         floors = {"angle_sensor": SIGMA_FLOOR["angle"], "torque_sensor": SIGMA_FLOOR["torque"]}
-        change = 0.0
+        new, change = [], 0.0
         for pr, res in zip(self.problems, self.channel_residuals(W)):
             for g in pr.goals:
                 if g.name in res and g.name in floors:
-                    new = np.maximum(np.sqrt(np.mean(res[g.name][0] ** 2, axis=1)), floors[g.name])
-                    change = max(change, float(np.max(np.abs(new / g.sigma - 1.0))))
-                    g.sigma = new
-        return change
+                    level = np.maximum(np.sqrt(np.mean(res[g.name][0] ** 2, axis=1)), floors[g.name])
+                    change = max(change, float(np.max(np.abs(level / g.sigma - 1.0))))
+                    new.append((g, level))
+        if change <= min_change:
+            return False
+        for g, level in new:
+            g.sigma = level
+        return True
 
     def describe(self) -> dict:
         """The settings and the free parameters, JSON-ready."""
