@@ -113,16 +113,12 @@ class JointNLP:
         }
         self.lbg = np.concatenate([tr.lbg for tr in self.transcripts])
         self.ubg = np.concatenate([tr.ubg for tr in self.transcripts])
-        self.objectives = ca.Function("trial_objectives", [W, P], [ca.vertcat(*[
-            tr.derivatives["grad_f"](ca.mtimes(ca.DM(T), W), P[sum(self.parameter_sizes[:k]):
-                                                                sum(self.parameter_sizes[:k + 1])])[0]
-            for k, (tr, T) in enumerate(zip(self.transcripts, self.selections))])])
 
     # ------------------------------------------------------------------ vectors
     def bounds(self):
         """``(lbx, ubx)`` of W: each trial's trajectory bounds, the estimated variables' once."""
         lo, hi = np.zeros(self.n), np.zeros(self.n)
-        for k, (tr, T) in enumerate(zip(self.transcripts, self.selections)):
+        for tr, T in zip(self.transcripts, self.selections):
             c = T.tocoo()
             cols = c.col[np.argsort(c.row)]
             lo[cols], hi[cols] = tr.lbx, tr.ubx
@@ -141,6 +137,7 @@ class JointNLP:
         return [T @ np.asarray(W, float) for T in self.selections]
 
     def parameters(self, Ps) -> np.ndarray:
+        """The joint NLP parameter vector from the trials' own (``Transcript.parameter_values``)."""
         return np.concatenate([np.asarray(p, float) for p in Ps])
 
 
