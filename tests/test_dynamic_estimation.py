@@ -214,7 +214,7 @@ def test_channel_warnings_name_the_channel_and_what_to_do():
     assert len(knee) == 2 and "0.90 deg" in knee[0] and "not white" in knee[1]
 
 
-def test_calibrate_method_dynamic_writes_and_reports(tmp_path):
+def test_calibrate_method_dynamic_writes_and_reports(tmp_path, capsys):
     """``nmsk calibrate`` with method: dynamic on 2 s of the demo squat: the estimate's folder,
     the method and the noise per channel in summary.json and the report."""
     import json
@@ -228,6 +228,7 @@ def test_calibrate_method_dynamic_writes_and_reports(tmp_path):
            "estimation": {"noise_iterations": 1}, "out": str(tmp_path / "out")}
     from nmsk_ocp.estimation.config import normalize_config
     run_job("calibrate", normalize_config(cfg), progress=False)
+    printed = capsys.readouterr().out
     s = json.load(open(tmp_path / "out" / "summary.json"))
     assert s["method"] == "dynamic" and "dynamic" in s["method_reason"]
     assert {r["channel"] for r in s["estimation"]["noise"]} >= {"knee", "VAS"}
@@ -236,6 +237,8 @@ def test_calibrate_method_dynamic_writes_and_reports(tmp_path):
     assert "## Method: dynamic" in report and "lag-1 autocorrelation" in report
     est = DynamicEstimate.load(tmp_path / "out" / "estimation")
     assert s["scale"]["VAS"] == pytest.approx(est.values["VAS.Fiso"], rel=1e-9)
+    # what the estimation warns about is printed where the person running it looks, not only filed
+    assert est["warnings"] and all(f"warning: {w}" in printed for w in est["warnings"])
 
 
 def test_a_real_walk_is_reported_where_the_model_cannot_follow_it(tmp_path):

@@ -134,7 +134,7 @@ def run_calibration(cfg: dict, progress: bool = True, stream=None, show_summary:
     estimate = None
     if cfg.get("method", "inverse_dynamics") == "dynamic":
         from nmsk_ocp.estimation.dynamic_job import dynamic_refinement
-        result, estimate = dynamic_refinement(model, cfg, free, result, train, stream if progress else None)
+        result, estimate = dynamic_refinement(model, cfg, free, result, train, stream, progress)
     from nmsk_ocp.estimation.dynamic_job import method_summary
     summary = write_outputs(result, train, val, cfg, subject, method_summary(cfg, estimate))
     summary["cutoff_hz"] = dict(cfg.get("cutoff_hz", {}))     # the kinematics cut-off each trial got [Hz]

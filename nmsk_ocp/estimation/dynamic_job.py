@@ -32,10 +32,13 @@ METHOD_REASON = {
 }
 
 
-def dynamic_refinement(model, cfg, free, start, train, stream=None):
-    """Run the dynamic estimation of the config's training trials from the calibration ``start``;
+def dynamic_refinement(model, cfg, free, start, train, stream=None, progress=True):
+    """Run the dynamic estimation of the config's training trials beside the calibration ``start``;
     returns ``(CalibrationResult at the estimate, DynamicEstimate)`` and writes the estimate to
-    ``out/estimation``."""
+    ``out/estimation``. ``progress`` prints its stages to ``stream``; its warnings are printed
+    there always (``warning: ...``), as the calibration's are."""
+    import sys
+    stream = stream or sys.stdout
     from nmsk_ocp.estimation.calibration_report import rmse_table
     from nmsk_ocp.estimation.dynamic import DynamicEstimation, EstimationSettings
     from nmsk_ocp.trials.trial import load_trial
@@ -43,11 +46,13 @@ def dynamic_refinement(model, cfg, free, start, train, stream=None):
     raw = [load_trial(p) for p in cfg["trials"]]
 
     def say(line):
-        if stream is not None:
+        if progress:
             print(line, file=stream)
     est = DynamicEstimation(model, raw, free, settings, start=start.x if settings.start == "inverse_dynamics" else None)
     estimate = est.solve(progress=say)
     estimate.document["inverse_dynamics_fit"] = dict(start.x)
+    for w in estimate["warnings"]:
+        print("warning:", w, file=stream)
     folder = os.path.join(cfg["out"], "estimation")
     estimate.save(folder)
     estimate.plot(folder)
