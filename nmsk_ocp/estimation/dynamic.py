@@ -105,6 +105,7 @@ class DynamicEstimation:
                 raise DataError(f"{tr.source or tr.name}: {tr.n_samples} samples; the dynamic estimation needs at "
                                 f"least {MIN_SAMPLES} to estimate the noise levels (use a longer trial)")
         self.problems = [self._problem(k, tr) for k, tr in enumerate(self.trials)]
+        self._residual_fns = {}                 # per trial, built once (the sensors' noise levels are data)
         shared = {f.name for f in self.free}
         if self.settings.emg_sensors == "shared":
             shared |= set(emg_parameter_names(self.settings.crosstalk))
@@ -194,9 +195,11 @@ class DynamicEstimation:
     def residual_functions(self, k) -> list:
         """Per sensor of trial ``k``: ``(goal, F)`` with ``F(t, z, deck, ref, p) -> residuals``
         (the goal's own expressions, mapped over the grid to report; nothing re-typed)."""
+        if k in self._residual_fns:
+            return self._residual_fns[k]
         pr = self.problems[k]
         Z = pr.point_layout
-        out = []
+        out = self._residual_fns[k] = []
         for g in pr.goals:
             if not hasattr(g, "residuals"):
                 continue

@@ -70,9 +70,12 @@ class JointNLP:
         self.n = n_core + len(theta)
         self.theta_slice = slice(n_core, self.n)
         self.selections = []
+        #: per trial, the column of W each entry of its decision vector takes
+        self.columns = []
         for k, tr in enumerate(self.transcripts):
             rows = np.arange(tr.decision_layout.size)
             cols = np.concatenate([self.core_offsets[k] + np.arange(cores[k]), n_core + np.array(maps[k], int)])
+            self.columns.append(cols)
             self.selections.append(sp.csc_matrix((np.ones(rows.size), (rows, cols)),
                                                  shape=(tr.decision_layout.size, self.n)))
         self.parameter_sizes = [tr.n_parameters for tr in self.transcripts]
@@ -118,18 +121,15 @@ class JointNLP:
     def bounds(self):
         """``(lbx, ubx)`` of W: each trial's trajectory bounds, the estimated variables' once."""
         lo, hi = np.zeros(self.n), np.zeros(self.n)
-        for tr, T in zip(self.transcripts, self.selections):
-            c = T.tocoo()
-            cols = c.col[np.argsort(c.row)]
+        for tr, cols in zip(self.transcripts, self.columns):
             lo[cols], hi[cols] = tr.lbx, tr.ubx
         return lo, hi
 
     def pack(self, ws) -> np.ndarray:
         """W from the trials' decision vectors (a shared variable takes the last trial's value)."""
         W = np.zeros(self.n)
-        for T, w in zip(self.selections, ws):
-            c = T.tocoo()
-            W[c.col[np.argsort(c.row)]] = w
+        for cols, w in zip(self.columns, ws):
+            W[cols] = w
         return W
 
     def split(self, W) -> list:

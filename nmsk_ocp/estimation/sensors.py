@@ -34,6 +34,8 @@ Example
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 from scipy.interpolate import BSpline
 
@@ -75,7 +77,7 @@ def emg_parameter_names(crosstalk: bool = True) -> list:
     return out
 
 
-class _Sensor(Goal):
+class _Sensor(Goal, abc.ABC):
     """A measured channel set on the estimator's grid: data rows, then ``1 / sigma`` rows."""
 
     rows: tuple = ()
@@ -107,9 +109,9 @@ class _Sensor(Goal):
     def extra_rows(self, time):
         return []
 
+    @abc.abstractmethod
     def residuals(self, s):
         """``(measurement - model)`` per channel (SX list); the integrand scales them by 1/sigma."""
-        raise NotImplementedError
 
     def integrand(self, s):
         k = len(self.rows)
